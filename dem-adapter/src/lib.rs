@@ -1,0 +1,1 @@
+//! 2D disk discrete element model. (Filled by the DEM issue.)

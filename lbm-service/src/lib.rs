@@ -1,0 +1,1 @@
+//! D2Q9 lattice Boltzmann fluid: kernels, boundaries, output.

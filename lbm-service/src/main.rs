@@ -1,0 +1,3 @@
+//! `lbm-service`: runs scenes.
+
+fn main() {}

@@ -1,0 +1,96 @@
+//! Scene files: TOML, SI units, typed with serde and `deny_unknown_fields`.
+//!
+//! Which stages a run needs follows from what the scene contains: a scene with a `[fluid]`
+//! table has a lattice, a scene with a `[dem]` table has particles. A scene is loaded with
+//! [`Scene::load`], which parses it and then [`Scene::validate`]s every section, so that an
+//! invalid scene is refused before anything runs, with an error naming the key and the fix.
+
+pub mod dem;
+pub mod error;
+pub mod fluid;
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use error::SceneError;
+
+/// A whole scene file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Free text shown in logs and summaries.
+    #[serde(default)]
+    pub title: String,
+    /// How long the run lasts and when it stops.
+    pub run: fluid::RunSection,
+    /// The fluid: lattice, material, collision operator, boundaries. Absent: no lattice.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fluid: Option<fluid::FluidSection>,
+    /// The particles. Absent: no DEM and no coupling.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dem: Option<dem::DemSection>,
+    /// Line probes sampled at the end of a fluid run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub probe: Vec<fluid::Probe>,
+    /// What is written and how often.
+    #[serde(default)]
+    pub output: fluid::OutputSection,
+}
+
+impl Scene {
+    /// Parses a scene from TOML text and validates it. `origin` names the text in errors.
+    pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self, SceneError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
+            path: origin.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        scene.validate(origin.parent().unwrap_or(Path::new(".")))?;
+        Ok(scene)
+    }
+
+    /// Reads, parses and validates a scene file.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Read {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Checks every section; relative file names are resolved against `base_dir`.
+    pub fn validate(&self, base_dir: &Path) -> Result<(), SceneError> {
+        self.run.validate()?;
+        if self.fluid.is_none() && self.dem.is_none() {
+            return Err(SceneError::invalid(
+                "fluid",
+                "absent",
+                "a scene needs a [fluid] table, a [dem] table, or both",
+                "add a [fluid] table (see scenarios/cavity/re100.toml) or a [dem] table",
+            ));
+        }
+        if let Some(fluid) = &self.fluid {
+            fluid.validate(&self.run, &self.probe)?;
+        } else if !self.probe.is_empty() {
+            return Err(SceneError::invalid(
+                "probe",
+                "present",
+                "line probes sample the fluid",
+                "remove the [[probe]] tables or add a [fluid] table",
+            ));
+        }
+        if let Some(dem) = &self.dem {
+            dem.validate(base_dir)?;
+        }
+        self.output.validate()
+    }
+
+    /// Resolves a path given in the scene relative to the scene file's directory.
+    pub fn resolve(base_dir: &Path, file: &Path) -> PathBuf {
+        if file.is_absolute() {
+            file.to_path_buf()
+        } else {
+            base_dir.join(file)
+        }
+    }
+}
