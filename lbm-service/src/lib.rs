@@ -1,1 +1,10 @@
-//! D2Q9 lattice Boltzmann fluid: kernels, boundaries, output.
+//! D2Q9 lattice Boltzmann fluid of the chimney co-simulation: the velocity set, collision
+//! operators (BGK, MRT), boundary conditions, the fused stream–collide kernel, guards,
+//! analysis and output writers. Kernels do no I/O; the `run` module wires a scene to them.
+
+pub mod bench;
+pub mod boundary;
+pub mod collision;
+pub mod fluid;
+pub mod lattice;
+pub mod stream_collide;

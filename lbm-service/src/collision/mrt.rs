@@ -1,0 +1,220 @@
+//! Multiple-relaxation-time collision of Lallemand & Luo (2000), doi:10.1103/PhysRevE.61.6546,
+//! with Guo forcing in moment space (Guo, Zheng & Shi 2002; Yu, Mei, Luo & Shyy 2003).
+//!
+//! Moments `m = M f` in the order `(ρ, e, ε, j_x, q_x, j_y, q_y, p_xx, p_xy)`; the rows of
+//! `M` are `1`, `3|c|² − 4`, `4 − 21|c|²/2 + 9|c|⁴/2`, `c_x`, `(3|c|² − 5) c_x`, `c_y`,
+//! `(3|c|² − 5) c_y`, `c_x² − c_y²`, `c_x c_y`. The rows are orthogonal, so
+//! `M⁻¹ = Mᵀ diag(1/9, 1/36, 1/36, 1/6, 1/12, 1/6, 1/12, 1/4, 1/4)`.
+//!
+//! Collision in moment space: `m* = m − S (m − m^eq) + (I − S/2) M F̄` with
+//! `m^eq = ρ (1, −2 + 3u², 1 − 3u², u_x, −u_x, u_y, −u_y, u_x² − u_y², u_x u_y)` — the
+//! moments of the second-order equilibrium, so MRT with all rates `1/τ` is BGK — and the
+//! forcing moments `M F̄ = (0, 6 u·F, −6 u·F, F_x, −F_x, F_y, −F_y, 2(u_xF_x − u_yF_y),
+//! u_xF_y + u_yF_x)`, `u = (j + F/2)/ρ`. The viscosity is `ν = c_s² (1/s_ν − ½)`, paper
+//! Eq. (10) with `τ = 1/s_ν`. Both transforms are written out by hand (no 9×9 product).
+
+use super::Collide;
+use crate::lattice::Q;
+
+/// MRT relaxation rates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mrt {
+    /// Energy rate `s_e` (bulk viscosity).
+    pub s_e: f64,
+    /// Energy-square rate `s_ε`.
+    pub s_eps: f64,
+    /// Energy-flux rate `s_q`.
+    pub s_q: f64,
+    /// Shear rate `s_ν = 1/τ` (stress moments `p_xx`, `p_xy`).
+    pub s_nu: f64,
+}
+
+impl Mrt {
+    /// MRT with all rates given.
+    pub fn new(s_e: f64, s_eps: f64, s_q: f64, s_nu: f64) -> Self {
+        Mrt {
+            s_e,
+            s_eps,
+            s_q,
+            s_nu,
+        }
+    }
+}
+
+impl Collide for Mrt {
+    #[inline(always)]
+    fn collide(&self, f: &mut [f64; Q], fx: f64, fy: f64) -> (f64, f64) {
+        let [f0, f1, f2, f3, f4, f5, f6, f7, f8] = *f;
+        let axis = f1 + f2 + f3 + f4;
+        let diag = f5 + f6 + f7 + f8;
+        let rho = f0 + axis + diag;
+        let e = -4.0 * f0 - axis + 2.0 * diag;
+        let eps = 4.0 * f0 - 2.0 * axis + diag;
+        let jx = f1 - f3 + f5 - f6 - f7 + f8;
+        let jy = f2 - f4 + f5 + f6 - f7 - f8;
+        let qx = -2.0 * (f1 - f3) + f5 - f6 - f7 + f8;
+        let qy = -2.0 * (f2 - f4) + f5 + f6 - f7 - f8;
+        let pxx = f1 - f2 + f3 - f4;
+        let pxy = f5 - f6 + f7 - f8;
+
+        let inv = 1.0 / rho;
+        let ux = (jx + 0.5 * fx) * inv;
+        let uy = (jy + 0.5 * fy) * inv;
+        let (rux, ruy) = (rho * ux, rho * uy);
+        let ru2 = rux * ux + ruy * uy;
+        let uf = ux * fx + uy * fy;
+
+        // Δm_k / n_k for the non-conserved moments; the momentum changes by exactly F.
+        let de =
+            (-self.s_e * (e + 2.0 * rho - 3.0 * ru2) + (1.0 - 0.5 * self.s_e) * 6.0 * uf) / 36.0;
+        let deps =
+            (-self.s_eps * (eps - rho + 3.0 * ru2) - (1.0 - 0.5 * self.s_eps) * 6.0 * uf) / 36.0;
+        let kq = 1.0 - 0.5 * self.s_q;
+        let dqx = (-self.s_q * (qx + rux) - kq * fx) / 12.0;
+        let dqy = (-self.s_q * (qy + ruy) - kq * fy) / 12.0;
+        let kn = 1.0 - 0.5 * self.s_nu;
+        let dpxx =
+            (-self.s_nu * (pxx - (rux * ux - ruy * uy)) + kn * 2.0 * (ux * fx - uy * fy)) / 4.0;
+        let dpxy = (-self.s_nu * (pxy - rux * uy) + kn * (ux * fy + uy * fx)) / 4.0;
+        let djx = fx / 6.0;
+        let djy = fy / 6.0;
+
+        // f* = f + Mᵀ (Δm / n).
+        let axis_common = -de - 2.0 * deps;
+        let diag_common = 2.0 * de + deps;
+        f[0] = f0 + 4.0 * (deps - de);
+        f[1] = f1 + axis_common + djx - 2.0 * dqx + dpxx;
+        f[2] = f2 + axis_common + djy - 2.0 * dqy - dpxx;
+        f[3] = f3 + axis_common - djx + 2.0 * dqx + dpxx;
+        f[4] = f4 + axis_common - djy + 2.0 * dqy - dpxx;
+        let xp = djx + dqx;
+        let yp = djy + dqy;
+        f[5] = f5 + diag_common + xp + yp + dpxy;
+        f[6] = f6 + diag_common - xp + yp - dpxy;
+        f[7] = f7 + diag_common - xp - yp + dpxy;
+        f[8] = f8 + diag_common + xp - yp - dpxy;
+        (ux, uy)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::{Bgk, Collide};
+    use crate::lattice::{moments, CX, CY, W};
+    use proptest::prelude::*;
+
+    /// The moment basis of Lallemand & Luo (2000), Eq. (8), rows in this module's order.
+    fn matrix() -> [[f64; Q]; Q] {
+        let mut m = [[0.0; Q]; Q];
+        for i in 0..Q {
+            let (cx, cy) = (CX[i] as f64, CY[i] as f64);
+            let c2 = cx * cx + cy * cy;
+            m[0][i] = 1.0;
+            m[1][i] = 3.0 * c2 - 4.0;
+            m[2][i] = 4.0 - 10.5 * c2 + 4.5 * c2 * c2;
+            m[3][i] = cx;
+            m[4][i] = (3.0 * c2 - 5.0) * cx;
+            m[5][i] = cy;
+            m[6][i] = (3.0 * c2 - 5.0) * cy;
+            m[7][i] = cx * cx - cy * cy;
+            m[8][i] = cx * cy;
+        }
+        m
+    }
+
+    const NORM: [f64; Q] = [9.0, 36.0, 36.0, 6.0, 12.0, 6.0, 12.0, 4.0, 4.0];
+
+    #[test]
+    fn basis_is_the_published_integer_matrix() {
+        let m = matrix();
+        assert_eq!(m[1], [-4.0, -1.0, -1.0, -1.0, -1.0, 2.0, 2.0, 2.0, 2.0]);
+        assert_eq!(m[2], [4.0, -2.0, -2.0, -2.0, -2.0, 1.0, 1.0, 1.0, 1.0]);
+        assert_eq!(m[4], [0.0, -2.0, 0.0, 2.0, 0.0, 1.0, -1.0, -1.0, 1.0]);
+    }
+
+    #[test]
+    fn moment_matrix_round_trips() {
+        // M · Mᵀ diag(1/n) = I exactly: the rows are orthogonal with squared norms n.
+        let m = matrix();
+        for a in 0..Q {
+            for b in 0..Q {
+                let s: f64 = (0..Q).map(|i| m[a][i] * m[b][i]).sum::<f64>() / NORM[b];
+                assert_eq!(s, if a == b { 1.0 } else { 0.0 }, "row {a} col {b}");
+            }
+        }
+    }
+
+    fn populations() -> impl Strategy<Value = [f64; Q]> {
+        proptest::array::uniform9(0.001f64..0.5)
+    }
+
+    proptest! {
+        #[test]
+        fn collision_conserves_mass_and_changes_momentum_by_the_force(
+            f in populations(), fx in -1e-3f64..1e-3, fy in -1e-3f64..1e-3,
+            s_nu in 0.3f64..1.99,
+        ) {
+            for op in [&Mrt::new(1.64, 1.54, 1.2, s_nu) as &dyn Dyn, &Bgk::new(1.0 / s_nu)] {
+                let (r0, jx0, jy0) = moments(&f);
+                let mut g = f;
+                op.apply(&mut g, fx, fy);
+                let (r1, jx1, jy1) = moments(&g);
+                let scale = r0;
+                prop_assert!((r1 - r0).abs() <= 4.0 * f64::EPSILON * scale);
+                prop_assert!((jx1 - jx0 - fx).abs() <= 8.0 * f64::EPSILON * scale);
+                prop_assert!((jy1 - jy0 - fy).abs() <= 8.0 * f64::EPSILON * scale);
+            }
+        }
+
+        #[test]
+        fn mrt_with_equal_rates_is_bgk(f in populations(), fx in -1e-3f64..1e-3, fy in -1e-3f64..1e-3, s in 0.3f64..1.99) {
+            let mut a = f;
+            let mut b = f;
+            Mrt::new(s, s, s, s).collide(&mut a, fx, fy);
+            Bgk::new(1.0 / s).collide(&mut b, fx, fy);
+            for i in 0..Q {
+                prop_assert!((a[i] - b[i]).abs() < 1e-14, "direction {i}: {} vs {}", a[i], b[i]);
+            }
+        }
+
+        #[test]
+        fn hand_written_mrt_matches_the_matrix_form(f in populations(), fx in -1e-3f64..1e-3, fy in -1e-3f64..1e-3) {
+            let (s_e, s_eps, s_q, s_nu) = (1.64, 1.54, 1.3, 1.1);
+            let m = matrix();
+            let mom: Vec<f64> = (0..Q).map(|k| (0..Q).map(|i| m[k][i] * f[i]).sum()).collect();
+            let rho = mom[0];
+            let (ux, uy) = ((mom[3] + 0.5 * fx) / rho, (mom[5] + 0.5 * fy) / rho);
+            let u2 = ux * ux + uy * uy;
+            let eq = [rho, rho * (-2.0 + 3.0 * u2), rho * (1.0 - 3.0 * u2), rho * ux, -rho * ux,
+                      rho * uy, -rho * uy, rho * (ux * ux - uy * uy), rho * ux * uy];
+            // Forcing moments computed from the population-space Guo term, not the closed form.
+            let fbar: Vec<f64> = (0..Q).map(|i| {
+                let (cx, cy) = (CX[i] as f64, CY[i] as f64);
+                W[i] * (3.0 * ((cx - ux) * fx + (cy - uy) * fy) + 9.0 * (cx * ux + cy * uy) * (cx * fx + cy * fy))
+            }).collect();
+            let fm: Vec<f64> = (0..Q).map(|k| (0..Q).map(|i| m[k][i] * fbar[i]).sum()).collect();
+            let s = [1.0, s_e, s_eps, 1.0, s_q, 1.0, s_q, s_nu, s_nu];
+            let post: Vec<f64> = (0..Q).map(|k| mom[k] - s[k] * (mom[k] - eq[k]) + (1.0 - 0.5 * s[k]) * fm[k]).collect();
+            let mut expect = [0.0; Q];
+            for (i, e) in expect.iter_mut().enumerate() {
+                *e = (0..Q).map(|k| m[k][i] * post[k] / NORM[k]).sum();
+            }
+            let mut g = f;
+            Mrt::new(s_e, s_eps, s_q, s_nu).collide(&mut g, fx, fy);
+            for i in 0..Q {
+                prop_assert!((g[i] - expect[i]).abs() < 1e-14, "direction {i}: {} vs {}", g[i], expect[i]);
+            }
+        }
+    }
+
+    /// Object-safe view of the operators, to loop over both in one property.
+    trait Dyn {
+        fn apply(&self, f: &mut [f64; Q], fx: f64, fy: f64);
+    }
+    impl<C: Collide> Dyn for C {
+        fn apply(&self, f: &mut [f64; Q], fx: f64, fy: f64) {
+            self.collide(f, fx, fy);
+        }
+    }
+}

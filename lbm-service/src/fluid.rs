@@ -1,0 +1,233 @@
+//! The fluid state of one lattice and its construction from a scene.
+
+use protocol::scene::fluid::{Collision, Condition, FluidSection, Obstacle, Profile, Side};
+use protocol::units::LatticeUnits;
+
+use crate::boundary::Edge;
+use crate::collision::{Bgk, Mrt};
+use crate::lattice::{equilibrium, Q};
+use crate::stream_collide::{self, Geometry};
+
+/// The collision operator chosen by a scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Operator {
+    /// Single relaxation time.
+    Bgk(Bgk),
+    /// Multiple relaxation times.
+    Mrt(Mrt),
+}
+
+impl Operator {
+    /// The operator of a scene's `[fluid]` table for relaxation time `tau`.
+    pub fn from_scene(fluid: &FluidSection, tau: f64) -> Self {
+        match fluid.collision {
+            Collision::Bgk => Operator::Bgk(Bgk::new(tau)),
+            Collision::Mrt => {
+                let s_nu = 1.0 / tau;
+                let (s_e, s_eps, s_q) = fluid.mrt.resolve(s_nu);
+                Operator::Mrt(Mrt::new(s_e, s_eps, s_q, s_nu))
+            }
+        }
+    }
+}
+
+/// Populations of one lattice (two copies), its geometry, operator and body force.
+#[derive(Debug, Clone)]
+pub struct Fluid {
+    /// Size, solids and side conditions.
+    pub geo: Geometry,
+    /// Collision operator.
+    pub op: Operator,
+    /// Uniform body force density, lattice units.
+    pub force: [f64; 2],
+    /// Post-collision populations of the current step, layout `[y][i][x]`.
+    pub f: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+/// Density and velocity of one node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NodeState {
+    /// Lattice density.
+    pub rho: f64,
+    /// Lattice velocity, x.
+    pub ux: f64,
+    /// Lattice velocity, y.
+    pub uy: f64,
+}
+
+impl Fluid {
+    /// A fluid at rest (or at the given uniform lattice velocity) on `geo`.
+    pub fn new(geo: Geometry, op: Operator, force: [f64; 2], u0: [f64; 2]) -> Self {
+        let (nx, ny) = (geo.nx, geo.ny);
+        let mut f = vec![0.0; nx * ny * Q];
+        let feq = equilibrium(1.0, u0[0], u0[1]);
+        let zero = equilibrium(1.0, 0.0, 0.0);
+        for y in 0..ny {
+            for x in 0..nx {
+                let e = if geo.solid[y * nx + x] { &zero } else { &feq };
+                for i in 0..Q {
+                    f[geo.idx(x, y, i)] = e[i];
+                }
+            }
+        }
+        let scratch = f.clone();
+        Fluid {
+            geo,
+            op,
+            force,
+            f,
+            scratch,
+        }
+    }
+
+    /// The fluid of a scene's `[fluid]` table.
+    pub fn from_scene(fluid: &FluidSection) -> Self {
+        let units = fluid.units();
+        let geo = geometry_from_scene(fluid, &units);
+        let op = Operator::from_scene(fluid, units.tau);
+        let force = fluid
+            .body_force_n_m3
+            .map(|g| units.force_density_to_lattice(g));
+        let u0 = fluid
+            .initial_velocity_m_s
+            .map(|u| units.velocity_to_lattice(u));
+        Fluid::new(geo, op, force, u0)
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) {
+        let [fx, fy] = self.force;
+        match self.op {
+            Operator::Bgk(op) => {
+                stream_collide::step(&self.geo, op, fx, fy, &self.f, &mut self.scratch)
+            }
+            Operator::Mrt(op) => {
+                stream_collide::step(&self.geo, op, fx, fy, &self.f, &mut self.scratch)
+            }
+        }
+        std::mem::swap(&mut self.f, &mut self.scratch);
+    }
+
+    /// Density and velocity at node `(x, y)`; `u = (Σ c f* − F/2)/ρ` from the stored
+    /// post-collision populations (the collision added the full force `F`). Solid nodes
+    /// report ρ = 1, u = 0.
+    pub fn node(&self, x: usize, y: usize) -> NodeState {
+        if self.geo.solid[y * self.geo.nx + x] {
+            return NodeState {
+                rho: 1.0,
+                ux: 0.0,
+                uy: 0.0,
+            };
+        }
+        let mut p = [0.0; Q];
+        for (i, v) in p.iter_mut().enumerate() {
+            *v = self.f[self.geo.idx(x, y, i)];
+        }
+        let (rho, jx, jy) = crate::lattice::moments(&p);
+        NodeState {
+            rho,
+            ux: (jx - 0.5 * self.force[0]) / rho,
+            uy: (jy - 0.5 * self.force[1]) / rho,
+        }
+    }
+
+    /// Fills `rho`, `ux`, `uy` (row-major `y * nx + x`) with the macroscopic fields.
+    pub fn fields(&self, rho: &mut [f64], ux: &mut [f64], uy: &mut [f64]) {
+        use rayon::prelude::*;
+        let nx = self.geo.nx;
+        rho.par_chunks_mut(nx)
+            .zip(ux.par_chunks_mut(nx))
+            .zip(uy.par_chunks_mut(nx))
+            .enumerate()
+            .for_each(|(y, ((r, u), v))| {
+                for x in 0..nx {
+                    let s = self.node(x, y);
+                    r[x] = s.rho;
+                    u[x] = s.ux;
+                    v[x] = s.uy;
+                }
+            });
+    }
+}
+
+/// Lattice condition of a scene condition at a boundary node whose centre lies at
+/// `s` along a segment `[a, b]` (parabolic profiles need the position).
+fn edge_of(c: &Condition, units: &LatticeUnits, s: f64, a: f64, b: f64) -> Edge {
+    let lat = |v: [f64; 2]| v.map(|u| units.velocity_to_lattice(u));
+    match *c {
+        Condition::Periodic => Edge::Periodic,
+        Condition::Wall => Edge::Wall,
+        Condition::MovingWall { velocity_m_s } => {
+            let [ux, uy] = lat(velocity_m_s);
+            Edge::Moving { ux, uy }
+        }
+        Condition::Velocity {
+            velocity_m_s,
+            profile,
+        } => {
+            let k = match profile {
+                Profile::Uniform => 1.0,
+                Profile::Parabolic => {
+                    let xi = ((s - a) / (b - a)).clamp(0.0, 1.0);
+                    6.0 * xi * (1.0 - xi)
+                }
+            };
+            let [ux, uy] = lat(velocity_m_s);
+            Edge::Velocity {
+                ux: k * ux,
+                uy: k * uy,
+            }
+        }
+        Condition::Pressure { pressure_pa } => Edge::Pressure {
+            rho: units.pressure_to_density(pressure_pa),
+        },
+    }
+}
+
+/// Builds the solid mask and the per-node side conditions of a scene.
+pub fn geometry_from_scene(fluid: &FluidSection, units: &LatticeUnits) -> Geometry {
+    let (nx, ny, h) = (fluid.nodes_x, fluid.nodes_y, fluid.spacing_m);
+    let centre = |k: usize| (k as f64 + 0.5) * h;
+    let size = fluid.size_m();
+    let b = &fluid.boundaries;
+    let side_edges = |side: Side, n: usize, len: f64| -> Vec<Edge> {
+        (0..n)
+            .map(|k| {
+                let s = centre(k);
+                let patch = b
+                    .patch
+                    .iter()
+                    .rev()
+                    .find(|p| p.side == side && s >= p.from_m && s <= p.to_m);
+                match patch {
+                    Some(p) => edge_of(&p.condition, units, s, p.from_m, p.to_m),
+                    None => edge_of(b.side(side), units, s, 0.0, len),
+                }
+            })
+            .collect()
+    };
+    let mut solid = vec![false; nx * ny];
+    for y in 0..ny {
+        for x in 0..nx {
+            let (px, py) = (centre(x), centre(y));
+            solid[y * nx + x] = fluid.obstacle.iter().any(|o| match *o {
+                Obstacle::Circle { center_m, radius_m } => {
+                    (px - center_m[0]).hypot(py - center_m[1]) <= radius_m
+                }
+                Obstacle::Rectangle { min_m, max_m } => {
+                    px >= min_m[0] && px <= max_m[0] && py >= min_m[1] && py <= max_m[1]
+                }
+            });
+        }
+    }
+    Geometry::new(
+        nx,
+        ny,
+        solid,
+        side_edges(Side::Left, ny, size[1]),
+        side_edges(Side::Right, ny, size[1]),
+        side_edges(Side::Bottom, nx, size[0]),
+        side_edges(Side::Top, nx, size[0]),
+    )
+}

@@ -1,0 +1,315 @@
+//! The fused pull stream–collide kernel of the two-lattice scheme.
+//!
+//! Layout: for each row `y`, the nine population arrays of that row lie one after the
+//! other (`[y][i][x]`, structure of arrays within a row), so a block of rows is one
+//! contiguous slice that a thread owns while it writes. Each step reads the post-collision
+//! populations of the previous step from `src`, pulls `f_i(x) = f*_i(x − c_i)`, collides,
+//! and writes post-collision populations to `dst`: 9 loads and 9 stores per node, 144 bytes
+//! in f64.
+//!
+//! Interior columns of rows whose neighbourhood holds no solid node take the fast path:
+//! eighteen equal-length row slices passed as separate arguments, so the compiler knows
+//! they do not alias and vectorises the loop. Edge columns, edge rows and rows next to
+//! obstacles take the general path, which applies bounce-back, moving walls, periodicity
+//! and Zou–He per link.
+
+use rayon::prelude::*;
+
+use crate::boundary::{bounce_back, zou_he, Edge};
+use crate::collision::Collide;
+use crate::lattice::{CX, CY, OPP, Q};
+
+/// Static description of the lattice the kernel needs: size, solid nodes, side conditions.
+#[derive(Debug, Clone)]
+pub struct Geometry {
+    /// Nodes along x.
+    pub nx: usize,
+    /// Nodes along y.
+    pub ny: usize,
+    /// `true` for solid (obstacle) nodes, row-major `y * nx + x`.
+    pub solid: Vec<bool>,
+    /// Rows whose interior columns can take the fast path.
+    pub plain_row: Vec<bool>,
+    /// Condition across the left side, per row.
+    pub left: Vec<Edge>,
+    /// Condition across the right side, per row.
+    pub right: Vec<Edge>,
+    /// Condition across the bottom side, per column.
+    pub bottom: Vec<Edge>,
+    /// Condition across the top side, per column.
+    pub top: Vec<Edge>,
+}
+
+impl Geometry {
+    /// Geometry with the given side conditions and solid mask; derives the fast rows.
+    pub fn new(
+        nx: usize,
+        ny: usize,
+        solid: Vec<bool>,
+        left: Vec<Edge>,
+        right: Vec<Edge>,
+        bottom: Vec<Edge>,
+        top: Vec<Edge>,
+    ) -> Self {
+        let row_has_solid: Vec<bool> = (0..ny)
+            .map(|y| solid[y * nx..(y + 1) * nx].iter().any(|&s| s))
+            .collect();
+        let plain_row = (0..ny)
+            .map(|y| {
+                y > 0
+                    && y + 1 < ny
+                    && !(row_has_solid[y - 1] || row_has_solid[y] || row_has_solid[y + 1])
+            })
+            .collect();
+        Geometry {
+            nx,
+            ny,
+            solid,
+            plain_row,
+            left,
+            right,
+            bottom,
+            top,
+        }
+    }
+
+    /// Whether x wraps around.
+    pub fn periodic_x(&self) -> bool {
+        self.left[0] == Edge::Periodic
+    }
+
+    /// Whether y wraps around.
+    pub fn periodic_y(&self) -> bool {
+        self.bottom[0] == Edge::Periodic
+    }
+
+    /// Index of population `i` of node `(x, y)`.
+    #[inline(always)]
+    pub fn idx(&self, x: usize, y: usize, i: usize) -> usize {
+        (y * Q + i) * self.nx + x
+    }
+}
+
+/// One step: `dst ← collide(stream(src))` with force density `(fx, fy)` on every node.
+pub fn step<C: Collide>(geo: &Geometry, op: C, fx: f64, fy: f64, src: &[f64], dst: &mut [f64]) {
+    let nx = geo.nx;
+    dst.par_chunks_mut(Q * nx).enumerate().for_each(|(y, row)| {
+        if geo.plain_row[y] && nx > 2 {
+            fast_row(geo, op, fx, fy, src, row, y);
+            general_node(geo, op, fx, fy, src, row, 0, y);
+            general_node(geo, op, fx, fy, src, row, nx - 1, y);
+        } else {
+            for x in 0..nx {
+                general_node(geo, op, fx, fy, src, row, x, y);
+            }
+        }
+    });
+}
+
+/// Interior columns `1..nx−1` of a plain row.
+#[inline]
+fn fast_row<C: Collide>(
+    geo: &Geometry,
+    op: C,
+    fx: f64,
+    fy: f64,
+    src: &[f64],
+    row: &mut [f64],
+    y: usize,
+) {
+    let nx = geo.nx;
+    let n = nx - 2;
+    let s = |i: usize| {
+        let sy = (y as isize - CY[i] as isize) as usize;
+        let start = (geo.idx(1, sy, i) as isize - CX[i] as isize) as usize;
+        &src[start..start + n]
+    };
+    let mut d = row.chunks_exact_mut(nx).map(|r| &mut r[1..nx - 1]);
+    let mut next = || d.next().expect("a row has nine population arrays");
+    let (d0, d1, d2, d3, d4, d5, d6, d7, d8) = (
+        next(),
+        next(),
+        next(),
+        next(),
+        next(),
+        next(),
+        next(),
+        next(),
+        next(),
+    );
+    lanes(
+        op,
+        fx,
+        fy,
+        s(0),
+        s(1),
+        s(2),
+        s(3),
+        s(4),
+        s(5),
+        s(6),
+        s(7),
+        s(8),
+        d0,
+        d1,
+        d2,
+        d3,
+        d4,
+        d5,
+        d6,
+        d7,
+        d8,
+    );
+}
+
+/// The vectorisable inner loop over equal-length, non-aliasing slices.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn lanes<C: Collide>(
+    op: C,
+    fx: f64,
+    fy: f64,
+    s0: &[f64],
+    s1: &[f64],
+    s2: &[f64],
+    s3: &[f64],
+    s4: &[f64],
+    s5: &[f64],
+    s6: &[f64],
+    s7: &[f64],
+    s8: &[f64],
+    d0: &mut [f64],
+    d1: &mut [f64],
+    d2: &mut [f64],
+    d3: &mut [f64],
+    d4: &mut [f64],
+    d5: &mut [f64],
+    d6: &mut [f64],
+    d7: &mut [f64],
+    d8: &mut [f64],
+) {
+    let n = d0.len();
+    let (s0, s1, s2, s3, s4, s5, s6, s7, s8) = (
+        &s0[..n],
+        &s1[..n],
+        &s2[..n],
+        &s3[..n],
+        &s4[..n],
+        &s5[..n],
+        &s6[..n],
+        &s7[..n],
+        &s8[..n],
+    );
+    let (d1, d2, d3, d4, d5, d6, d7, d8) = (
+        &mut d1[..n],
+        &mut d2[..n],
+        &mut d3[..n],
+        &mut d4[..n],
+        &mut d5[..n],
+        &mut d6[..n],
+        &mut d7[..n],
+        &mut d8[..n],
+    );
+    for k in 0..n {
+        let mut f = [
+            s0[k], s1[k], s2[k], s3[k], s4[k], s5[k], s6[k], s7[k], s8[k],
+        ];
+        op.collide(&mut f, fx, fy);
+        d0[k] = f[0];
+        d1[k] = f[1];
+        d2[k] = f[2];
+        d3[k] = f[3];
+        d4[k] = f[4];
+        d5[k] = f[5];
+        d6[k] = f[6];
+        d7[k] = f[7];
+        d8[k] = f[8];
+    }
+}
+
+/// Gathers the nine incoming populations of node `(x, y)`, applying the boundary rules to
+/// links that leave the domain or end in a solid node. Returns `None` for solid nodes.
+#[inline]
+pub fn gather(geo: &Geometry, src: &[f64], x: usize, y: usize) -> Option<[f64; Q]> {
+    let (nx, ny) = (geo.nx as isize, geo.ny as isize);
+    if geo.solid[y * geo.nx + x] {
+        return None;
+    }
+    let mut f = [0.0; Q];
+    for i in 0..Q {
+        let mut sx = x as isize - CX[i] as isize;
+        let mut sy = y as isize - CY[i] as isize;
+        if geo.periodic_x() {
+            sx = sx.rem_euclid(nx);
+        }
+        if geo.periodic_y() {
+            sy = sy.rem_euclid(ny);
+        }
+        let out_x = sx < 0 || sx >= nx;
+        let out_y = sy < 0 || sy >= ny;
+        let reflected = src[geo.idx(x, y, OPP[i])];
+        f[i] = if out_x || out_y {
+            // A link crossing two sides takes the rule of the top or bottom side.
+            let edge = if out_y {
+                if sy < 0 {
+                    geo.bottom[x]
+                } else {
+                    geo.top[x]
+                }
+            } else if sx < 0 {
+                geo.left[y]
+            } else {
+                geo.right[y]
+            };
+            match edge {
+                Edge::Moving { ux, uy } => bounce_back::moving_wall(i, reflected, ux, uy),
+                // Zou–He unknowns get a bounce-back value first and are replaced below.
+                _ => reflected,
+            }
+        } else if geo.solid[sy as usize * geo.nx + sx as usize] {
+            reflected
+        } else {
+            src[geo.idx(sx as usize, sy as usize, i)]
+        };
+    }
+    let (last_x, last_y) = (geo.nx - 1, geo.ny - 1);
+    for (on_side, edge, nxn, nyn) in [
+        (x == 0, geo.left[y], 1, 0),
+        (x == last_x, geo.right[y], -1, 0),
+        (y == 0, geo.bottom[x], 0, 1),
+        (y == last_y, geo.top[x], 0, -1),
+    ] {
+        if on_side && edge.is_zou_he() {
+            zou_he::apply(&mut f, nxn, nyn, edge);
+        }
+    }
+    Some(f)
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn general_node<C: Collide>(
+    geo: &Geometry,
+    op: C,
+    fx: f64,
+    fy: f64,
+    src: &[f64],
+    row: &mut [f64],
+    x: usize,
+    y: usize,
+) {
+    let nx = geo.nx;
+    match gather(geo, src, x, y) {
+        Some(mut f) => {
+            op.collide(&mut f, fx, fy);
+            for (i, v) in f.iter().enumerate() {
+                row[i * nx + x] = *v;
+            }
+        }
+        None => {
+            for i in 0..Q {
+                row[i * nx + x] = src[geo.idx(x, y, i)];
+            }
+        }
+    }
+}
