@@ -1,0 +1,552 @@
+//! The coupling exchange: who sends what, in which order, and the drivers both binaries
+//! call ([`ServiceSide`] in `lbm-service`, [`AdapterSide`] in `dem-adapter`), generic over
+//! the [`Transport`].
+//!
+//! # State machine
+//!
+//! ```text
+//!            DEM adapter                                  LBM service
+//!            -----------                                  -----------
+//!  open end, wait for the service's ports          open end
+//!   Hello{version, backend, count, scene_hash} ──▶ AwaitHello
+//!                                                   checks version == PROTOCOL_VERSION,
+//!                                                   count == scene's, hash == scene's
+//!  AwaitReply ◀── HandshakeReply{accepted | refused + reason}
+//!     refused: both report the reason and exit (no further message)
+//!
+//!  for n = n0, n0+1, ...:
+//!   ParticleState[n]  (header step n, time t_n) ──▶ AwaitStates(n)
+//!                                                   map disks, fluid step t_n → t_n+1,
+//!                                                   sum forces
+//!  AwaitForces(n) ◀── HydroForce[n]  (header step n, time t_n)
+//!   N_sub DEM sub-steps with HydroForce[n] held
+//!   constant, then ParticleState[n+1] ──▶ ...
+//!
+//!  stop: either side, instead of its next message, sends a StepHeader with STOP
+//!  (| ERROR for a failure) and a reason, then sends nothing more. The service stops
+//!  normally after receiving the last state it needs; the adapter stops only on failure.
+//!  Whoever receives a stop answers nothing and ends.
+//! ```
+//!
+//! - The first state's step `n0` is chosen by the adapter (0, or a checkpoint's step);
+//!   from then on every message's step is checked: states come as `n0, n0+1, …`, and
+//!   forces for step `n` answer states of step `n`. A wrong step is a protocol error.
+//! - Particle ids are array indices, fixed for the run; every step message carries exactly
+//!   the announced particle count.
+//! - A peer that dies (its process ends without a stop), disconnects, or sends nothing
+//!   within [`Timeouts::step`] ends the exchange with a [`TransportError`] naming the side;
+//!   SIGINT/SIGTERM end a blocked wait with [`TransportError::TerminationRequested`],
+//!   after which the caller sends a stop (see [`ServiceSide::stop`]).
+//!
+//! # Fields and units
+//!
+//! All SI, per unit depth (2D).
+//!
+//! | message | field | unit | meaning |
+//! |---|---|---|---|
+//! | [`Hello`] | `protocol_version` | – | [`PROTOCOL_VERSION`] of the adapter |
+//! | | `particle_count` | – | disks in the adapter's scene |
+//! | | `scene_hash` | – | [`crate::messages::scene_hash`] of the scene file's bytes |
+//! | | `backend` | – | contact-detection backend, for the log |
+//! | [`HandshakeReply`] | `accepted` | – | 1 accepted, 0 refused |
+//! | | `protocol_version` | – | the service's version |
+//! | | `reason` | – | why refused |
+//! | [`StepHeader`] | `step` | – | coupling step `n` |
+//! | | `time` | s | `t_n` |
+//! | | `count` | – | payload elements (particles), 0 for a stop |
+//! | | `flags` | – | `STOP`, `ERROR` |
+//! | | `reason` | – | why stopped |
+//! | [`ParticleState`] | `x`, `y` | m | centre at `t_n` |
+//! | | `vx`, `vy` | m/s | velocity at `t_n` |
+//! | | `omega` | rad/s | angular velocity at `t_n`, counter-clockwise |
+//! | | `radius` | m | disk radius (hydraulic factor applied by the LBM) |
+//! | | `flags` | – | `FIXED`: held in place by the DEM |
+//! | [`HydroForce`] | `fx`, `fy` | N/m | force over `[t_n, t_n+1]` |
+//! | | `torque` | N·m/m | torque about the centre, counter-clockwise |
+//!
+//! **Forces are conserved, velocities sampled.** A force is the momentum the fluid gave the
+//! disk during the step; it travels bit for bit and the DEM applies exactly it, so fluid
+//! plus particle momentum is conserved to round-off. States are instantaneous samples the
+//! LBM reads where it needs them; nothing is conserved in their mapping.
+
+use std::time::Duration;
+
+use crate::messages::{
+    HandshakeReply, Hello, HydroForce, ParticleState, StepHeader, PROTOCOL_VERSION,
+};
+use crate::transport::{AdapterRole, ServiceRole, Side, Transport, TransportError};
+
+/// How long each side waits for the other.
+#[derive(Debug, Clone, Copy)]
+pub struct Timeouts {
+    /// For the handshake: the peer may still be starting (default 30 s).
+    pub handshake: Duration,
+    /// For every step message: the peer's compute time for one step must stay below it
+    /// (default 1.5 s, so a hung peer is reported within 2 s).
+    pub step: Duration,
+}
+
+impl Default for Timeouts {
+    fn default() -> Self {
+        Timeouts {
+            handshake: Duration::from_secs(30),
+            step: Duration::from_millis(1500),
+        }
+    }
+}
+
+/// What the service requires of the adapter's [`Hello`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Expected {
+    /// Particles in the service's scene.
+    pub particle_count: usize,
+    /// [`crate::messages::scene_hash`] of the service's scene file.
+    pub scene_hash: u64,
+}
+
+/// What the adapter announced, as accepted by the service.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PeerInfo {
+    /// The adapter's protocol version (equal to ours once accepted).
+    pub protocol_version: u32,
+    /// The adapter's contact-detection backend.
+    pub backend: String,
+    /// Particle count, fixed for the run.
+    pub particle_count: usize,
+    /// The adapter's scene hash.
+    pub scene_hash: u64,
+}
+
+/// Why the service refused a [`Hello`]; its `Display` is the reason sent to the adapter.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Refusal {
+    /// Different [`PROTOCOL_VERSION`].
+    #[error("protocol version mismatch: service speaks {service}, adapter {adapter}")]
+    Version {
+        /// The service's version.
+        service: u32,
+        /// The adapter's version.
+        adapter: u32,
+    },
+    /// Different particle count.
+    #[error("particle count mismatch: service's scene has {service}, adapter announced {adapter}")]
+    ParticleCount {
+        /// The service's count.
+        service: usize,
+        /// The adapter's count.
+        adapter: u64,
+    },
+    /// Different scene file.
+    #[error(
+        "scene mismatch: service's scene hash {service:016x}, adapter's {adapter:016x} \
+         (both sides must load the same scene file)"
+    )]
+    SceneHash {
+        /// The service's hash.
+        service: u64,
+        /// The adapter's hash.
+        adapter: u64,
+    },
+}
+
+/// Why a handshake failed.
+#[derive(Debug, thiserror::Error)]
+pub enum HandshakeError {
+    /// (Service side) the adapter's hello did not match; the refusal was sent to it.
+    #[error("refused the DEM adapter: {0}")]
+    Refused(Refusal),
+    /// (Adapter side) the service refused our hello, saying why.
+    #[error("the LBM service refused the handshake: {reason}")]
+    RefusedByService {
+        /// The service's reason.
+        reason: String,
+    },
+    /// This driver already completed (or failed) a handshake.
+    #[error("handshake already done")]
+    AlreadyDone,
+    /// The transport failed (peer died, timed out, termination requested, …).
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+}
+
+/// A stop received from the peer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeerStop {
+    /// Who stopped.
+    pub peer: Side,
+    /// Step of the stop message (the step the sender was at).
+    pub step: u64,
+    /// Time of that step (s).
+    pub time: f64,
+    /// Whether the peer stops because of a failure.
+    pub error: bool,
+    /// The peer's reason.
+    pub reason: String,
+}
+
+/// What a receive yields.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Incoming {
+    /// A step message, its payload written into the caller's buffer.
+    Step(StepHeader),
+    /// The peer stopped; no further message will come.
+    Stopped(PeerStop),
+}
+
+/// Why a step operation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    /// Called before an accepted handshake, or after a stop (sent or received).
+    #[error("no exchange in progress ({0})")]
+    NotRunning(&'static str),
+    /// The caller's buffer does not hold the run's particle count.
+    #[error("buffer of {len} elements for a run of {particle_count} particles")]
+    BufferLength {
+        /// Elements given.
+        len: usize,
+        /// Particles in the run.
+        particle_count: usize,
+    },
+    /// A message's step is not the one the exchange requires at this point.
+    #[error("{from} sent step {received}, expected step {expected}")]
+    OutOfOrder {
+        /// The sender.
+        from: Side,
+        /// The step required.
+        expected: u64,
+        /// The step received (or about to be sent).
+        received: u64,
+    },
+    /// The transport failed (peer died, timed out, termination requested, …).
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+}
+
+fn peer_stop(peer: Side, h: &StepHeader) -> PeerStop {
+    PeerStop {
+        peer,
+        step: h.step,
+        time: h.time,
+        error: h.is_error(),
+        reason: h.reason(),
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum ServiceState {
+    AwaitHello,
+    /// Awaiting states of the given step (`None`: the first, any step).
+    AwaitStates(Option<u64>),
+    /// States of the step received; its forces are due.
+    OweForces(u64),
+    Ended,
+}
+
+/// The LBM service's driver of the exchange.
+pub struct ServiceSide<T: Transport<Role = ServiceRole>> {
+    transport: T,
+    timeouts: Timeouts,
+    state: ServiceState,
+    particle_count: usize,
+}
+
+impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
+    /// A driver over an opened transport end.
+    pub fn new(transport: T, timeouts: Timeouts) -> Self {
+        ServiceSide {
+            transport,
+            timeouts,
+            state: ServiceState::AwaitHello,
+            particle_count: 0,
+        }
+    }
+
+    /// Waits for the adapter's hello (up to [`Timeouts::handshake`]), checks it against
+    /// `expected` and [`PROTOCOL_VERSION`], and accepts or refuses it with the reason.
+    pub fn handshake(&mut self, expected: &Expected) -> Result<PeerInfo, HandshakeError> {
+        if self.state != ServiceState::AwaitHello {
+            return Err(HandshakeError::AlreadyDone);
+        }
+        self.state = ServiceState::Ended;
+        let hello = self.transport.recv_handshake(self.timeouts.handshake)?;
+        let refusal = if hello.protocol_version != PROTOCOL_VERSION {
+            Some(Refusal::Version {
+                service: PROTOCOL_VERSION,
+                adapter: hello.protocol_version,
+            })
+        } else if hello.particle_count != expected.particle_count as u64 {
+            Some(Refusal::ParticleCount {
+                service: expected.particle_count,
+                adapter: hello.particle_count,
+            })
+        } else if hello.scene_hash != expected.scene_hash {
+            Some(Refusal::SceneHash {
+                service: expected.scene_hash,
+                adapter: hello.scene_hash,
+            })
+        } else {
+            None
+        };
+        if let Some(r) = refusal {
+            self.transport
+                .send_handshake(&HandshakeReply::refuse(&r.to_string()))?;
+            return Err(HandshakeError::Refused(r));
+        }
+        self.transport.send_handshake(&HandshakeReply::accept())?;
+        self.particle_count = expected.particle_count;
+        self.state = ServiceState::AwaitStates(None);
+        Ok(PeerInfo {
+            protocol_version: hello.protocol_version,
+            backend: hello.backend(),
+            particle_count: expected.particle_count,
+            scene_hash: hello.scene_hash,
+        })
+    }
+
+    /// Receives `ParticleState[n]` into `states` (length: the particle count), or the
+    /// adapter's stop. Returns the header (step `n`, time `t_n`).
+    pub fn recv_states(&mut self, states: &mut [ParticleState]) -> Result<Incoming, StepError> {
+        let ServiceState::AwaitStates(next) = self.state else {
+            return Err(StepError::NotRunning(match self.state {
+                ServiceState::OweForces(_) => "forces of the last step not sent yet",
+                _ => "no accepted handshake, or stopped",
+            }));
+        };
+        if states.len() != self.particle_count {
+            return Err(StepError::BufferLength {
+                len: states.len(),
+                particle_count: self.particle_count,
+            });
+        }
+        let h = self.transport.recv_step(states, self.timeouts.step)?;
+        if h.is_stop() {
+            self.state = ServiceState::Ended;
+            return Ok(Incoming::Stopped(peer_stop(Side::Adapter, &h)));
+        }
+        if let Some(n) = next {
+            if h.step != n {
+                self.state = ServiceState::Ended;
+                return Err(StepError::OutOfOrder {
+                    from: Side::Adapter,
+                    expected: n,
+                    received: h.step,
+                });
+            }
+        }
+        self.state = ServiceState::OweForces(h.step);
+        Ok(Incoming::Step(h))
+    }
+
+    /// Sends `HydroForce[n]` for the states of step `n` just received.
+    pub fn send_forces(
+        &mut self,
+        step: u64,
+        time: f64,
+        forces: &[HydroForce],
+    ) -> Result<(), StepError> {
+        let ServiceState::OweForces(n) = self.state else {
+            return Err(StepError::NotRunning("no states received to answer"));
+        };
+        if step != n {
+            return Err(StepError::OutOfOrder {
+                from: Side::Service,
+                expected: n,
+                received: step,
+            });
+        }
+        if forces.len() != self.particle_count {
+            return Err(StepError::BufferLength {
+                len: forces.len(),
+                particle_count: self.particle_count,
+            });
+        }
+        self.transport
+            .send_step(&StepHeader::step(step, time, forces.len()), forces)?;
+        self.state = ServiceState::AwaitStates(Some(n + 1));
+        Ok(())
+    }
+
+    /// Sends a stop (`error` for a failure) with `reason` to the adapter; the exchange is
+    /// over. Use it at the end of the run, after a local failure, and after
+    /// [`TransportError::TerminationRequested`].
+    pub fn stop(
+        &mut self,
+        step: u64,
+        time: f64,
+        error: bool,
+        reason: &str,
+    ) -> Result<(), TransportError> {
+        self.state = ServiceState::Ended;
+        self.transport
+            .send_step(&StepHeader::stop(step, time, error, reason), &[])
+    }
+
+    /// Whether SIGINT/SIGTERM was received (see [`Transport::termination_requested`]).
+    pub fn termination_requested(&self) -> bool {
+        self.transport.termination_requested()
+    }
+
+    /// The transport, e.g. to inspect it in tests.
+    pub fn transport(&self) -> &T {
+        &self.transport
+    }
+
+    /// Gives the transport back.
+    pub fn into_transport(self) -> T {
+        self.transport
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum AdapterState {
+    Announce,
+    /// May send states of the given step (`None`: the first, any step).
+    SendStates(Option<u64>),
+    /// States of the step sent; awaiting its forces.
+    AwaitForces(u64),
+    Ended,
+}
+
+/// The DEM adapter's driver of the exchange.
+pub struct AdapterSide<T: Transport<Role = AdapterRole>> {
+    transport: T,
+    timeouts: Timeouts,
+    state: AdapterState,
+    particle_count: usize,
+}
+
+/// What the service said when it accepted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServiceInfo {
+    /// The service's protocol version.
+    pub protocol_version: u32,
+}
+
+impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
+    /// A driver over an opened transport end.
+    pub fn new(transport: T, timeouts: Timeouts) -> Self {
+        AdapterSide {
+            transport,
+            timeouts,
+            state: AdapterState::Announce,
+            particle_count: 0,
+        }
+    }
+
+    /// Waits for the service (up to [`Timeouts::handshake`]), sends `hello` and waits for
+    /// the answer.
+    pub fn announce(&mut self, hello: &Hello) -> Result<ServiceInfo, HandshakeError> {
+        if self.state != AdapterState::Announce {
+            return Err(HandshakeError::AlreadyDone);
+        }
+        self.state = AdapterState::Ended;
+        self.transport.wait_for_peer(self.timeouts.handshake)?;
+        self.transport.send_handshake(hello)?;
+        let reply = self.transport.recv_handshake(self.timeouts.handshake)?;
+        if !reply.is_accepted() {
+            return Err(HandshakeError::RefusedByService {
+                reason: reply.reason(),
+            });
+        }
+        self.particle_count = usize::try_from(hello.particle_count).map_err(|_| {
+            HandshakeError::RefusedByService {
+                reason: "particle count does not fit this machine".into(),
+            }
+        })?;
+        self.state = AdapterState::SendStates(None);
+        Ok(ServiceInfo {
+            protocol_version: reply.protocol_version,
+        })
+    }
+
+    /// Sends `ParticleState[n]` (step `n`, time `t_n`).
+    pub fn send_states(
+        &mut self,
+        step: u64,
+        time: f64,
+        states: &[ParticleState],
+    ) -> Result<(), StepError> {
+        let AdapterState::SendStates(next) = self.state else {
+            return Err(StepError::NotRunning(match self.state {
+                AdapterState::AwaitForces(_) => "forces of the last step not received yet",
+                _ => "no accepted handshake, or stopped",
+            }));
+        };
+        if let Some(n) = next {
+            if step != n {
+                return Err(StepError::OutOfOrder {
+                    from: Side::Adapter,
+                    expected: n,
+                    received: step,
+                });
+            }
+        }
+        if states.len() != self.particle_count {
+            return Err(StepError::BufferLength {
+                len: states.len(),
+                particle_count: self.particle_count,
+            });
+        }
+        self.transport
+            .send_step(&StepHeader::step(step, time, states.len()), states)?;
+        self.state = AdapterState::AwaitForces(step);
+        Ok(())
+    }
+
+    /// Receives `HydroForce[n]` for the states just sent, or the service's stop.
+    pub fn recv_forces(&mut self, forces: &mut [HydroForce]) -> Result<Incoming, StepError> {
+        let AdapterState::AwaitForces(n) = self.state else {
+            return Err(StepError::NotRunning("no states sent to be answered"));
+        };
+        if forces.len() != self.particle_count {
+            return Err(StepError::BufferLength {
+                len: forces.len(),
+                particle_count: self.particle_count,
+            });
+        }
+        let h = self.transport.recv_step(forces, self.timeouts.step)?;
+        if h.is_stop() {
+            self.state = AdapterState::Ended;
+            return Ok(Incoming::Stopped(peer_stop(Side::Service, &h)));
+        }
+        if h.step != n {
+            self.state = AdapterState::Ended;
+            return Err(StepError::OutOfOrder {
+                from: Side::Service,
+                expected: n,
+                received: h.step,
+            });
+        }
+        self.state = AdapterState::SendStates(Some(n + 1));
+        Ok(Incoming::Step(h))
+    }
+
+    /// Sends a stop (`error` for a failure) with `reason` to the service; the exchange is
+    /// over.
+    pub fn stop(
+        &mut self,
+        step: u64,
+        time: f64,
+        error: bool,
+        reason: &str,
+    ) -> Result<(), TransportError> {
+        self.state = AdapterState::Ended;
+        self.transport
+            .send_step(&StepHeader::stop(step, time, error, reason), &[])
+    }
+
+    /// Whether SIGINT/SIGTERM was received (see [`Transport::termination_requested`]).
+    pub fn termination_requested(&self) -> bool {
+        self.transport.termination_requested()
+    }
+
+    /// The transport, e.g. to inspect it in tests.
+    pub fn transport(&self) -> &T {
+        &self.transport
+    }
+
+    /// Gives the transport back.
+    pub fn into_transport(self) -> T {
+        self.transport
+    }
+}

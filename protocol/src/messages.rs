@@ -1,0 +1,334 @@
+//! The messages of the coupling, as they lie in shared memory.
+//!
+//! Every type is `#[repr(C)]`, holds only plain numbers and fixed-size byte arrays (no
+//! pointers, no implicit padding), derives iceoryx2's [`ZeroCopySend`] and carries an
+//! explicit, versioned type name. iceoryx2 compares type name, size and alignment when a
+//! process opens a service, so a peer built from a different layout is refused at
+//! `open` instead of reading garbage; the static assertions at the bottom of this file pin
+//! size and alignment here, so that a change of layout is a deliberate change of version.
+//!
+//! All quantities are SI and, the simulation being 2D, per unit depth (see
+//! [`crate::coupling`] for the exchange in which they travel).
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Version of the coupling protocol announced in the handshake. Bump it with every change
+/// of message layout or of the exchange, together with the `.vN` suffix of the changed
+/// type names.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Length of the fixed byte array holding a backend name (UTF-8, NUL padded).
+pub const NAME_LEN: usize = 32;
+
+/// Length of the fixed byte arrays holding a reason text (UTF-8, NUL padded).
+pub const REASON_LEN: usize = 112;
+
+/// Kinematics of one disk at the start of a coupling step, sent DEM → LBM.
+///
+/// Velocities are *sampled* quantities: the LBM evaluates them where it needs them (the
+/// solid velocity `v + ω × (x − X)` at each covered cell) and nothing has to be conserved
+/// when they are mapped.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("chimney.ParticleState.v1")]
+#[repr(C)]
+pub struct ParticleState {
+    /// Centre, x (m).
+    pub x: f64,
+    /// Centre, y (m).
+    pub y: f64,
+    /// Translational velocity, x (m/s).
+    pub vx: f64,
+    /// Translational velocity, y (m/s).
+    pub vy: f64,
+    /// Angular velocity, counter-clockwise positive (rad/s).
+    pub omega: f64,
+    /// Radius of the disk (m); the LBM applies its hydraulic factor itself.
+    pub radius: f64,
+    /// Bit set of [`ParticleState::FIXED`] and future flags; unknown bits must be zero.
+    pub flags: u64,
+}
+
+impl ParticleState {
+    /// The particle is held in place by the DEM; the fluid still measures its force.
+    pub const FIXED: u64 = 1;
+
+    /// Whether [`ParticleState::FIXED`] is set.
+    pub fn is_fixed(&self) -> bool {
+        self.flags & Self::FIXED != 0
+    }
+}
+
+/// Hydrodynamic load on one disk over one coupling step, sent LBM → DEM.
+///
+/// Forces are *conserved* quantities: they are the momentum the fluid exchanged with the
+/// disk, summed over the covered cells, and the DEM applies them unchanged (bit for bit) for
+/// all `N_sub` sub-steps of the step.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("chimney.HydroForce.v1")]
+#[repr(C)]
+pub struct HydroForce {
+    /// Force, x (N/m, per unit depth).
+    pub fx: f64,
+    /// Force, y (N/m, per unit depth).
+    pub fy: f64,
+    /// Torque about the disk centre, counter-clockwise positive (N·m/m, per unit depth).
+    pub torque: f64,
+}
+
+/// The header in front of every step message (both directions), also used to stop.
+///
+/// A step message carries `count` payload elements (one per particle, indexed by particle
+/// id). A stop message sets [`StepHeader::STOP`] (and [`StepHeader::ERROR`] for a failure),
+/// carries no payload (`count == 0`), and says why in `reason`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("chimney.StepHeader.v1")]
+#[repr(C)]
+pub struct StepHeader {
+    /// Coupling step `n` the payload belongs to (the state at `t_n`, or the force over
+    /// `[t_n, t_{n+1}]`).
+    pub step: u64,
+    /// Physical time `t_n` of that step (s).
+    pub time: f64,
+    /// Number of payload elements that follow (particles), 0 for a stop.
+    pub count: u64,
+    /// Bit set of [`StepHeader::STOP`], [`StepHeader::ERROR`].
+    pub flags: u64,
+    /// Why the sender stops (UTF-8, NUL padded); empty unless [`StepHeader::STOP`] is set.
+    pub reason: [u8; REASON_LEN],
+}
+
+impl StepHeader {
+    /// The sender stops: no further message follows from it.
+    pub const STOP: u64 = 1;
+    /// The stop is due to a failure (set together with [`StepHeader::STOP`]).
+    pub const ERROR: u64 = 2;
+
+    /// Header of an ordinary step message with `count` payload elements.
+    pub fn step(step: u64, time: f64, count: usize) -> Self {
+        StepHeader {
+            step,
+            time,
+            count: count as u64,
+            flags: 0,
+            reason: [0; REASON_LEN],
+        }
+    }
+
+    /// Header of a stop message; `error` marks a failure.
+    pub fn stop(step: u64, time: f64, error: bool, reason: &str) -> Self {
+        StepHeader {
+            step,
+            time,
+            count: 0,
+            flags: Self::STOP | if error { Self::ERROR } else { 0 },
+            reason: encode_text(reason),
+        }
+    }
+
+    /// Whether this is a stop message.
+    pub fn is_stop(&self) -> bool {
+        self.flags & Self::STOP != 0
+    }
+
+    /// Whether this stop reports a failure.
+    pub fn is_error(&self) -> bool {
+        self.flags & Self::ERROR != 0
+    }
+
+    /// The reason text (lossy UTF-8, NUL padding removed).
+    pub fn reason(&self) -> String {
+        decode_text(&self.reason)
+    }
+}
+
+impl Default for StepHeader {
+    fn default() -> Self {
+        StepHeader::step(0, 0.0, 0)
+    }
+}
+
+/// First message of a run, sent by the DEM adapter to the LBM service.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("chimney.Hello.v1")]
+#[repr(C)]
+pub struct Hello {
+    /// The adapter's [`PROTOCOL_VERSION`].
+    pub protocol_version: u32,
+    /// Reserved, zero (keeps the layout free of implicit padding).
+    pub reserved: u32,
+    /// Number of particles the adapter loaded; fixed for the run.
+    pub particle_count: u64,
+    /// [`scene_hash`] of the scene file the adapter loaded.
+    pub scene_hash: u64,
+    /// Name of the adapter's contact-detection backend (UTF-8, NUL padded), for the log.
+    pub backend: [u8; NAME_LEN],
+}
+
+impl Hello {
+    /// A hello for this crate's [`PROTOCOL_VERSION`].
+    pub fn new(backend: &str, particle_count: usize, scene_hash: u64) -> Self {
+        Hello {
+            protocol_version: PROTOCOL_VERSION,
+            reserved: 0,
+            particle_count: particle_count as u64,
+            scene_hash,
+            backend: encode_text(backend),
+        }
+    }
+
+    /// The backend name (lossy UTF-8, NUL padding removed).
+    pub fn backend(&self) -> String {
+        decode_text(&self.backend)
+    }
+}
+
+/// The LBM service's answer to a [`Hello`].
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("chimney.HandshakeReply.v1")]
+#[repr(C)]
+pub struct HandshakeReply {
+    /// 1: accepted, the exchange starts; 0: refused, see `reason`.
+    pub accepted: u32,
+    /// The service's [`PROTOCOL_VERSION`].
+    pub protocol_version: u32,
+    /// Why the hello was refused (UTF-8, NUL padded); empty when accepted.
+    pub reason: [u8; REASON_LEN],
+}
+
+impl HandshakeReply {
+    /// An acceptance.
+    pub fn accept() -> Self {
+        HandshakeReply {
+            accepted: 1,
+            protocol_version: PROTOCOL_VERSION,
+            reason: [0; REASON_LEN],
+        }
+    }
+
+    /// A refusal saying why.
+    pub fn refuse(reason: &str) -> Self {
+        HandshakeReply {
+            accepted: 0,
+            protocol_version: PROTOCOL_VERSION,
+            reason: encode_text(reason),
+        }
+    }
+
+    /// Whether the hello was accepted.
+    pub fn is_accepted(&self) -> bool {
+        self.accepted == 1
+    }
+
+    /// The reason text (lossy UTF-8, NUL padding removed).
+    pub fn reason(&self) -> String {
+        decode_text(&self.reason)
+    }
+}
+
+/// Stable 64-bit hash of a scene file's bytes (FNV-1a 64), which both sides compute over
+/// the file they loaded and compare in the handshake.
+///
+/// It is a fingerprint against loading different files, not a cryptographic digest; it is
+/// defined by its algorithm (offset basis `0xcbf29ce484222325`, prime `0x100000001b3`), so
+/// any other program speaking the protocol can compute it.
+pub fn scene_hash(bytes: &[u8]) -> u64 {
+    const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    bytes
+        .iter()
+        .fold(OFFSET, |h, &b| (h ^ u64::from(b)).wrapping_mul(PRIME))
+}
+
+/// Copies `text` into a NUL-padded byte array, cut at a character boundary if too long.
+pub fn encode_text<const N: usize>(text: &str) -> [u8; N] {
+    let mut out = [0u8; N];
+    let mut end = text.len().min(N);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    out[..end].copy_from_slice(&text.as_bytes()[..end]);
+    out
+}
+
+/// Reads a NUL-padded byte array back as text (invalid UTF-8 replaced, never panics).
+pub fn decode_text(bytes: &[u8]) -> String {
+    let end = bytes.iter().position(|&b| b == 0).unwrap_or(bytes.len());
+    String::from_utf8_lossy(&bytes[..end]).into_owned()
+}
+
+// Layout pins: a failure here means the wire format changed; bump the type names' `.vN`
+// and `PROTOCOL_VERSION` together with these numbers.
+const _: () = assert!(core::mem::size_of::<ParticleState>() == 56);
+const _: () = assert!(core::mem::align_of::<ParticleState>() == 8);
+const _: () = assert!(core::mem::size_of::<HydroForce>() == 24);
+const _: () = assert!(core::mem::align_of::<HydroForce>() == 8);
+const _: () = assert!(core::mem::size_of::<StepHeader>() == 32 + REASON_LEN);
+const _: () = assert!(core::mem::align_of::<StepHeader>() == 8);
+const _: () = assert!(core::mem::size_of::<Hello>() == 24 + NAME_LEN);
+const _: () = assert!(core::mem::align_of::<Hello>() == 8);
+const _: () = assert!(core::mem::size_of::<HandshakeReply>() == 8 + REASON_LEN);
+const _: () = assert!(core::mem::align_of::<HandshakeReply>() == 4);
+const _: () = assert!(REASON_LEN.is_multiple_of(8) && NAME_LEN.is_multiple_of(8));
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn type_names_are_versioned_and_distinct() {
+        // SAFETY: `type_name` is only unsafe to implement; calling it has no precondition.
+        let names = unsafe {
+            [
+                ParticleState::type_name(),
+                HydroForce::type_name(),
+                StepHeader::type_name(),
+                Hello::type_name(),
+                HandshakeReply::type_name(),
+            ]
+        };
+        for n in names {
+            assert!(n.starts_with("chimney.") && n.ends_with(".v1"), "{n}");
+        }
+        let mut sorted = names.to_vec();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), names.len());
+    }
+
+    #[test]
+    fn fnv1a_matches_published_vectors() {
+        // Test vectors of the FNV reference (Fowler, Noll, Vo; draft-eastlake-fnv).
+        assert_eq!(scene_hash(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(scene_hash(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(scene_hash(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+
+    #[test]
+    fn text_round_trips_and_is_cut_at_char_boundary() {
+        let a: [u8; 8] = encode_text("abc");
+        assert_eq!(decode_text(&a), "abc");
+        // "é" is two bytes; 7 bytes of "aaaaaaé" would split it.
+        let b: [u8; 7] = encode_text("aaaaaaé");
+        assert_eq!(decode_text(&b), "aaaaaa");
+        let full: [u8; 3] = encode_text("abcdef");
+        assert_eq!(decode_text(&full), "abc");
+        assert_eq!(decode_text(&[0xff, b'x', 0]), "\u{fffd}x");
+    }
+
+    #[test]
+    fn stop_header_flags() {
+        let s = StepHeader::stop(7, 0.5, true, "diverged");
+        assert!(s.is_stop() && s.is_error());
+        assert_eq!(
+            (s.step, s.count, s.reason()),
+            (7, 0, "diverged".to_string())
+        );
+        let h = StepHeader::step(3, 0.1, 10);
+        assert!(!h.is_stop() && !h.is_error() && h.reason().is_empty());
+        assert!(ParticleState {
+            flags: ParticleState::FIXED,
+            ..Default::default()
+        }
+        .is_fixed());
+    }
+}

@@ -1,0 +1,171 @@
+//! A [`Transport`] between two threads of one process, over `std::sync::mpsc` channels.
+//!
+//! It exists to test the protocol logic ([`crate::coupling`]) without spawning processes:
+//! messages are copied through the channels exactly as they would be through shared
+//! memory, a dropped end shows as [`TransportError::PeerGone`], silence as
+//! [`TransportError::Timeout`], and a [`TerminationHandle`] stands in for SIGINT.
+
+use std::marker::PhantomData;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use super::{copy_payload, AdapterRole, Role, ServiceRole, Transport, TransportError};
+use crate::messages::StepHeader;
+
+/// Granularity at which a blocked receive looks at the termination flag.
+const TERMINATION_POLL: Duration = Duration::from_millis(5);
+
+enum Msg<H, T> {
+    Handshake(H),
+    Step(StepHeader, Vec<T>),
+}
+
+type Tx<R> = Sender<Msg<<R as Role>::HandshakeOut, <R as Role>::Out>>;
+type Rx<R> = Receiver<Msg<<R as Role>::HandshakeIn, <R as Role>::In>>;
+
+/// One end of an in-process link; create both with [`pair`].
+pub struct InProcess<R: Role> {
+    tx: Tx<R>,
+    rx: Rx<R>,
+    /// Handshake messages are kept apart from step messages that arrived with them.
+    pending_step: Option<(StepHeader, Vec<R::In>)>,
+    pending_handshake: Option<R::HandshakeIn>,
+    terminate: Arc<AtomicBool>,
+    _role: PhantomData<R>,
+}
+
+/// Lets a test request termination of one end, as SIGINT does for [`super::ipc`].
+#[derive(Debug, Clone)]
+pub struct TerminationHandle(Arc<AtomicBool>);
+
+impl TerminationHandle {
+    /// Requests termination: the end's blocked and later receives return
+    /// [`TransportError::TerminationRequested`].
+    pub fn request(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+}
+
+/// The two connected ends of a fresh link.
+pub fn pair() -> (InProcess<ServiceRole>, InProcess<AdapterRole>) {
+    let (to_adapter, from_service) = mpsc::channel();
+    let (to_service, from_adapter) = mpsc::channel();
+    (
+        InProcess::new(to_adapter, from_adapter),
+        InProcess::new(to_service, from_service),
+    )
+}
+
+impl<R: Role> InProcess<R> {
+    fn new(tx: Tx<R>, rx: Rx<R>) -> Self {
+        InProcess {
+            tx,
+            rx,
+            pending_step: None,
+            pending_handshake: None,
+            terminate: Arc::new(AtomicBool::new(false)),
+            _role: PhantomData,
+        }
+    }
+
+    /// A handle through which a test requests termination of this end.
+    pub fn termination_handle(&self) -> TerminationHandle {
+        TerminationHandle(self.terminate.clone())
+    }
+
+    fn send(&self, msg: Msg<R::HandshakeOut, R::Out>) -> Result<(), TransportError> {
+        self.tx.send(msg).map_err(|_| TransportError::PeerGone {
+            peer: R::SIDE.peer(),
+        })
+    }
+
+    /// Waits for the next message of either kind and files it.
+    fn pump(&mut self, start: Instant, timeout: Duration) -> Result<(), TransportError> {
+        loop {
+            if self.termination_requested() {
+                return Err(TransportError::TerminationRequested);
+            }
+            let left = timeout.saturating_sub(start.elapsed());
+            if left.is_zero() {
+                return Err(TransportError::Timeout {
+                    peer: R::SIDE.peer(),
+                    waited: start.elapsed(),
+                });
+            }
+            match self.rx.recv_timeout(left.min(TERMINATION_POLL)) {
+                Ok(Msg::Handshake(h)) => {
+                    self.pending_handshake = Some(h);
+                    return Ok(());
+                }
+                Ok(Msg::Step(h, p)) => {
+                    self.pending_step = Some((h, p));
+                    return Ok(());
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(TransportError::PeerGone {
+                        peer: R::SIDE.peer(),
+                    })
+                }
+            }
+        }
+    }
+}
+
+impl<R: Role> Transport for InProcess<R> {
+    type Role = R;
+
+    fn wait_for_peer(&mut self, _timeout: Duration) -> Result<(), TransportError> {
+        // Both ends exist from `pair()` on; a channel keeps what is sent before it is read.
+        Ok(())
+    }
+
+    fn send_handshake(&mut self, msg: &R::HandshakeOut) -> Result<(), TransportError> {
+        self.send(Msg::Handshake(*msg))
+    }
+
+    fn recv_handshake(&mut self, timeout: Duration) -> Result<R::HandshakeIn, TransportError> {
+        let start = Instant::now();
+        loop {
+            if let Some(h) = self.pending_handshake.take() {
+                return Ok(h);
+            }
+            self.pump(start, timeout)?;
+        }
+    }
+
+    fn send_step(&mut self, header: &StepHeader, payload: &[R::Out]) -> Result<(), TransportError> {
+        if header.count != payload.len() as u64 {
+            return Err(TransportError::Malformed {
+                peer: R::SIDE,
+                detail: format!(
+                    "sending header count {} with {} elements",
+                    header.count,
+                    payload.len()
+                ),
+            });
+        }
+        self.send(Msg::Step(*header, payload.to_vec()))
+    }
+
+    fn recv_step(
+        &mut self,
+        payload: &mut [R::In],
+        timeout: Duration,
+    ) -> Result<StepHeader, TransportError> {
+        let start = Instant::now();
+        loop {
+            if let Some((h, p)) = self.pending_step.take() {
+                copy_payload(R::SIDE.peer(), &h, &p, payload)?;
+                return Ok(h);
+            }
+            self.pump(start, timeout)?;
+        }
+    }
+
+    fn termination_requested(&self) -> bool {
+        self.terminate.load(Ordering::SeqCst)
+    }
+}

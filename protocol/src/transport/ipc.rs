@@ -1,0 +1,626 @@
+//! The [`Transport`] between two processes: iceoryx2 `ipc::Service` shared memory.
+//!
+//! # Services
+//!
+//! Six iceoryx2 services per run, each name prefixed with `chimney/{run_id}/`:
+//!
+//! | name | pattern | from → to | message |
+//! |---|---|---|---|
+//! | `hello` | publish–subscribe | adapter → service | [`Hello`] |
+//! | `reply` | publish–subscribe | service → adapter | [`HandshakeReply`] |
+//! | `particles` | publish–subscribe, slice | adapter → service | [`StepHeader`] + `[ParticleState]` |
+//! | `forces` | publish–subscribe, slice | service → adapter | [`StepHeader`] + `[HydroForce]` |
+//! | `wake-service` | event | adapter → service | "a message is there" |
+//! | `wake-adapter` | event | service → adapter | "a message is there" |
+//!
+//! Every publish–subscribe service has one publisher, one subscriber, two nodes at most,
+//! `history_size(0)` and a subscriber buffer of 2 (the exchange is lock-step, so at most a
+//! step and a stop are ever in flight). Slice publishers use
+//! [`AllocationStrategy::PowerOfTwo`], so the particle count is not needed in advance.
+//! Both ends create all their ports when they open, with identical service settings, in
+//! any order; [`Ipc::wait_for_peer`] then waits for the peer's subscribers and listener
+//! before the first message is sent, since nothing is kept for late subscribers.
+//!
+//! # Waiting
+//!
+//! A receive polls its subscriber for at most [`IpcConfig::spin`] (0.5 ms), then sleeps on
+//! the event listener in slices of [`IpcConfig::liveness_interval`] (200 ms); the sender
+//! notifies after every message, so a sleeping receiver wakes within tens of microseconds.
+//! Each slice that expires with nothing received checks the peer: its node
+//! `NodeState::Dead` (killed, crashed) gives [`TransportError::PeerDied`] after removing
+//! its stale resources (`try_remove_stale_resources`); no alive peer node gives
+//! [`TransportError::PeerGone`]. A peer alive but silent for the whole timeout given to the
+//! receive gives [`TransportError::Timeout`]. A dead peer is therefore reported about
+//! 0.2 s after its death, a hung one when the caller's timeout expires.
+//!
+//! # Termination
+//!
+//! Opening an end installs iceoryx2's handler for SIGINT and SIGTERM: from then on these
+//! signals no longer end the process, they set a flag. [`termination_requested`] (or
+//! [`Transport::termination_requested`]) reads it, and a blocked receive returns
+//! [`TransportError::TerminationRequested`] within one liveness interval. The caller is
+//! expected to send a stop to the peer, keep its outputs and exit.
+
+use std::fmt::Debug;
+use std::marker::PhantomData;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::{NodeState, NodeView};
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use iceoryx2_bb_posix::signal::SignalHandler;
+
+use super::{copy_payload, AdapterRole, Role, RunId, ServiceRole, Transport, TransportError};
+use crate::messages::{HandshakeReply, Hello, HydroForce, ParticleState, StepHeader};
+
+/// Tuning of an [`Ipc`] end; [`IpcConfig::default`] is what the binaries use.
+#[derive(Debug, Clone)]
+pub struct IpcConfig {
+    /// How long a receive polls before it sleeps on the event (default 0.5 ms).
+    pub spin: Duration,
+    /// Sleep slice after which the peer's liveness is checked (default 200 ms); bounds how
+    /// late a dead peer or a termination request is noticed.
+    pub liveness_interval: Duration,
+    /// Slice length the publishers reserve at first (default 1); larger slices grow the
+    /// segment (power-of-two steps), so this is only a hint that saves the first growths.
+    pub initial_max_slice_len: usize,
+}
+
+impl Default for IpcConfig {
+    fn default() -> Self {
+        IpcConfig {
+            spin: Duration::from_micros(500),
+            liveness_interval: Duration::from_millis(200),
+            initial_max_slice_len: 1,
+        }
+    }
+}
+
+/// Why an [`Ipc`] end could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    /// The iceoryx2 node could not be created.
+    #[error("cannot create the iceoryx2 node: {0}")]
+    Node(String),
+    /// A service name derived from the run id was refused by iceoryx2.
+    #[error("invalid service name {name:?}: {detail}")]
+    ServiceName {
+        /// The name.
+        name: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// A service could not be opened or created, e.g. because another process with the same
+    /// run id already plays this side, or the peer was built with different message types.
+    #[error("cannot open or create service {name:?}: {detail}")]
+    Service {
+        /// The service's name.
+        name: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// A port (publisher, subscriber, notifier, listener) could not be created, e.g.
+    /// because this side of the run is already taken.
+    #[error("cannot create a {port} on {name:?}: {detail}")]
+    Port {
+        /// Which kind of port.
+        port: &'static str,
+        /// The service's name.
+        name: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+}
+
+/// Service names of one side, and the payload types' bounds iceoryx2 needs. Implemented
+/// for [`ServiceRole`] and [`AdapterRole`] only.
+pub trait IpcRole:
+    Role<HandshakeOut: ZeroCopySend, HandshakeIn: ZeroCopySend, Out: ZeroCopySend, In: ZeroCopySend>
+{
+    /// Service carrying the handshake message this end sends.
+    const HANDSHAKE_OUT: &'static str;
+    /// Service carrying the handshake message this end receives.
+    const HANDSHAKE_IN: &'static str;
+    /// Service carrying the step messages this end sends.
+    const DATA_OUT: &'static str;
+    /// Service carrying the step messages this end receives.
+    const DATA_IN: &'static str;
+    /// Event this end notifies.
+    const WAKE_OUT: &'static str;
+    /// Event this end listens on.
+    const WAKE_IN: &'static str;
+}
+
+impl IpcRole for ServiceRole {
+    const HANDSHAKE_OUT: &'static str = "reply";
+    const HANDSHAKE_IN: &'static str = "hello";
+    const DATA_OUT: &'static str = "forces";
+    const DATA_IN: &'static str = "particles";
+    const WAKE_OUT: &'static str = "wake-adapter";
+    const WAKE_IN: &'static str = "wake-service";
+}
+
+impl IpcRole for AdapterRole {
+    const HANDSHAKE_OUT: &'static str = "hello";
+    const HANDSHAKE_IN: &'static str = "reply";
+    const DATA_OUT: &'static str = "particles";
+    const DATA_IN: &'static str = "forces";
+    const WAKE_OUT: &'static str = "wake-service";
+    const WAKE_IN: &'static str = "wake-adapter";
+}
+
+/// The names of every service of a run, for diagnostics and the stale-resource check.
+pub fn service_names(run_id: &RunId) -> [String; 6] {
+    [
+        "hello",
+        "reply",
+        "particles",
+        "forces",
+        "wake-service",
+        "wake-adapter",
+    ]
+    .map(|s| format!("chimney/{run_id}/{s}"))
+}
+
+/// The LBM service's end of a run.
+pub type IpcService = Ipc<ServiceRole>;
+/// The DEM adapter's end of a run.
+pub type IpcAdapter = Ipc<AdapterRole>;
+
+/// One end of a run over iceoryx2 shared memory.
+///
+/// ```no_run
+/// use protocol::transport::{ipc::{IpcConfig, IpcService}, RunId};
+/// let run_id = RunId::fresh();
+/// let end = IpcService::open(&run_id, &IpcConfig::default())?;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct Ipc<R: IpcRole> {
+    // Ports before services before the node: fields drop in declaration order.
+    hs_pub: Publisher<ipc::Service, R::HandshakeOut, ()>,
+    hs_sub: Subscriber<ipc::Service, R::HandshakeIn, ()>,
+    data_pub: Publisher<ipc::Service, [R::Out], StepHeader>,
+    data_sub: Subscriber<ipc::Service, [R::In], StepHeader>,
+    notifier: Notifier<ipc::Service>,
+    listener: Listener<ipc::Service>,
+    hs_out_svc: publish_subscribe::PortFactory<ipc::Service, R::HandshakeOut, ()>,
+    data_out_svc: publish_subscribe::PortFactory<ipc::Service, [R::Out], StepHeader>,
+    data_in_svc: publish_subscribe::PortFactory<ipc::Service, [R::In], StepHeader>,
+    wake_out_svc: event::PortFactory<ipc::Service>,
+    _others: (
+        publish_subscribe::PortFactory<ipc::Service, R::HandshakeIn, ()>,
+        event::PortFactory<ipc::Service>,
+    ),
+    /// Ids of the peer's node once seen; empty before.
+    peer_nodes: Vec<iceoryx2::identifiers::UniqueNodeId>,
+    config: IpcConfig,
+    run_id: RunId,
+    node: Node<ipc::Service>,
+    _role: PhantomData<R>,
+}
+
+/// Result of a liveness check.
+enum Peer {
+    /// Not yet seen, or alive.
+    Present,
+    Died,
+    Gone,
+}
+
+fn service_name(run_id: &RunId, suffix: &str) -> Result<(String, ServiceName), OpenError> {
+    let name = format!("chimney/{run_id}/{suffix}");
+    let sn = ServiceName::new(&name).map_err(|e| OpenError::ServiceName {
+        name: name.clone(),
+        detail: format!("{e:?}"),
+    })?;
+    Ok((name, sn))
+}
+
+fn service_err(name: &str, e: impl Debug) -> OpenError {
+    OpenError::Service {
+        name: name.to_string(),
+        detail: format!("{e:?}"),
+    }
+}
+
+fn port_err(port: &'static str, name: &str, e: impl Debug) -> OpenError {
+    OpenError::Port {
+        port,
+        name: name.to_string(),
+        detail: format!("{e:?}"),
+    }
+}
+
+fn ipc_err(operation: &'static str, e: impl Debug) -> TransportError {
+    TransportError::Ipc {
+        operation,
+        detail: format!("{e:?}"),
+    }
+}
+
+/// Opens (or creates) a fixed-size publish–subscribe service; same settings on both ends.
+fn fixed_service<T: Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    run_id: &RunId,
+    suffix: &str,
+) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, OpenError> {
+    let (name, sn) = service_name(run_id, suffix)?;
+    node.service_builder(&sn)
+        .publish_subscribe::<T>()
+        .max_publishers(1)
+        .max_subscribers(1)
+        .max_nodes(2)
+        .history_size(0)
+        .subscriber_max_buffer_size(2)
+        .subscriber_max_borrowed_samples(1)
+        .open_or_create()
+        .map_err(|e| service_err(&name, e))
+}
+
+/// Opens (or creates) a slice publish–subscribe service with a [`StepHeader`].
+fn slice_service<T: Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    run_id: &RunId,
+    suffix: &str,
+) -> Result<publish_subscribe::PortFactory<ipc::Service, [T], StepHeader>, OpenError> {
+    let (name, sn) = service_name(run_id, suffix)?;
+    node.service_builder(&sn)
+        .publish_subscribe::<[T]>()
+        .user_header::<StepHeader>()
+        .max_publishers(1)
+        .max_subscribers(1)
+        .max_nodes(2)
+        .history_size(0)
+        .subscriber_max_buffer_size(2)
+        .subscriber_max_borrowed_samples(1)
+        .open_or_create()
+        .map_err(|e| service_err(&name, e))
+}
+
+fn event_service(
+    node: &Node<ipc::Service>,
+    run_id: &RunId,
+    suffix: &str,
+) -> Result<event::PortFactory<ipc::Service>, OpenError> {
+    let (name, sn) = service_name(run_id, suffix)?;
+    node.service_builder(&sn)
+        .event()
+        .max_notifiers(1)
+        .max_listeners(1)
+        .max_nodes(2)
+        .open_or_create()
+        .map_err(|e| service_err(&name, e))
+}
+
+static TERMINATION: AtomicBool = AtomicBool::new(false);
+
+/// Whether SIGINT or SIGTERM reached this process since an [`Ipc`] end was first opened.
+/// Once true it stays true (iceoryx2's own flag is cleared when read; this one is not).
+pub fn termination_requested() -> bool {
+    if TERMINATION.load(Ordering::SeqCst) {
+        return true;
+    }
+    if SignalHandler::termination_requested() {
+        TERMINATION.store(true, Ordering::SeqCst);
+        return true;
+    }
+    false
+}
+
+/// Lists the services of `run_id` that still exist, by name: empty once both ends are
+/// closed or their dead nodes cleaned. Used to check that a run left nothing behind.
+pub fn leftover_services(run_id: &RunId) -> Result<Vec<String>, TransportError> {
+    let config = Config::default();
+    let mut left = Vec::new();
+    for name in service_names(run_id) {
+        let sn = ServiceName::new(&name).map_err(|e| ipc_err("form a service name", e))?;
+        let pattern = if name.contains("/wake-") {
+            MessagingPattern::Event
+        } else {
+            MessagingPattern::PublishSubscribe
+        };
+        if ipc::Service::does_exist(&sn, &config, pattern)
+            .map_err(|e| ipc_err("look up a service", e))?
+        {
+            left.push(name);
+        }
+    }
+    Ok(left)
+}
+
+impl<R: IpcRole> Ipc<R> {
+    /// Opens this side's end of run `run_id`: creates a node and every service and port of
+    /// the side (see the module docs). Does not wait for the peer.
+    pub fn open(run_id: &RunId, config: &IpcConfig) -> Result<Self, OpenError> {
+        let node = NodeBuilder::new()
+            .config(&Config::default())
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<ipc::Service>()
+            .map_err(|e| OpenError::Node(format!("{e:?}")))?;
+        // iceoryx2 installs its signal handler on first use: do it now, so that SIGINT from
+        // here on sets the flag instead of killing the process mid-exchange.
+        let _ = termination_requested();
+
+        let hs_out_svc = fixed_service::<R::HandshakeOut>(&node, run_id, R::HANDSHAKE_OUT)?;
+        let hs_in_svc = fixed_service::<R::HandshakeIn>(&node, run_id, R::HANDSHAKE_IN)?;
+        let data_out_svc = slice_service::<R::Out>(&node, run_id, R::DATA_OUT)?;
+        let data_in_svc = slice_service::<R::In>(&node, run_id, R::DATA_IN)?;
+        let wake_out_svc = event_service(&node, run_id, R::WAKE_OUT)?;
+        let wake_in_svc = event_service(&node, run_id, R::WAKE_IN)?;
+
+        let hs_pub = hs_out_svc
+            .publisher_builder()
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| port_err("publisher", R::HANDSHAKE_OUT, e))?;
+        let hs_sub = hs_in_svc
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_err("subscriber", R::HANDSHAKE_IN, e))?;
+        let data_pub = data_out_svc
+            .publisher_builder()
+            .initial_max_slice_len(config.initial_max_slice_len.max(1))
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| port_err("publisher", R::DATA_OUT, e))?;
+        let data_sub = data_in_svc
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_err("subscriber", R::DATA_IN, e))?;
+        let notifier = wake_out_svc
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_err("notifier", R::WAKE_OUT, e))?;
+        let listener = wake_in_svc
+            .listener_builder()
+            .create()
+            .map_err(|e| port_err("listener", R::WAKE_IN, e))?;
+
+        Ok(Ipc {
+            hs_pub,
+            hs_sub,
+            data_pub,
+            data_sub,
+            notifier,
+            listener,
+            hs_out_svc,
+            data_out_svc,
+            data_in_svc,
+            wake_out_svc,
+            _others: (hs_in_svc, wake_in_svc),
+            peer_nodes: Vec::new(),
+            config: config.clone(),
+            run_id: run_id.clone(),
+            node,
+            _role: PhantomData,
+        })
+    }
+
+    /// The run this end belongs to.
+    pub fn run_id(&self) -> &RunId {
+        &self.run_id
+    }
+
+    /// Whether the peer's receiving ports all exist.
+    fn peer_ports_ready(&self) -> bool {
+        self.hs_out_svc.dynamic_config().number_of_subscribers() >= 1
+            && self.data_out_svc.dynamic_config().number_of_subscribers() >= 1
+            && self.wake_out_svc.dynamic_config().number_of_listeners() >= 1
+    }
+
+    /// Records the alive nodes other than ours on the inbound data service as the peer.
+    fn learn_peer(&mut self) -> Result<(), TransportError> {
+        if !self.peer_nodes.is_empty() {
+            return Ok(());
+        }
+        let own = *self.node.id();
+        let mut found = Vec::new();
+        iceoryx2::service::port_factory::PortFactory::nodes(&self.data_in_svc, |state| {
+            if let NodeState::Alive(v) = &state {
+                if *v.id() != own {
+                    found.push(*v.id());
+                }
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| ipc_err("list the nodes of a service", e))?;
+        self.peer_nodes = found;
+        Ok(())
+    }
+
+    /// Looks at the nodes attached to the inbound data service; removes the resources of
+    /// every dead one.
+    fn check_peer(&mut self) -> Result<Peer, TransportError> {
+        let own = *self.node.id();
+        let mut alive = false;
+        let mut died = false;
+        let mut dead = Vec::new();
+        iceoryx2::service::port_factory::PortFactory::nodes(&self.data_in_svc, |state| {
+            match state {
+                NodeState::Alive(v) => {
+                    if *v.id() != own
+                        && (self.peer_nodes.is_empty() || self.peer_nodes.contains(v.id()))
+                    {
+                        alive = true;
+                    }
+                }
+                NodeState::Dead(v) => {
+                    if self.peer_nodes.contains(v.id()) {
+                        died = true;
+                    }
+                    dead.push(v);
+                }
+                NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| ipc_err("list the nodes of a service", e))?;
+        for v in dead {
+            // Best effort: another process may be cleaning it already.
+            let _ = v.try_remove_stale_resources();
+        }
+        Ok(if died {
+            Peer::Died
+        } else if !alive && !self.peer_nodes.is_empty() {
+            Peer::Gone
+        } else {
+            Peer::Present
+        })
+    }
+
+    /// The hybrid wait: spin on `poll` briefly, then sleep on the listener in liveness
+    /// slices until `poll` yields, the peer fails, `timeout` passes or termination is
+    /// requested.
+    fn wait_for<X>(
+        &mut self,
+        timeout: Duration,
+        mut poll: impl FnMut(&Self) -> Result<Option<X>, TransportError>,
+    ) -> Result<X, TransportError> {
+        let start = Instant::now();
+        loop {
+            if let Some(x) = poll(self)? {
+                return Ok(x);
+            }
+            if start.elapsed() >= self.config.spin {
+                break;
+            }
+            std::hint::spin_loop();
+        }
+        loop {
+            if termination_requested() {
+                return Err(TransportError::TerminationRequested);
+            }
+            let elapsed = start.elapsed();
+            let expired = elapsed >= timeout;
+            let woke = if expired {
+                false
+            } else {
+                let slice = self.config.liveness_interval.min(timeout - elapsed);
+                match self.listener.timed_wait(|_| {}, slice) {
+                    Ok(n) => n > 0,
+                    Err(ListenerWaitError::InterruptSignal) => false,
+                    Err(e) => return Err(ipc_err("wait on the wake-up event", e)),
+                }
+            };
+            if let Some(x) = poll(self)? {
+                return Ok(x);
+            }
+            if !woke {
+                let peer = self.check_peer()?;
+                if !matches!(peer, Peer::Present) {
+                    // A last message (a stop) may have been sent just before the exit.
+                    if let Some(x) = poll(self)? {
+                        return Ok(x);
+                    }
+                    let side = R::SIDE.peer();
+                    return Err(match peer {
+                        Peer::Died => TransportError::PeerDied { peer: side },
+                        _ => TransportError::PeerGone { peer: side },
+                    });
+                }
+                if expired {
+                    return Err(TransportError::Timeout {
+                        peer: R::SIDE.peer(),
+                        waited: start.elapsed(),
+                    });
+                }
+            }
+        }
+    }
+
+    fn notify(&self) -> Result<(), TransportError> {
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|e| ipc_err("notify the peer", e))
+    }
+}
+
+impl<R: IpcRole> Transport for Ipc<R> {
+    type Role = R;
+
+    fn wait_for_peer(&mut self, timeout: Duration) -> Result<(), TransportError> {
+        self.wait_for(timeout, |s| Ok(s.peer_ports_ready().then_some(())))?;
+        self.learn_peer()
+    }
+
+    fn send_handshake(&mut self, msg: &R::HandshakeOut) -> Result<(), TransportError> {
+        self.hs_pub
+            .send_copy(*msg)
+            .map_err(|e| ipc_err("send a handshake message", e))?;
+        self.notify()
+    }
+
+    fn recv_handshake(&mut self, timeout: Duration) -> Result<R::HandshakeIn, TransportError> {
+        let msg = self.wait_for(timeout, |s| {
+            s.hs_sub
+                .receive()
+                .map(|o| o.map(|sample| *sample.payload()))
+                .map_err(|e| ipc_err("receive a handshake message", e))
+        })?;
+        self.learn_peer()?;
+        Ok(msg)
+    }
+
+    fn send_step(&mut self, header: &StepHeader, payload: &[R::Out]) -> Result<(), TransportError> {
+        if header.count != payload.len() as u64 {
+            return Err(TransportError::Malformed {
+                peer: R::SIDE,
+                detail: format!(
+                    "sending header count {} with {} elements",
+                    header.count,
+                    payload.len()
+                ),
+            });
+        }
+        let mut sample = self
+            .data_pub
+            .loan_slice_uninit(payload.len())
+            .map_err(|e| ipc_err("loan a sample", e))?;
+        *sample.user_header_mut() = *header;
+        sample
+            .write_from_slice(payload)
+            .send()
+            .map_err(|e| ipc_err("send a step message", e))?;
+        self.notify()
+    }
+
+    fn recv_step(
+        &mut self,
+        payload: &mut [R::In],
+        timeout: Duration,
+    ) -> Result<StepHeader, TransportError> {
+        self.wait_for(timeout, |s| {
+            let Some(sample) = s
+                .data_sub
+                .receive()
+                .map_err(|e| ipc_err("receive a step message", e))?
+            else {
+                return Ok(None);
+            };
+            let header = *sample.user_header();
+            copy_payload(R::SIDE.peer(), &header, sample.payload(), payload)?;
+            Ok(Some(header))
+        })
+    }
+
+    fn termination_requested(&self) -> bool {
+        termination_requested()
+    }
+}
+
+// The message types must be usable in these services; checked at compile time.
+const _: fn() = || {
+    fn is_zcs<T: ZeroCopySend + ?Sized>() {}
+    is_zcs::<Hello>();
+    is_zcs::<HandshakeReply>();
+    is_zcs::<[ParticleState]>();
+    is_zcs::<[HydroForce]>();
+    is_zcs::<StepHeader>();
+};

@@ -1,0 +1,366 @@
+//! How messages travel between the two ends: a narrow [`Transport`] trait and its two
+//! implementations, [`in_process`] (threads of one process, for unit tests of the protocol
+//! logic) and [`ipc`] (iceoryx2 shared memory between two processes).
+//!
+//! A transport is one *end* of the link, typed by its [`Role`]: the LBM service's end
+//! ([`ServiceRole`]) sends [`Hello`]'s answer and forces and receives states; the DEM
+//! adapter's end ([`AdapterRole`]) the reverse. A transport moves messages and reports the
+//! peer's failures; it knows nothing of the order of the exchange, which is
+//! [`crate::coupling`]'s business.
+
+use std::fmt;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use crate::messages::{HandshakeReply, Hello, HydroForce, ParticleState, StepHeader};
+
+pub mod in_process;
+pub mod ipc;
+
+/// One of the two processes of a coupled run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Side {
+    /// The fluid side, `lbm-service`, which owns the clock.
+    Service,
+    /// The particle side, `dem-adapter`.
+    Adapter,
+}
+
+impl Side {
+    /// The other side.
+    pub fn peer(self) -> Side {
+        match self {
+            Side::Service => Side::Adapter,
+            Side::Adapter => Side::Service,
+        }
+    }
+}
+
+impl fmt::Display for Side {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Side::Service => "the LBM service (lbm-service)",
+            Side::Adapter => "the DEM adapter (dem-adapter)",
+        })
+    }
+}
+
+/// The message types one end sends and receives.
+pub trait Role: 'static {
+    /// The side this end plays.
+    const SIDE: Side;
+    /// Handshake message this end sends.
+    type HandshakeOut: Copy + fmt::Debug + Send + 'static;
+    /// Handshake message this end receives.
+    type HandshakeIn: Copy + fmt::Debug + Send + 'static;
+    /// Payload element of the step messages this end sends.
+    type Out: Copy + fmt::Debug + Send + 'static;
+    /// Payload element of the step messages this end receives.
+    type In: Copy + fmt::Debug + Send + 'static;
+}
+
+/// The LBM service's end: receives [`Hello`] and [`ParticleState`]s, sends
+/// [`HandshakeReply`] and [`HydroForce`]s.
+#[derive(Debug, Clone, Copy)]
+pub enum ServiceRole {}
+
+/// The DEM adapter's end: sends [`Hello`] and [`ParticleState`]s, receives
+/// [`HandshakeReply`] and [`HydroForce`]s.
+#[derive(Debug, Clone, Copy)]
+pub enum AdapterRole {}
+
+impl Role for ServiceRole {
+    const SIDE: Side = Side::Service;
+    type HandshakeOut = HandshakeReply;
+    type HandshakeIn = Hello;
+    type Out = HydroForce;
+    type In = ParticleState;
+}
+
+impl Role for AdapterRole {
+    const SIDE: Side = Side::Adapter;
+    type HandshakeOut = Hello;
+    type HandshakeIn = HandshakeReply;
+    type Out = ParticleState;
+    type In = HydroForce;
+}
+
+/// One end of the link. Sending never blocks on the peer; receiving blocks (without
+/// spinning for more than a moment) until a message arrives, the peer fails, the timeout
+/// expires or termination is requested.
+pub trait Transport {
+    /// Which end this is.
+    type Role: Role;
+
+    /// Blocks until the peer's receiving ports exist, so that nothing sent afterwards is
+    /// lost (messages are not kept for late subscribers).
+    fn wait_for_peer(&mut self, timeout: Duration) -> Result<(), TransportError>;
+
+    /// Sends a handshake message.
+    fn send_handshake(
+        &mut self,
+        msg: &<Self::Role as Role>::HandshakeOut,
+    ) -> Result<(), TransportError>;
+
+    /// Receives a handshake message.
+    fn recv_handshake(
+        &mut self,
+        timeout: Duration,
+    ) -> Result<<Self::Role as Role>::HandshakeIn, TransportError>;
+
+    /// Sends one step (or stop) message: `header.count` must equal `payload.len()`.
+    fn send_step(
+        &mut self,
+        header: &StepHeader,
+        payload: &[<Self::Role as Role>::Out],
+    ) -> Result<(), TransportError>;
+
+    /// Receives one step message into `payload`, whose length must equal the message's
+    /// count, or a stop message (count 0, `payload` untouched). Returns its header.
+    fn recv_step(
+        &mut self,
+        payload: &mut [<Self::Role as Role>::In],
+        timeout: Duration,
+    ) -> Result<StepHeader, TransportError>;
+
+    /// Whether this process was asked to terminate (SIGINT/SIGTERM for [`ipc`]). Once true
+    /// it stays true; a blocked receive returns [`TransportError::TerminationRequested`].
+    fn termination_requested(&self) -> bool;
+}
+
+/// Why a transport operation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    /// The peer's process died without cleaning up (killed, crashed); its shared-memory
+    /// resources have been removed.
+    #[error("{peer} died (its process ended without closing the connection)")]
+    PeerDied {
+        /// The side that died.
+        peer: Side,
+    },
+    /// The peer closed its end without sending a stop message.
+    #[error("{peer} disconnected without sending a stop message")]
+    PeerGone {
+        /// The side that left.
+        peer: Side,
+    },
+    /// Nothing arrived from the peer within the timeout though its process is alive: it
+    /// hangs, or is slower than the timeout allows.
+    #[error("{peer} stopped answering: nothing received for {waited:?} (timeout)")]
+    Timeout {
+        /// The side that stopped answering.
+        peer: Side,
+        /// How long this end waited.
+        waited: Duration,
+    },
+    /// SIGINT or SIGTERM was received by this process while waiting.
+    #[error("termination requested (SIGINT/SIGTERM)")]
+    TerminationRequested,
+    /// A received step message's payload length differs from what the receiver expects.
+    #[error("{peer} sent {received} payload elements, expected {expected}")]
+    PayloadLength {
+        /// The sender.
+        peer: Side,
+        /// Elements the receiver provided room for.
+        expected: usize,
+        /// Elements in the message.
+        received: usize,
+    },
+    /// A message's header contradicts its payload (header count vs. slice length).
+    #[error("malformed message from {peer}: {detail}")]
+    Malformed {
+        /// The sender.
+        peer: Side,
+        /// What is wrong.
+        detail: String,
+    },
+    /// The underlying iceoryx2 operation failed.
+    #[error("iceoryx2 failed to {operation}: {detail}")]
+    Ipc {
+        /// What was attempted.
+        operation: &'static str,
+        /// iceoryx2's error.
+        detail: String,
+    },
+}
+
+impl TransportError {
+    /// The side the failure is attributed to, if it is the peer's.
+    pub fn peer(&self) -> Option<Side> {
+        match self {
+            TransportError::PeerDied { peer }
+            | TransportError::PeerGone { peer }
+            | TransportError::Timeout { peer, .. }
+            | TransportError::PayloadLength { peer, .. }
+            | TransportError::Malformed { peer, .. } => Some(*peer),
+            TransportError::TerminationRequested | TransportError::Ipc { .. } => None,
+        }
+    }
+}
+
+/// Identifies one coupled run; part of every service name, so concurrent runs never see
+/// each other's messages.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RunId(String);
+
+/// Why a string is not a [`RunId`].
+#[derive(Debug, thiserror::Error)]
+pub enum RunIdError {
+    /// Empty, or longer than [`RunId::MAX_LEN`] bytes.
+    #[error("run id must have 1 to {max} characters, got {len}")]
+    Length {
+        /// Its length.
+        len: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// Contains a character outside `[A-Za-z0-9_.-]`.
+    #[error("run id {id:?} contains {ch:?}; allowed are ASCII letters, digits, '_', '.', '-'")]
+    Character {
+        /// The id given.
+        id: String,
+        /// The first character not allowed.
+        ch: char,
+    },
+}
+
+impl RunId {
+    /// Longest run id accepted (bytes); keeps service names well inside iceoryx2's limit.
+    pub const MAX_LEN: usize = 64;
+
+    /// Validates a run id given by a user or a parent process.
+    pub fn new(id: &str) -> Result<RunId, RunIdError> {
+        if id.is_empty() || id.len() > Self::MAX_LEN {
+            return Err(RunIdError::Length {
+                len: id.len(),
+                max: Self::MAX_LEN,
+            });
+        }
+        if let Some(ch) = id
+            .chars()
+            .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-')))
+        {
+            return Err(RunIdError::Character {
+                id: id.to_string(),
+                ch,
+            });
+        }
+        Ok(RunId(id.to_string()))
+    }
+
+    /// A run id unique on this machine: process id, wall-clock nanoseconds and a counter.
+    pub fn fresh() -> RunId {
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        let nanos = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        RunId(format!("{}-{nanos:x}-{n}", std::process::id()))
+    }
+
+    /// The id as text.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl fmt::Display for RunId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::str::FromStr for RunId {
+    type Err = RunIdError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        RunId::new(s)
+    }
+}
+
+/// Checks a received step message against the receiver's buffer and copies it in; shared
+/// by the implementations so that they agree on what is malformed.
+pub(crate) fn copy_payload<T: Copy>(
+    peer: Side,
+    header: &StepHeader,
+    received: &[T],
+    out: &mut [T],
+) -> Result<(), TransportError> {
+    if header.count != received.len() as u64 {
+        return Err(TransportError::Malformed {
+            peer,
+            detail: format!(
+                "header says {} elements, message holds {}",
+                header.count,
+                received.len()
+            ),
+        });
+    }
+    if header.is_stop() {
+        if received.is_empty() {
+            return Ok(());
+        }
+        return Err(TransportError::Malformed {
+            peer,
+            detail: format!("stop message carries {} elements", received.len()),
+        });
+    }
+    if received.len() != out.len() {
+        return Err(TransportError::PayloadLength {
+            peer,
+            expected: out.len(),
+            received: received.len(),
+        });
+    }
+    out.copy_from_slice(received);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_id_validation() {
+        assert!(RunId::new("abc-1.2_x").is_ok());
+        assert!(matches!(RunId::new(""), Err(RunIdError::Length { .. })));
+        assert!(matches!(
+            RunId::new(&"a".repeat(65)),
+            Err(RunIdError::Length { .. })
+        ));
+        assert!(matches!(
+            RunId::new("a/b"),
+            Err(RunIdError::Character { ch: '/', .. })
+        ));
+        let (a, b) = (RunId::fresh(), RunId::fresh());
+        assert_ne!(a, b);
+        assert!(RunId::new(a.as_str()).is_ok());
+    }
+
+    #[test]
+    fn copy_payload_checks_lengths() {
+        let mut out = [0u32; 2];
+        let h = StepHeader::step(0, 0.0, 2);
+        copy_payload(Side::Adapter, &h, &[1, 2], &mut out).unwrap();
+        assert_eq!(out, [1, 2]);
+        assert!(matches!(
+            copy_payload(
+                Side::Adapter,
+                &StepHeader::step(0, 0.0, 3),
+                &[1, 2, 3],
+                &mut out
+            ),
+            Err(TransportError::PayloadLength {
+                expected: 2,
+                received: 3,
+                ..
+            })
+        ));
+        assert!(matches!(
+            copy_payload(Side::Adapter, &h, &[1], &mut out),
+            Err(TransportError::Malformed { .. })
+        ));
+        let stop = StepHeader::stop(1, 0.0, false, "done");
+        copy_payload(Side::Service, &stop, &[], &mut out).unwrap();
+    }
+}
