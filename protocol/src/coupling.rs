@@ -550,3 +550,7 @@ impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
         self.transport
     }
 }
+
+#[cfg(test)]
+#[path = "coupling_tests.rs"]
+mod tests;

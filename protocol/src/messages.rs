@@ -21,7 +21,7 @@ pub const PROTOCOL_VERSION: u32 = 1;
 pub const NAME_LEN: usize = 32;
 
 /// Length of the fixed byte arrays holding a reason text (UTF-8, NUL padded).
-pub const REASON_LEN: usize = 112;
+pub const REASON_LEN: usize = 224;
 
 /// Kinematics of one disk at the start of a coupling step, sent DEM → LBM.
 ///
