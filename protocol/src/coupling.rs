@@ -184,11 +184,29 @@ pub struct PeerStop {
     pub reason: String,
 }
 
+/// The step a received step message belongs to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// Coupling step `n`.
+    pub step: u64,
+    /// Its time `t_n` (s).
+    pub time: f64,
+}
+
+impl StepInfo {
+    fn of(h: &StepHeader) -> Self {
+        StepInfo {
+            step: h.step,
+            time: h.time,
+        }
+    }
+}
+
 /// What a receive yields.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Incoming {
     /// A step message, its payload written into the caller's buffer.
-    Step(StepHeader),
+    Step(StepInfo),
     /// The peer stopped; no further message will come.
     Stopped(PeerStop),
 }
@@ -334,7 +352,7 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
             }
         }
         self.state = ServiceState::OweForces(h.step);
-        Ok(Incoming::Step(h))
+        Ok(Incoming::Step(StepInfo::of(&h)))
     }
 
     /// Sends `HydroForce[n]` for the states of step `n` just received.
@@ -518,7 +536,7 @@ impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
             });
         }
         self.state = AdapterState::SendStates(Some(n + 1));
-        Ok(Incoming::Step(h))
+        Ok(Incoming::Step(StepInfo::of(&h)))
     }
 
     /// Sends a stop (`error` for a failure) with `reason` to the service; the exchange is

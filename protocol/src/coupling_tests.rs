@@ -28,6 +28,13 @@ fn sides() -> (
     )
 }
 
+type Outcome = (
+    Result<PeerInfo, HandshakeError>,
+    Result<ServiceInfo, HandshakeError>,
+    ServiceSide<InProcess<ServiceRole>>,
+    AdapterSide<InProcess<AdapterRole>>,
+);
+
 fn expected(n: usize) -> Expected {
     Expected {
         particle_count: n,
@@ -36,15 +43,7 @@ fn expected(n: usize) -> Expected {
 }
 
 /// Runs the adapter's announce in a thread and the service's handshake here.
-fn handshake_with(
-    hello: Hello,
-    expect: Expected,
-) -> (
-    Result<PeerInfo, HandshakeError>,
-    Result<ServiceInfo, HandshakeError>,
-    ServiceSide<InProcess<ServiceRole>>,
-    AdapterSide<InProcess<AdapterRole>>,
-) {
+fn handshake_with(hello: Hello, expect: Expected) -> Outcome {
     let (mut service, mut adapter) = sides();
     let t = thread::spawn(move || {
         let r = adapter.announce(&hello);
@@ -199,7 +198,7 @@ fn multi_step_exchange_is_bit_identical_and_ends_with_stop() {
                 .expect("send states");
             match adapter.recv_forces(&mut forces).expect("recv forces") {
                 Incoming::Step(h) => {
-                    assert_eq!((h.step, h.count), (step, N as u64));
+                    assert_eq!(h.step, step);
                     got.push(forces.clone());
                 }
                 Incoming::Stopped(stop) => {

@@ -19,7 +19,7 @@ const TERMINATION_POLL: Duration = Duration::from_millis(5);
 
 enum Msg<H, T> {
     Handshake(H),
-    Step(StepHeader, Vec<T>),
+    Step(Box<StepHeader>, Vec<T>),
 }
 
 type Tx<R> = Sender<Msg<<R as Role>::HandshakeOut, <R as Role>::Out>>;
@@ -100,7 +100,7 @@ impl<R: Role> InProcess<R> {
                     return Ok(());
                 }
                 Ok(Msg::Step(h, p)) => {
-                    self.pending_step = Some((h, p));
+                    self.pending_step = Some((*h, p));
                     return Ok(());
                 }
                 Err(RecvTimeoutError::Timeout) => {}
@@ -147,7 +147,7 @@ impl<R: Role> Transport for InProcess<R> {
                 ),
             });
         }
-        self.send(Msg::Step(*header, payload.to_vec()))
+        self.send(Msg::Step(Box::new(*header), payload.to_vec()))
     }
 
     fn recv_step(
