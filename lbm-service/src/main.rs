@@ -1,27 +1,183 @@
-//! `lbm-service`: runs scenes.
+//! `lbm-service`: runs scenes, checks them, and measures throughput.
 
-fn main() {
-    let pool = |t: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build()
-            .unwrap()
-    };
-    for t in [1, 2] {
-        let bw = pool(t)
-            .install(|| lbm::bench::copy_bandwidth(1 << 25, 5, lbm::bench::Stores::Ordinary));
-        let bwn = pool(t)
-            .install(|| lbm::bench::copy_bandwidth(1 << 25, 5, lbm::bench::Stores::NonTemporal));
-        println!("threads {t} bw {bw:.2} nt {bwn:.2}");
-        for mrt in [false, true] {
-            for w in [lbm::bench::Walls::Periodic, lbm::bench::Walls::Cavity] {
-                let mut f = lbm::bench::bench_fluid(1385, 801, mrt, w);
-                let m = pool(t).install(|| lbm::bench::mlups(&mut f, 10, 5));
-                println!(
-                    "  mrt {mrt} {w:?} {m:.1} MLUPS frac {:.3}",
-                    m * 144.0 / 1e3 / bw
-                );
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use protocol::scene::fluid::Side;
+use protocol::scene::Scene;
+
+mod bench_cli;
+
+/// The scene run when `lbm-service run` is given none: the Re 100 lid-driven cavity.
+const DEFAULT_SCENE: &str = include_str!("../../scenarios/cavity/re100.toml");
+const DEFAULT_SCENE_NAME: &str = "scenarios/cavity/re100.toml (built in)";
+
+#[derive(Parser)]
+#[command(
+    name = "lbm-service",
+    version,
+    about = "D2Q9 lattice Boltzmann fluid service of the chimney DEM-LBM co-simulation"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene (the built-in Re 100 cavity when none is given).
+    Run {
+        /// Scene file (TOML).
+        scene: Option<PathBuf>,
+        /// Output directory [default: out/<scene name>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a scene and print the derived lattice parameters.
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+    },
+    /// Measure copy bandwidth and kernel MLUPS on the paper's 1385×801 lattice.
+    Bench(bench_cli::BenchArgs),
+}
+
+fn load(path: &Path) -> Result<Scene, String> {
+    Scene::load(path).map_err(|e| e.to_string())
+}
+
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, String> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        if t == 0 {
+            return Err("--threads must be at least 1".into());
+        }
+        b = b.num_threads(t);
+    }
+    b.build()
+        .map_err(|e| format!("cannot start worker threads: {e}"))
+}
+
+fn check(path: &Path) -> Result<(), String> {
+    let scene = load(path)?;
+    println!("scene {}: valid", path.display());
+    if let Some(f) = &scene.fluid {
+        let u = f.units();
+        let size = f.size_m();
+        println!(
+            "  lattice          {} × {} nodes, domain {:.6e} × {:.6e} m",
+            f.nodes_x, f.nodes_y, size[0], size[1]
+        );
+        println!("  h                {:.6e} m", u.h);
+        println!("  c = h/dt         {:.6e} m/s", u.c);
+        println!("  dt               {:.6e} s", u.dt);
+        println!("  tau              {:.6}  (Eq. 26: ½ + 3 ν dt / h²)", u.tau);
+        println!("  collision        {:?}", f.collision);
+        println!("  steps            {}", scene.run.total_steps(u.dt));
+        let b = &f.boundaries;
+        let mut vmax: f64 = 0.0;
+        let mut report = |what: String, v: [f64; 2]| {
+            let s = v[0].hypot(v[1]);
+            vmax = vmax.max(s);
+            println!(
+                "  {what:<16} |u| = {s:.6e} m/s, lattice {:.6}, Ma = |u|/c_s = {:.4}",
+                u.velocity_to_lattice(s),
+                u.mach(s)
+            );
+        };
+        for side in Side::ALL {
+            if let Some(v) = b.side(side).peak_velocity() {
+                report(format!("{} ({})", side.name(), b.side(side).kind()), v);
             }
+        }
+        for (k, p) in b.patch.iter().enumerate() {
+            if let Some(v) = p.condition.peak_velocity() {
+                report(format!("patch[{k}] peak"), v);
+            }
+        }
+        if vmax > 0.0 {
+            println!(
+                "  Re               {:.6}  (peak prescribed speed × domain width / ν)",
+                u.reynolds(vmax, size[0])
+            );
+        }
+        if f.body_force_n_m3 != [0.0, 0.0] {
+            let g = f.body_force_n_m3.map(|g| u.force_density_to_lattice(g));
+            println!("  body force       lattice ({:.6e}, {:.6e})", g[0], g[1]);
+        }
+    }
+    Ok(())
+}
+
+fn run(
+    scene_path: Option<PathBuf>,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<(), String> {
+    let (scene, name, stem) = match &scene_path {
+        Some(p) => {
+            let stem = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "run".into());
+            (load(p)?, p.display().to_string(), stem)
+        }
+        None => (
+            Scene::from_toml_str(DEFAULT_SCENE, Path::new("re100.toml"))
+                .map_err(|e| e.to_string())?,
+            DEFAULT_SCENE_NAME.to_string(),
+            "default".to_string(),
+        ),
+    };
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(stem));
+    eprintln!("running {name} → {}", out.display());
+    let opts = lbm::run::RunOptions {
+        out: out.clone(),
+        progress: !quiet,
+    };
+    let summary = pool(threads)?
+        .install(|| lbm::run::run_fluid(&scene, &opts))
+        .map_err(|e| e.to_string())?;
+    eprintln!(
+        "{:?} after {} steps ({:.3e} s simulated) in {:.1} s, {:.1} MLUPS",
+        summary.status, summary.steps, summary.simulated_time_s, summary.wall_time_s, summary.mlups
+    );
+    eprintln!("results in {}:", out.display());
+    eprintln!("  velocity.png      picture of the velocity magnitude");
+    eprintln!("  fluid_final.vti   density and velocity for ParaView");
+    eprintln!("  series.csv        mass, max velocity and residual over time");
+    if !scene.probe.is_empty() {
+        eprintln!("  probes/*.csv      line probes");
+    }
+    eprintln!("  summary.json      steps, wall time, MLUPS, residual");
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run {
+            scene,
+            out,
+            threads,
+            quiet,
+        } => run(scene, out, threads, quiet),
+        Command::Check { scene } => check(&scene),
+        Command::Bench(args) => bench_cli::bench(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
         }
     }
 }

@@ -1,0 +1,7 @@
+//! Output writers of a run: every file is written under a temporary name and renamed when
+//! complete, so a crash never leaves a half-written file that looks complete.
+
+pub mod atomic;
+pub mod colormap;
+pub mod png_image;
+pub mod vti;

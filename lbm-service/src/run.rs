@@ -1,0 +1,353 @@
+//! Runs a fluid-only scene: steps the lattice, watches the guards and the steady
+//! criterion, and writes the run directory (resolved scene, `series.csv`, `.vti` fields,
+//! probes, PNG, `summary.json`).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use protocol::scene::fluid::{Condition, FluidSection};
+use protocol::scene::Scene;
+use protocol::units::LatticeUnits;
+use serde::Serialize;
+
+use crate::fluid::Fluid;
+use crate::guard::{self, Divergence};
+use crate::output::atomic::{self, Appender, WriteError};
+use crate::output::png_image::Picture;
+use crate::output::vti::{self, Field};
+use crate::probe;
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The fluid diverged; outputs up to the last good state are kept.
+    #[error(transparent)]
+    Diverged(#[from] Divergence),
+    /// An output file could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// The scene has no fluid to run.
+    #[error("the scene has no [fluid] table; a fluid run needs one")]
+    NoFluid,
+}
+
+/// What ended the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// All requested steps ran.
+    Completed,
+    /// The steady criterion was met.
+    Converged,
+    /// A guard stopped the run.
+    Diverged,
+}
+
+/// Contents of `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Scene title.
+    pub title: String,
+    /// What ended the run.
+    pub status: Status,
+    /// Steps run.
+    pub steps: u64,
+    /// Simulated time (s).
+    pub simulated_time_s: f64,
+    /// Wall time of the stepping loop (s).
+    pub wall_time_s: f64,
+    /// Million lattice-node updates per second of the stepping loop, outputs included.
+    pub mlups: f64,
+    /// Last relative velocity change of the steady criterion, if checked.
+    pub final_residual: Option<f64>,
+    /// Lattice spacing (m).
+    pub h_m: f64,
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Relaxation time τ.
+    pub tau: f64,
+    /// Nodes along x and y.
+    pub nodes: [usize; 2],
+    /// Threads used.
+    pub threads: usize,
+    /// Lid speed (m/s), for cavity scenes (moving top wall, three static walls).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lid_speed_si: Option<f64>,
+    /// Cavity side (m), for cavity scenes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub length_si: Option<f64>,
+    /// Primary vortex of a cavity scene: centre `[x, y]` (m from the lower-left corner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vortex_center_m: Option<[f64; 2]>,
+    /// Stream-function minimum of a cavity scene (m²/s per unit depth).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vortex_psi_m2_s: Option<f64>,
+    /// The guard's message when the run diverged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// Options of a run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Output directory (created).
+    pub out: PathBuf,
+    /// Show a progress bar on a terminal.
+    pub progress: bool,
+}
+
+/// `(lid speed, side)` of a lid-driven cavity scene.
+fn cavity(fluid: &FluidSection) -> Option<(f64, f64)> {
+    let b = &fluid.boundaries;
+    match (b.top, b.left, b.right, b.bottom) {
+        (
+            Condition::MovingWall { velocity_m_s },
+            Condition::Wall,
+            Condition::Wall,
+            Condition::Wall,
+        ) if b.patch.is_empty() => {
+            Some((velocity_m_s[0].hypot(velocity_m_s[1]), fluid.size_m()[0]))
+        }
+        _ => None,
+    }
+}
+
+/// Relative change `max|u − u_prev| / max|u|` since the last check; updates `prev`.
+fn residual(fluid: &Fluid, prev: &mut [(f64, f64)]) -> f64 {
+    let nx = fluid.geo.nx;
+    let (mut dmax, mut umax) = (0.0f64, 0.0f64);
+    for (k, p) in prev.iter_mut().enumerate() {
+        let s = fluid.node(k % nx, k / nx);
+        dmax = dmax.max((s.ux - p.0).hypot(s.uy - p.1));
+        umax = umax.max(s.ux.hypot(s.uy));
+        *p = (s.ux, s.uy);
+    }
+    if umax > 0.0 {
+        dmax / umax
+    } else {
+        dmax
+    }
+}
+
+/// Writes density and velocity (SI: kg/m³ and m/s) of the current state as `.vti`.
+pub fn write_fields(fluid: &Fluid, units: &LatticeUnits, path: &Path) -> Result<(), WriteError> {
+    let (nx, ny) = (fluid.geo.nx, fluid.geo.ny);
+    let n = nx * ny;
+    let (mut rho, mut ux, mut uy) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    fluid.fields(&mut rho, &mut ux, &mut uy);
+    let density: Vec<f64> = rho.iter().map(|r| r * units.rho).collect();
+    let mut velocity = vec![0.0; 3 * n];
+    for k in 0..n {
+        velocity[3 * k] = units.velocity_to_si(ux[k]);
+        velocity[3 * k + 1] = units.velocity_to_si(uy[k]);
+    }
+    let solid: Vec<f64> = fluid.geo.solid.iter().map(|&s| s as u8 as f64).collect();
+    vti::write(
+        path,
+        nx,
+        ny,
+        units.h,
+        &[
+            Field {
+                name: "density",
+                components: 1,
+                data: &density,
+            },
+            Field {
+                name: "velocity",
+                components: 3,
+                data: &velocity,
+            },
+            Field {
+                name: "solid",
+                components: 1,
+                data: &solid,
+            },
+        ],
+    )
+}
+
+/// Writes `velocity.png`, the velocity magnitude scaled to its maximum.
+pub fn write_picture(fluid: &Fluid, path: &Path) -> Result<(), WriteError> {
+    let (nx, ny) = (fluid.geo.nx, fluid.geo.ny);
+    let speed: Vec<f64> = (0..nx * ny)
+        .map(|k| {
+            let s = fluid.node(k % nx, k / nx);
+            s.ux.hypot(s.uy)
+        })
+        .collect();
+    let max = speed.iter().cloned().fold(0.0, f64::max);
+    Picture::of_field(&speed, nx, ny, max, &fluid.geo.solid).save(path)
+}
+
+fn write_probes(
+    scene: &Scene,
+    fluid: &Fluid,
+    units: &LatticeUnits,
+    dir: &Path,
+) -> Result<(), WriteError> {
+    if scene.probe.is_empty() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(dir).map_err(|source| WriteError {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    for p in &scene.probe {
+        let lat = |q: [f64; 2]| q.map(|c| c / units.h);
+        let samples = probe::sample_line(fluid, lat(p.from_m), lat(p.to_m), p.points);
+        atomic::write(&dir.join(format!("{}.csv", p.name)), |w| {
+            use std::io::Write;
+            writeln!(w, "x,y,ux,uy,rho")?;
+            for s in &samples {
+                writeln!(
+                    w,
+                    "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+                    s.x * units.h,
+                    s.y * units.h,
+                    units.velocity_to_si(s.state.ux),
+                    units.velocity_to_si(s.state.uy),
+                    s.state.rho * units.rho
+                )?;
+            }
+            Ok(())
+        })?;
+    }
+    Ok(())
+}
+
+/// Runs the fluid of `scene` and writes its outputs into `opts.out`.
+pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> {
+    let fl = scene.fluid.as_ref().ok_or(RunError::NoFluid)?;
+    let units = fl.units();
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(|source| WriteError {
+        path: out.clone(),
+        source,
+    })?;
+    let resolved = toml::to_string_pretty(scene).unwrap_or_default();
+    atomic::write(&out.join("scene.toml"), |w| {
+        std::io::Write::write_all(w, resolved.as_bytes())
+    })?;
+
+    let mut fluid = Fluid::from_scene(fl);
+    let total = scene.run.total_steps(units.dt);
+    let out_cfg = &scene.output;
+    let mut series = Appender::create(
+        &out.join("series.csv"),
+        "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,residual",
+    )?;
+    let n_nodes = fl.nodes_x * fl.nodes_y;
+    let mut prev = vec![(0.0, 0.0); n_nodes];
+    let mut last_residual: Option<f64> = None;
+    let bar = progress_bar(opts.progress, total);
+    let cell_mass = units.rho * units.h * units.h;
+    let t0 = Instant::now();
+    let mut status = Status::Completed;
+    let mut failure = None;
+    let mut step = 0;
+    while step < total {
+        fluid.step();
+        step += 1;
+        let is_series = step % out_cfg.series_every_steps == 0 || step == total;
+        let is_guard = step % fl.guards.check_every_steps == 0;
+        let mut steady_now = false;
+        if let Some(st) = &scene.run.steady {
+            if step % st.check_every_steps == 0 {
+                let r = residual(&fluid, &mut prev);
+                last_residual = Some(r);
+                steady_now = r < st.tolerance && step > st.check_every_steps;
+            }
+        }
+        if is_series || is_guard || steady_now {
+            match guard::scan(&fluid, step, fl.guards.max_mach) {
+                Ok(scan) => {
+                    if is_series || steady_now {
+                        series.line(&format!(
+                            "{step},{:.9e},{:.12e},{:.9e},{:.6e},{}",
+                            step as f64 * units.dt,
+                            scan.mass * cell_mass,
+                            units.velocity_to_si(scan.max_speed),
+                            scan.max_speed * 3f64.sqrt(),
+                            last_residual
+                                .map(|r| format!("{r:.6e}"))
+                                .unwrap_or_default()
+                        ))?;
+                    }
+                }
+                Err(d) => {
+                    status = Status::Diverged;
+                    failure = Some(d);
+                    break;
+                }
+            }
+        }
+        if out_cfg.vtk_every_steps > 0 && step % out_cfg.vtk_every_steps == 0 {
+            write_fields(&fluid, &units, &out.join(format!("fluid_{step:09}.vti")))?;
+        }
+        if let Some(b) = &bar {
+            b.set_position(step);
+        }
+        if steady_now {
+            status = Status::Converged;
+            break;
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    series.finish()?;
+    if failure.is_none() {
+        write_fields(&fluid, &units, &out.join("fluid_final.vti"))?;
+        write_probes(scene, &fluid, &units, &out.join("probes"))?;
+        if out_cfg.png {
+            write_picture(&fluid, &out.join("velocity.png"))?;
+        }
+    }
+    let cav = cavity(fl);
+    let vortex =
+        (cav.is_some() && failure.is_none()).then(|| crate::vortex::primary_vortex(&fluid));
+    let summary = Summary {
+        title: scene.title.clone(),
+        status,
+        steps: step,
+        simulated_time_s: step as f64 * units.dt,
+        wall_time_s: wall,
+        mlups: n_nodes as f64 * step as f64 / wall.max(1e-12) / 1e6,
+        final_residual: last_residual,
+        h_m: units.h,
+        dt_s: units.dt,
+        tau: units.tau,
+        nodes: [fl.nodes_x, fl.nodes_y],
+        threads: rayon::current_num_threads(),
+        lid_speed_si: cav.map(|c| c.0),
+        length_si: cav.map(|c| c.1),
+        vortex_center_m: vortex.map(|v| [v.x * units.h, v.y * units.h]),
+        vortex_psi_m2_s: vortex.map(|v| units.velocity_to_si(v.psi) * units.h),
+        error: failure.as_ref().map(|d| d.to_string()),
+    };
+    let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
+    atomic::write(&out.join("summary.json"), |w| {
+        std::io::Write::write_all(w, json.as_bytes())
+    })?;
+    match failure {
+        Some(d) => Err(RunError::Diverged(d)),
+        None => Ok(summary),
+    }
+}
+
+fn progress_bar(enabled: bool, total: u64) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !enabled || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(total);
+    let style = indicatif::ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} steps  {per_sec}  elapsed {elapsed}  ETA {eta}",
+    );
+    if let Ok(style) = style {
+        bar.set_style(style);
+    }
+    Some(bar)
+}
