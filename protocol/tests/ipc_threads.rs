@@ -1,0 +1,166 @@
+//! The iceoryx2 transport between two threads of one process: handshake, a round trip of
+//! 5000 particles bit for bit, refusal, stop, and a peer that closes its end.
+
+use std::thread;
+use std::time::Duration;
+
+use protocol::coupling::{
+    AdapterSide, Expected, HandshakeError, Incoming, ServiceSide, StepError, Timeouts,
+};
+use protocol::messages::{Hello, HydroForce, ParticleState};
+use protocol::transport::ipc::{leftover_services, IpcAdapter, IpcConfig, IpcService};
+use protocol::transport::{RunId, Side, TransportError};
+
+const HASH: u64 = 0xfeed_beef;
+
+fn timeouts() -> Timeouts {
+    Timeouts {
+        handshake: Duration::from_secs(10),
+        step: Duration::from_secs(10),
+    }
+}
+
+// iceoryx2 `ipc` ports are not `Send`: each end is opened in the thread that uses it.
+fn open_service(run: &RunId) -> ServiceSide<IpcService> {
+    let s = IpcService::open(run, &IpcConfig::default()).expect("open service end");
+    ServiceSide::new(s, timeouts())
+}
+
+fn open_adapter(run: &RunId) -> AdapterSide<IpcAdapter> {
+    let a = IpcAdapter::open(run, &IpcConfig::default()).expect("open adapter end");
+    AdapterSide::new(a, timeouts())
+}
+
+fn force(i: usize, step: u64) -> HydroForce {
+    HydroForce {
+        fx: (i as f64 + 0.1) / 3.0 * if step % 2 == 0 { 1.0 } else { -1.0 },
+        fy: f64::from_bits(0x8000_0000_0000_0001 + i as u64), // negative subnormals
+        torque: 1e-300 * i as f64,
+    }
+}
+
+#[test]
+fn round_trip_5000_particles_bit_identical() {
+    const N: usize = 5000;
+    let run = RunId::fresh();
+    let mut service = open_service(&run);
+    let r = run.clone();
+    let t = thread::spawn(move || {
+        let mut adapter = open_adapter(&r);
+        adapter
+            .announce(&Hello::new("cell-list", N, HASH))
+            .expect("accepted");
+        let mut forces = vec![HydroForce::default(); N];
+        let mut states: Vec<ParticleState> = (0..N)
+            .map(|i| ParticleState {
+                x: i as f64,
+                radius: 1e-3,
+                ..Default::default()
+            })
+            .collect();
+        let mut step = 0;
+        loop {
+            adapter.send_states(step, 0.0, &states).expect("send");
+            match adapter.recv_forces(&mut forces).expect("recv") {
+                Incoming::Step(_) => {
+                    // Echo the forces back in the states, so the service can compare.
+                    for (s, f) in states.iter_mut().zip(&forces) {
+                        (s.vx, s.vy, s.omega) = (f.fx, f.fy, f.torque);
+                    }
+                    step += 1;
+                }
+                Incoming::Stopped(stop) => return (step, stop),
+            }
+        }
+    });
+    let info = service
+        .handshake(&Expected {
+            particle_count: N,
+            scene_hash: HASH,
+        })
+        .expect("handshake");
+    assert_eq!(info.backend, "cell-list");
+    let mut states = vec![ParticleState::default(); N];
+    for step in 0..20u64 {
+        let Incoming::Step(h) = service.recv_states(&mut states).expect("states") else {
+            panic!("adapter stopped")
+        };
+        assert_eq!(h.step, step);
+        if step > 0 {
+            for (i, s) in states.iter().enumerate() {
+                let f = force(i, step - 1);
+                assert_eq!(s.x, i as f64);
+                assert_eq!(
+                    [s.vx.to_bits(), s.vy.to_bits(), s.omega.to_bits()],
+                    [f.fx.to_bits(), f.fy.to_bits(), f.torque.to_bits()]
+                );
+            }
+        }
+        let forces: Vec<_> = (0..N).map(|i| force(i, step)).collect();
+        service.send_forces(step, 0.0, &forces).expect("forces");
+    }
+    let Incoming::Step(_) = service.recv_states(&mut states).expect("last states") else {
+        panic!("adapter stopped")
+    };
+    service.stop(20, 0.0, false, "end of run").expect("stop");
+    let (steps, stop) = t.join().expect("adapter thread");
+    assert_eq!(steps, 20);
+    assert_eq!(
+        (stop.peer, stop.error, stop.reason.as_str()),
+        (Side::Service, false, "end of run")
+    );
+    drop(service);
+    assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
+}
+
+#[test]
+fn refusal_reaches_adapter_over_ipc() {
+    let run = RunId::fresh();
+    let mut service = open_service(&run);
+    let r = run.clone();
+    let t = thread::spawn(move || open_adapter(&r).announce(&Hello::new("rapier", 10, HASH)));
+    let s = service.handshake(&Expected {
+        particle_count: 11,
+        scene_hash: HASH,
+    });
+    assert!(matches!(s, Err(HandshakeError::Refused(_))), "{s:?}");
+    match t.join().expect("adapter thread") {
+        Err(HandshakeError::RefusedByService { reason }) => {
+            assert!(reason.contains("particle count mismatch"), "{reason}")
+        }
+        other => panic!("adapter got {other:?}"),
+    }
+}
+
+#[test]
+fn closed_peer_is_reported_as_gone() {
+    let run = RunId::fresh();
+    let mut service = open_service(&run);
+    let r = run.clone();
+    let t = thread::spawn(move || {
+        let mut adapter = open_adapter(&r);
+        adapter
+            .announce(&Hello::new("rapier", 1, HASH))
+            .expect("accepted");
+        // Leave without a stop: the end is dropped with the thread.
+    });
+    service
+        .handshake(&Expected {
+            particle_count: 1,
+            scene_hash: HASH,
+        })
+        .expect("handshake");
+    t.join().expect("adapter thread");
+    let mut states = [ParticleState::default(); 1];
+    let err = service.recv_states(&mut states).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            StepError::Transport(TransportError::PeerGone {
+                peer: Side::Adapter
+            })
+        ),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("DEM adapter"), "{err}");
+}
