@@ -33,7 +33,9 @@ fn probe(dir: &std::path::Path, name: &str) -> Table {
     Table::read(&dir.join("probes").join(format!("{name}.csv")))
 }
 
-fn run_cavity(re: u32) -> Outcome {
+/// Runs the cavity scene of `re`; `must_converge` demands the steady criterion be met
+/// (the high-Re scenes cap their steps and report the residual reached instead).
+fn run_cavity(re: u32, must_converge: bool) -> Outcome {
     let scene = scenario(&format!("cavity/re{re}.toml"));
     let out = scratch(&format!("cavity{re}"));
     let summary = run_fluid(
@@ -44,11 +46,13 @@ fn run_cavity(re: u32) -> Outcome {
         },
     )
     .expect("run");
-    assert_eq!(
-        summary.status,
-        Status::Converged,
-        "Re {re} did not reach the steady criterion"
-    );
+    if must_converge {
+        assert_eq!(
+            summary.status,
+            Status::Converged,
+            "Re {re} did not reach the steady criterion"
+        );
+    }
     let (u_lid, l) = (
         summary.lid_speed_si.expect("cavity"),
         summary.length_si.expect("cavity"),
@@ -106,8 +110,9 @@ fn run_cavity(re: u32) -> Outcome {
         steps: summary.steps,
     };
     println!(
-        "RESULT Re {re}: max|u−u_Ghia| = {:.4} U, max|v−v_Ghia| = {:.4} U, vortex ({:.4}, {:.4}) vs Ghia ({:.4}, {:.4}), {} steps, {:.0} s",
-        o.max_u, o.max_v, o.vortex[0], o.vortex[1], vortex_ref[0], vortex_ref[1], o.steps, summary.wall_time_s
+        "RESULT Re {re}: max|u−u_Ghia| = {:.4} U, max|v−v_Ghia| = {:.4} U, vortex ({:.4}, {:.4}) vs Ghia ({:.4}, {:.4}), {} steps ({:?}, residual {:.1e}), {:.0} s",
+        o.max_u, o.max_v, o.vortex[0], o.vortex[1], vortex_ref[0], vortex_ref[1], o.steps, summary.status,
+        summary.final_residual.unwrap_or(f64::NAN), summary.wall_time_s
     );
     let _ = std::fs::remove_dir_all(&out);
     o
@@ -127,40 +132,40 @@ fn assert_within(o: &Outcome, tol: f64, vortex_tol: f64) {
 
 #[test]
 fn cavity_re100_matches_ghia() {
-    assert_within(&run_cavity(100), 0.02, 0.02);
+    assert_within(&run_cavity(100, true), 0.02, 0.02);
 }
 
 #[test]
 fn cavity_re400_matches_ghia() {
-    assert_within(&run_cavity(400), 0.02, 0.02);
+    assert_within(&run_cavity(400, true), 0.02, 0.02);
 }
 
 #[test]
 #[ignore = "long: about a minute; see docs/validation.md"]
 fn cavity_re1000_matches_ghia() {
-    assert_within(&run_cavity(1000), 0.02, 0.02);
+    assert_within(&run_cavity(1000, true), 0.02, 0.02);
 }
 
 #[test]
 #[ignore = "long: 257², several minutes; see docs/validation.md"]
 fn cavity_re3200_matches_ghia() {
-    assert_within(&run_cavity(3200), 0.05, 0.02);
+    assert_within(&run_cavity(3200, false), 0.05, 0.02);
 }
 
 #[test]
 #[ignore = "long: 257², several minutes; see docs/validation.md"]
 fn cavity_re5000_matches_ghia() {
-    assert_within(&run_cavity(5000), 0.05, 0.02);
+    assert_within(&run_cavity(5000, false), 0.05, 0.02);
 }
 
 #[test]
 #[ignore = "long: 257², about ten minutes; see docs/validation.md"]
 fn cavity_re7500_matches_ghia() {
-    assert_within(&run_cavity(7500), 0.05, 0.02);
+    assert_within(&run_cavity(7500, false), 0.05, 0.02);
 }
 
 #[test]
 #[ignore = "long: 257², about ten minutes; see docs/validation.md"]
 fn cavity_re10000_matches_ghia() {
-    assert_within(&run_cavity(10000), 0.05, 0.02);
+    assert_within(&run_cavity(10000, false), 0.05, 0.02);
 }

@@ -1,0 +1,252 @@
+//! Plane channel flows against exact Navier–Stokes solutions (`reference/analytic_plane_*.csv`).
+//!
+//! Walls are half-way bounce-back, so with `N` fluid nodes across the walls lie at y = 0 and
+//! y = H = N h and node j sits at (j + ½) h.
+
+mod common;
+
+use common::{lerp, scene_from, Table};
+use lbm::fluid::Fluid;
+
+/// Scene text of a channel `N` nodes high, `nx` long, relaxation time `tau`, with the
+/// given `[fluid]` extras and boundaries. Lattice speed 1 m/s, H = 1 m.
+fn channel(
+    n: usize,
+    nx: usize,
+    tau: f64,
+    collision: &str,
+    extra: &str,
+    boundaries: &str,
+) -> String {
+    let h = 1.0 / n as f64;
+    let nu = (tau - 0.5) * h / 3.0;
+    format!(
+        r#"
+[run]
+steps = 1
+[fluid]
+nodes_x = {nx}
+nodes_y = {n}
+spacing_m = {h:e}
+lattice_speed_m_s = 1.0
+density_kg_m3 = 1.0
+viscosity_m2_s = {nu:e}
+collision = "{collision}"
+{extra}
+[fluid.boundaries]
+{boundaries}
+"#
+    )
+}
+
+/// Steps `fluid` for at least two viscous times `H²/ν` (and two acoustic crossings), then
+/// until the velocity at the centre changes by less than 1e-13 (relative) per 100 steps.
+fn settle(fluid: &mut Fluid, x: usize, nu_lat: f64) {
+    let (nx, ny) = (fluid.geo.nx as f64, fluid.geo.ny as f64);
+    let warm = (2.0 * ny * ny / nu_lat).max(4.0 * nx) as u64;
+    for _ in 0..warm {
+        fluid.step();
+    }
+    let y = fluid.geo.ny / 2;
+    let mut last = f64::NAN;
+    for _ in 0..20_000 {
+        for _ in 0..100 {
+            fluid.step();
+        }
+        let u = fluid.node(x, y).ux;
+        if (u - last).abs() < 1e-13 * u.abs().max(1e-30) {
+            return;
+        }
+        last = u;
+    }
+    panic!("the channel did not settle");
+}
+
+/// Relative L2 error of the column `x` against `u(y) = u_max · r(y/H)`, where `r` is the
+/// reference profile `u/u_max` of `analytic_plane_poiseuille.csv`, interpolated between its
+/// rows where needed (the 0.05-spaced table is exactly the parabola 4η(1 − η), so the
+/// interpolation error is the only approximation: it is bounded by max|r''| Δη²/8 = 2.5e-3
+/// and therefore the comparison uses the parabola the table tabulates, checked against the
+/// table to 1e-6 first).
+fn poiseuille_error(fluid: &Fluid, x: usize, u_max: f64) -> f64 {
+    let t = Table::reference("analytic_plane_poiseuille.csv");
+    let (eta, r) = (t.num("eta_y_over_H"), t.num("u_over_umax"));
+    for (e, v) in eta.iter().zip(&r) {
+        assert!(
+            (4.0 * e * (1.0 - e) - v).abs() < 1e-6,
+            "reference row η = {e} is not the parabola"
+        );
+    }
+    let n = fluid.geo.ny;
+    let (mut num, mut den) = (0.0, 0.0);
+    for j in 0..n {
+        let e = (j as f64 + 0.5) / n as f64;
+        let exact = u_max * 4.0 * e * (1.0 - e);
+        let u = fluid.node(x, j).ux;
+        num += (u - exact).powi(2);
+        den += exact * exact;
+    }
+    (num / den).sqrt()
+}
+
+/// Force-driven channel: body force G, `u_max = G H²/(8 ρ ν)` (lattice units).
+fn force_driven(n: usize, tau: f64, collision: &str) -> f64 {
+    let u_max_lat = 0.02;
+    let nu_lat = (tau - 0.5) / 3.0;
+    let g_lat = 8.0 * nu_lat * u_max_lat / (n * n) as f64;
+    // Lattice force density g_lat = G Δt²/(ρ h) with ρ = 1, c = 1, h = 1/n: G = g_lat · n.
+    let extra = format!("body_force_n_m3 = [{:e}, 0.0]", g_lat * n as f64);
+    let b = r#"left = { kind = "periodic" }
+right = { kind = "periodic" }
+bottom = { kind = "wall" }
+top = { kind = "wall" }"#;
+    let scene = scene_from(&channel(n, 3, tau, collision, &extra, b));
+    let mut fluid = Fluid::from_scene(scene.fluid.as_ref().expect("fluid"));
+    settle(&mut fluid, 1, nu_lat);
+    poiseuille_error(&fluid, 1, u_max_lat)
+}
+
+/// Pressure-driven channel: Zou–He pressure at both ends. Returns the relative L2 error
+/// of the mid-channel profile against Poiseuille's solution for the pressure gradient
+/// measured over the middle half of the channel, `G = −c_s² Δρ/Δx`, and the ratio of that
+/// gradient to the imposed `Δp / ((nx − 1) h)`. The Zou–He closure carries no information
+/// on the non-hydrodynamic moments, so under MRT it leaves a Knudsen layer at each end with
+/// a small pressure jump (0.1–0.2 % of Δp at τ = 0.8–1) that disturbs the profile over
+/// about one channel height: the channel is 6 H long and Poiseuille's law is applied to the
+/// developed, local gradient.
+fn pressure_driven(n: usize, tau: f64, collision: &str) -> (f64, f64) {
+    let nx = 6 * n + 1;
+    let u_max_lat = 0.01;
+    let nu_lat = (tau - 0.5) / 3.0;
+    // Lattice pressure gradient dp/dx = c_s² dρ/dx; Δρ over nx − 1 links.
+    let g_lat = 8.0 * nu_lat * u_max_lat / (n * n) as f64;
+    let drho = 3.0 * g_lat * (nx - 1) as f64;
+    // p = c_s² ρ_f (ρ − 1) with ρ_f = 1, c = 1.
+    let dp = drho / 3.0;
+    let b = format!(
+        r#"left = {{ kind = "pressure", pressure_pa = {:e} }}
+right = {{ kind = "pressure", pressure_pa = {:e} }}
+bottom = {{ kind = "wall" }}
+top = {{ kind = "wall" }}"#,
+        0.5 * dp,
+        -0.5 * dp
+    );
+    let scene = scene_from(&channel(n, nx, tau, collision, "", &b));
+    let mut fluid = Fluid::from_scene(scene.fluid.as_ref().expect("fluid"));
+    settle(&mut fluid, nx / 2, nu_lat);
+    let (a, z) = (nx / 4, 3 * nx / 4);
+    let g_local = -(fluid.node(z, n / 2).rho - fluid.node(a, n / 2).rho) / (z - a) as f64 / 3.0;
+    // Mass flux ρu is uniform along the channel and the mid-channel density is 1 to
+    // O(Δρ²), so the velocity there is the incompressible profile.
+    let u_max = g_local * (n * n) as f64 / (8.0 * nu_lat);
+    (poiseuille_error(&fluid, nx / 2, u_max), g_local / g_lat)
+}
+
+fn order(errors: &[f64]) -> Vec<f64> {
+    errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
+}
+
+/// Issue bound: relative L2 error below 1e-3 at 32 nodes across. MRT with the default
+/// s_q (Λ = 3/16) makes half-way bounce-back exact for the parabola, so the error is at the
+/// level of round-off and the steady-state tolerance.
+#[test]
+fn force_driven_poiseuille_mrt_is_exact_at_32_nodes() {
+    let e = force_driven(32, 0.8, "mrt");
+    println!("force-driven MRT N=32: relative L2 {e:.3e}");
+    assert!(e < 1e-3, "relative L2 error {e}");
+}
+
+#[test]
+fn pressure_driven_poiseuille_mrt_below_1e3_at_32_nodes() {
+    let (e, ratio) = pressure_driven(32, 0.8, "mrt");
+    println!(
+        "pressure-driven MRT N=32: relative L2 {e:.3e}, developed/imposed gradient {ratio:.5}"
+    );
+    assert!(e < 1e-3, "relative L2 error {e}");
+    assert!(
+        (ratio - 1.0).abs() < 0.01,
+        "developed gradient {ratio} of the imposed one"
+    );
+}
+
+/// BGK at fixed τ = 1 has the τ-dependent wall slip of half-way bounce-back, an error
+/// ∝ 1/N² (He, Zou, Luo & Dembo 1997, J. Stat. Phys. 87:115): the observed order over
+/// N = 16, 32, 64 must be 2 within 0.1.
+#[test]
+fn force_driven_poiseuille_bgk_converges_at_second_order() {
+    let e: Vec<f64> = [16, 32, 64]
+        .iter()
+        .map(|&n| force_driven(n, 1.0, "bgk"))
+        .collect();
+    let p = order(&e);
+    println!("force-driven BGK τ=1: errors {e:.3?}, orders {p:.3?}");
+    assert!(p.iter().all(|&q| (q - 2.0).abs() < 0.1), "orders {p:?}");
+    assert!(e[1] < 1e-2);
+}
+
+/// Pressure-driven BGK at τ = 1 over N = 16, 32, 64: at least second order.
+#[test]
+fn pressure_driven_poiseuille_bgk_converges_at_second_order() {
+    let e: Vec<f64> = [16, 32, 64]
+        .iter()
+        .map(|&n| pressure_driven(n, 1.0, "bgk").0)
+        .collect();
+    let p = order(&e);
+    println!("pressure-driven BGK τ=1: errors {e:.3?}, orders {p:.3?}");
+    // Two error terms (the τ-dependent wall slip ∝ 1/N² and the Zou–He end layers, whose
+    // influence on the local gradient falls faster) make the observed order 2.3–3 here:
+    // demand at least second order.
+    assert!(p.iter().all(|&q| q > 1.9), "orders {p:?}");
+    assert!(e[1] < 1e-2);
+}
+
+/// Couette start-up: the upper wall moves at U from t = 0. Profiles at t* = ν t / H²
+/// = 0.01 … 0.5 and steady against the exact series in `analytic_plane_couette_startup.csv`.
+/// Tolerance 0.005 U at N = 64: the early profiles have a boundary layer √(ν t) ≈ 0.1 H
+/// = 6 nodes thick whose second-order discretisation error is a few 1e-3 U.
+#[test]
+fn couette_startup_matches_exact_series() {
+    let n = 64;
+    let tau = 0.8;
+    let u_wall = 0.05;
+    let b = format!(
+        r#"left = {{ kind = "periodic" }}
+right = {{ kind = "periodic" }}
+bottom = {{ kind = "wall" }}
+top = {{ kind = "moving_wall", velocity_m_s = [{u_wall}, 0.0] }}"#
+    );
+    let scene = scene_from(&channel(n, 3, tau, "mrt", "", &b));
+    let mut fluid = Fluid::from_scene(scene.fluid.as_ref().expect("fluid"));
+    let nu_lat = (tau - 0.5) / 3.0;
+    let t = Table::reference("analytic_plane_couette_startup.csv");
+    let eta = t.num("eta");
+    let mut step = 0u64;
+    let mut worst: f64 = 0.0;
+    for (col, tstar) in [
+        ("u_over_U_tstar_0.01", 0.01),
+        ("u_over_U_tstar_0.02", 0.02),
+        ("u_over_U_tstar_0.05", 0.05),
+        ("u_over_U_tstar_0.1", 0.1),
+        ("u_over_U_tstar_0.2", 0.2),
+        ("u_over_U_tstar_0.5", 0.5),
+        ("u_over_U_steady", 5.0),
+    ] {
+        let target = (tstar * (n * n) as f64 / nu_lat).round() as u64;
+        while step < target {
+            fluid.step();
+            step += 1;
+        }
+        let ys: Vec<f64> = (0..n).map(|j| (j as f64 + 0.5) / n as f64).collect();
+        let us: Vec<f64> = (0..n).map(|j| fluid.node(1, j).ux / u_wall).collect();
+        let r = t.num(col);
+        let mut dev: f64 = 0.0;
+        for (e, v) in eta.iter().zip(&r) {
+            if *e > 0.0 && *e < 1.0 {
+                dev = dev.max((lerp(&ys, &us, *e) - v).abs());
+            }
+        }
+        println!("Couette t* = {tstar}: max deviation {dev:.2e} U");
+        worst = worst.max(dev);
+    }
+    assert!(worst < 5e-3, "max deviation {worst} U");
+}
