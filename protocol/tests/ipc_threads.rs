@@ -33,7 +33,7 @@ fn open_adapter(run: &RunId) -> AdapterSide<IpcAdapter> {
 
 fn force(i: usize, step: u64) -> HydroForce {
     HydroForce {
-        fx: (i as f64 + 0.1) / 3.0 * if step % 2 == 0 { 1.0 } else { -1.0 },
+        fx: (i as f64 + 0.1) / 3.0 * if step.is_multiple_of(2) { 1.0 } else { -1.0 },
         fy: f64::from_bits(0x8000_0000_0000_0001 + i as u64), // negative subnormals
         torque: 1e-300 * i as f64,
     }

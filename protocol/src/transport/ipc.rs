@@ -53,6 +53,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
+use iceoryx2_bb_posix::process::Process;
 use iceoryx2_bb_posix::signal::SignalHandler;
 
 use super::{copy_payload, AdapterRole, Role, RunId, ServiceRole, Transport, TransportError};
@@ -196,8 +197,8 @@ pub struct Ipc<R: IpcRole> {
         publish_subscribe::PortFactory<ipc::Service, R::HandshakeIn, ()>,
         event::PortFactory<ipc::Service>,
     ),
-    /// Ids of the peer's node once seen; empty before.
-    peer_nodes: Vec<iceoryx2::identifiers::UniqueNodeId>,
+    /// The peer's node id and process id once seen; empty before.
+    peer_nodes: Vec<(iceoryx2::identifiers::UniqueNodeId, Option<i32>)>,
     config: IpcConfig,
     run_id: RunId,
     node: Node<ipc::Service>,
@@ -295,6 +296,17 @@ fn event_service(
         .max_nodes(2)
         .open_or_create()
         .map_err(|e| service_err(&name, e))
+}
+
+/// Whether process `pid` is running (not ended, not a zombie awaiting its parent).
+fn process_running(pid: i32) -> bool {
+    if let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // "pid (comm) S ...": the state letter follows the last ')'.
+        if let Some((_, rest)) = stat.rsplit_once(')') {
+            return !matches!(rest.trim_start().chars().next(), Some('Z' | 'X') | None);
+        }
+    }
+    Process::from_pid(ProcessId::new(pid)).is_alive()
 }
 
 static TERMINATION: AtomicBool = AtomicBool::new(false);
@@ -424,7 +436,10 @@ impl<R: IpcRole> Ipc<R> {
         iceoryx2::service::port_factory::PortFactory::nodes(&self.data_in_svc, |state| {
             if let NodeState::Alive(v) = &state {
                 if *v.id() != own {
-                    found.push(*v.id());
+                    found.push((
+                        *v.id(),
+                        v.details().as_ref().map(|d| d.process_id().value()),
+                    ));
                 }
             }
             CallbackProgression::Continue
@@ -434,8 +449,17 @@ impl<R: IpcRole> Ipc<R> {
         Ok(())
     }
 
+    fn is_peer(&self, id: &iceoryx2::identifiers::UniqueNodeId) -> bool {
+        self.peer_nodes.iter().any(|(p, _)| p == id)
+    }
+
     /// Looks at the nodes attached to the inbound data service; removes the resources of
     /// every dead one.
+    ///
+    /// A killed peer shows as `NodeState::Dead` until someone removes its resources; any
+    /// process creating an iceoryx2 node may do so first, after which the peer's node is
+    /// simply absent. An absent peer node is therefore told apart by its process: ended (or
+    /// a zombie) means it died, still running means it closed its end.
     fn check_peer(&mut self) -> Result<Peer, TransportError> {
         let own = *self.node.id();
         let mut alive = false;
@@ -444,14 +468,12 @@ impl<R: IpcRole> Ipc<R> {
         iceoryx2::service::port_factory::PortFactory::nodes(&self.data_in_svc, |state| {
             match state {
                 NodeState::Alive(v) => {
-                    if *v.id() != own
-                        && (self.peer_nodes.is_empty() || self.peer_nodes.contains(v.id()))
-                    {
+                    if *v.id() != own && (self.peer_nodes.is_empty() || self.is_peer(v.id())) {
                         alive = true;
                     }
                 }
                 NodeState::Dead(v) => {
-                    if self.peer_nodes.contains(v.id()) {
+                    if self.is_peer(v.id()) {
                         died = true;
                     }
                     dead.push(v);
@@ -467,10 +489,16 @@ impl<R: IpcRole> Ipc<R> {
         }
         Ok(if died {
             Peer::Died
-        } else if !alive && !self.peer_nodes.is_empty() {
+        } else if alive || self.peer_nodes.is_empty() {
+            Peer::Present
+        } else if self
+            .peer_nodes
+            .iter()
+            .any(|(_, pid)| pid.is_some_and(process_running))
+        {
             Peer::Gone
         } else {
-            Peer::Present
+            Peer::Died
         })
     }
 

@@ -131,15 +131,16 @@ pub trait Transport {
 /// Why a transport operation failed.
 #[derive(Debug, thiserror::Error)]
 pub enum TransportError {
-    /// The peer's process died without cleaning up (killed, crashed); its shared-memory
-    /// resources have been removed.
-    #[error("{peer} died (its process ended without closing the connection)")]
+    /// The peer's process ended without sending a stop (killed, crashed, exited); its
+    /// stale shared-memory resources have been removed.
+    #[error("{peer} died: its process ended without sending a stop")]
     PeerDied {
         /// The side that died.
         peer: Side,
     },
-    /// The peer closed its end without sending a stop message.
-    #[error("{peer} disconnected without sending a stop message")]
+    /// The peer closed its end without sending a stop while its process goes on (or, in
+    /// process, dropped its end).
+    #[error("{peer} closed the connection without sending a stop")]
     PeerGone {
         /// The side that left.
         peer: Side,

@@ -1,0 +1,382 @@
+//! The iceoryx2 transport between two real processes: this test binary re-executes itself
+//! with `CHIMNEY_PEER` set to play the other side (see [`peer_process`]).
+//!
+//! Covered: a 5000-particle round trip bit for bit; a peer killed with SIGKILL on either
+//! side reported within 2 s as `PeerDied` naming it, with no service left behind and the
+//! same run id usable straight after; a hung peer reported by the timeout; a stop or a
+//! refusal sent just before the sender exits still arrives; SIGTERM turns into a stop.
+
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::thread;
+use std::time::{Duration, Instant};
+
+use protocol::coupling::{
+    AdapterSide, Expected, HandshakeError, Incoming, ServiceSide, StepError, Timeouts,
+};
+use protocol::messages::{Hello, HydroForce, ParticleState};
+use protocol::transport::ipc::{leftover_services, IpcAdapter, IpcConfig, IpcService};
+use protocol::transport::{RunId, Side, TransportError};
+
+const HASH: u64 = 0x5ce7_e000_0000_0001;
+const PEER_ENV: &str = "CHIMNEY_PEER";
+const RUN_ENV: &str = "CHIMNEY_RUN_ID";
+const N_ENV: &str = "CHIMNEY_N";
+/// Exit code of a peer that stopped because of SIGTERM/SIGINT.
+const EXIT_TERMINATED: i32 = 130;
+
+fn timeouts() -> Timeouts {
+    Timeouts {
+        handshake: Duration::from_secs(20),
+        step: Duration::from_secs(20),
+    }
+}
+
+fn force(i: usize, step: u64) -> HydroForce {
+    HydroForce {
+        fx: (i as f64 + 0.25) / 7.0,
+        fy: -(step as f64) * 1e-9 - i as f64,
+        torque: f64::from_bits(0x000f_ffff_ffff_fff0 - i as u64), // subnormals
+    }
+}
+
+/// A peer process, killed and reaped when dropped so that no test leaves one behind.
+struct Peer(Child);
+
+impl Peer {
+    fn spawn(role: &str, run: &RunId, n: usize) -> Peer {
+        let exe = std::env::current_exe().expect("test binary path");
+        let child = Command::new(exe)
+            .args(["peer_process", "--exact", "--nocapture", "--test-threads=1"])
+            .env(PEER_ENV, role)
+            .env(RUN_ENV, run.as_str())
+            .env(N_ENV, n.to_string())
+            .stdout(Stdio::null())
+            .spawn()
+            .expect("spawn peer");
+        Peer(child)
+    }
+
+    fn kill(&mut self) {
+        self.0.kill().expect("SIGKILL the peer"); // std's kill is SIGKILL on Unix
+        self.0.wait().expect("reap the peer");
+    }
+
+    fn signal(&self, sig: &str) {
+        let ok = Command::new("kill")
+            .args([sig, &self.0.id().to_string()])
+            .status()
+            .expect("run kill");
+        assert!(ok.success());
+    }
+
+    fn wait(&mut self) -> ExitStatus {
+        self.0.wait().expect("wait for the peer")
+    }
+}
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        if matches!(self.0.try_wait(), Ok(None)) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+fn service(run: &RunId, t: Timeouts) -> ServiceSide<IpcService> {
+    ServiceSide::new(
+        IpcService::open(run, &IpcConfig::default()).expect("open service end"),
+        t,
+    )
+}
+
+fn adapter(run: &RunId, t: Timeouts) -> AdapterSide<IpcAdapter> {
+    AdapterSide::new(
+        IpcAdapter::open(run, &IpcConfig::default()).expect("open adapter end"),
+        t,
+    )
+}
+
+fn expected(n: usize) -> Expected {
+    Expected {
+        particle_count: n,
+        scene_hash: HASH,
+    }
+}
+
+/// Service side of `steps` exchanges with an echoing adapter, checking the echo bit for
+/// bit, then a stop.
+fn drive_echo(svc: &mut ServiceSide<IpcService>, n: usize, steps: u64) {
+    let info = svc.handshake(&expected(n)).expect("handshake");
+    assert_eq!(info.backend, "echo");
+    let mut states = vec![ParticleState::default(); n];
+    for step in 0..=steps {
+        let Incoming::Step(h) = svc.recv_states(&mut states).expect("states") else {
+            panic!("adapter stopped");
+        };
+        assert_eq!(h.step, step);
+        if step > 0 {
+            for (i, s) in states.iter().enumerate() {
+                let f = force(i, step - 1);
+                assert_eq!(
+                    [s.vx.to_bits(), s.vy.to_bits(), s.omega.to_bits()],
+                    [f.fx.to_bits(), f.fy.to_bits(), f.torque.to_bits()],
+                    "particle {i} step {step}"
+                );
+            }
+        }
+        if step == steps {
+            break;
+        }
+        let forces: Vec<_> = (0..n).map(|i| force(i, step)).collect();
+        svc.send_forces(step, step as f64, &forces).expect("forces");
+    }
+    svc.stop(steps, steps as f64, false, "end of run")
+        .expect("stop");
+}
+
+#[test]
+fn round_trip_5000_particles_between_processes() {
+    const N: usize = 5000;
+    let run = RunId::fresh();
+    let mut svc = service(&run, timeouts());
+    let mut peer = Peer::spawn("adapter-echo", &run, N);
+    drive_echo(&mut svc, N, 10);
+    assert!(peer.wait().success(), "adapter exits 0 after a normal stop");
+    drop(svc);
+    assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
+}
+
+/// Handshake and one step with an adapter that then hangs; returns the service side
+/// waiting for the next states.
+fn one_step_then_hang(run: &RunId, t: Timeouts) -> (ServiceSide<IpcService>, Peer) {
+    let mut svc = service(run, t);
+    let peer = Peer::spawn("adapter-hang", run, 3);
+    svc.handshake(&expected(3)).expect("handshake");
+    let mut states = [ParticleState::default(); 3];
+    svc.recv_states(&mut states).expect("states 0");
+    svc.send_forces(0, 0.0, &[HydroForce::default(); 3])
+        .expect("forces 0");
+    (svc, peer)
+}
+
+#[test]
+fn killed_adapter_is_detected_within_2s_and_run_id_reusable() {
+    let run = RunId::fresh();
+    let (mut svc, mut peer) = one_step_then_hang(&run, timeouts());
+    peer.kill();
+    let killed = Instant::now();
+    let mut states = [ParticleState::default(); 3];
+    let err = svc.recv_states(&mut states).unwrap_err();
+    let took = killed.elapsed();
+    assert!(
+        matches!(
+            err,
+            StepError::Transport(TransportError::PeerDied {
+                peer: Side::Adapter
+            })
+        ),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("DEM adapter"), "{err}");
+    assert!(took < Duration::from_secs(2), "detected after {took:?}");
+    drop(svc);
+    assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
+
+    // A fresh run with the same run id works straight away.
+    let mut svc = service(&run, timeouts());
+    let mut peer = Peer::spawn("adapter-echo", &run, 4);
+    drive_echo(&mut svc, 4, 3);
+    assert!(peer.wait().success());
+}
+
+#[test]
+fn killed_service_is_detected_within_2s() {
+    let run = RunId::fresh();
+    let mut ad = adapter(&run, timeouts());
+    let mut peer = Peer::spawn("service-hang", &run, 2);
+    ad.announce(&Hello::new("echo", 2, HASH)).expect("accepted");
+    ad.send_states(0, 0.0, &[ParticleState::default(); 2])
+        .expect("states");
+    // Let the service take the states, so it is killed while "computing".
+    thread::sleep(Duration::from_millis(100));
+    peer.kill();
+    let killed = Instant::now();
+    let mut forces = [HydroForce::default(); 2];
+    let err = ad.recv_forces(&mut forces).unwrap_err();
+    let took = killed.elapsed();
+    assert!(
+        matches!(
+            err,
+            StepError::Transport(TransportError::PeerDied {
+                peer: Side::Service
+            })
+        ),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("LBM service"), "{err}");
+    assert!(took < Duration::from_secs(2), "detected after {took:?}");
+    drop(ad);
+    assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
+}
+
+#[test]
+fn hung_adapter_is_reported_by_the_timeout() {
+    let run = RunId::fresh();
+    let t = Timeouts {
+        handshake: Duration::from_secs(20),
+        step: Duration::from_millis(500),
+    };
+    let (mut svc, _peer) = one_step_then_hang(&run, t);
+    let start = Instant::now();
+    let mut states = [ParticleState::default(); 3];
+    let err = svc.recv_states(&mut states).unwrap_err();
+    let took = start.elapsed();
+    match err {
+        StepError::Transport(TransportError::Timeout {
+            peer: Side::Adapter,
+            waited,
+        }) => assert!(waited >= t.step, "{waited:?}"),
+        other => panic!("{other:?}"),
+    }
+    assert!(took < Duration::from_secs(2), "reported after {took:?}");
+}
+
+#[test]
+fn stop_sent_just_before_exit_arrives() {
+    let run = RunId::fresh();
+    let mut svc = service(&run, timeouts());
+    let mut peer = Peer::spawn("adapter-stop-exit", &run, 2);
+    svc.handshake(&expected(2)).expect("handshake");
+    let mut states = [ParticleState::default(); 2];
+    svc.recv_states(&mut states).expect("states");
+    svc.send_forces(0, 0.0, &[HydroForce::default(); 2])
+        .expect("forces");
+    // The adapter stops and exits; read only once it is gone.
+    assert!(peer.wait().success());
+    match svc.recv_states(&mut states) {
+        Ok(Incoming::Stopped(s)) => {
+            assert_eq!((s.peer, s.error, s.step), (Side::Adapter, true, 1));
+            assert_eq!(s.reason, "contact law diverged at particle 1");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn refusal_sent_just_before_exit_arrives() {
+    let run = RunId::fresh();
+    let mut ad = adapter(&run, timeouts());
+    let _peer = Peer::spawn("service-refuse-exit", &run, 5);
+    match ad.announce(&Hello::new("echo", 6, HASH)) {
+        Err(HandshakeError::RefusedByService { reason }) => {
+            assert!(reason.contains("particle count mismatch"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn sigterm_turns_into_a_stop() {
+    let run = RunId::fresh();
+    let mut svc = service(&run, timeouts());
+    let mut peer = Peer::spawn("adapter-echo", &run, 1);
+    svc.handshake(&expected(1)).expect("handshake");
+    let mut states = [ParticleState::default(); 1];
+    svc.recv_states(&mut states).expect("states");
+    // The adapter now waits for forces; terminate it instead, then answer late.
+    peer.signal("-TERM");
+    thread::sleep(Duration::from_millis(300));
+    svc.send_forces(0, 0.0, &[HydroForce::default()])
+        .expect("forces");
+    match svc.recv_states(&mut states) {
+        Ok(Incoming::Stopped(s)) => {
+            assert_eq!((s.peer, s.error), (Side::Adapter, true));
+            assert!(s.reason.contains("termination requested"), "{}", s.reason);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(peer.wait().code(), Some(EXIT_TERMINATED));
+}
+
+// ---------------------------------------------------------------------------------------
+// The other side, run in a child process.
+
+/// Entry point of the peer: does nothing unless `CHIMNEY_PEER` is set (the normal test
+/// run); in a child it plays that role and exits with its status.
+#[test]
+fn peer_process() {
+    let Ok(role) = std::env::var(PEER_ENV) else {
+        return;
+    };
+    let code = match run_peer(&role) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("peer {role}: {e}");
+            3
+        }
+    };
+    std::process::exit(code);
+}
+
+fn run_peer(role: &str) -> Result<i32, Box<dyn std::error::Error>> {
+    let run = RunId::new(&std::env::var(RUN_ENV)?)?;
+    let n: usize = std::env::var(N_ENV)?.parse()?;
+    let linger = || thread::sleep(Duration::from_secs(60));
+    match role {
+        "adapter-echo" => {
+            let mut ad = adapter(&run, timeouts());
+            ad.announce(&Hello::new("echo", n, HASH))?;
+            let mut states = vec![ParticleState::default(); n];
+            let mut forces = vec![HydroForce::default(); n];
+            let mut step = 0;
+            loop {
+                ad.send_states(step, step as f64, &states)?;
+                match ad.recv_forces(&mut forces) {
+                    Ok(Incoming::Step(_)) => {}
+                    Ok(Incoming::Stopped(s)) if !s.error => return Ok(0),
+                    Ok(Incoming::Stopped(s)) => return Err(s.reason.into()),
+                    Err(StepError::Transport(TransportError::TerminationRequested)) => {
+                        ad.stop(step, step as f64, true, "termination requested (SIGTERM)")?;
+                        return Ok(EXIT_TERMINATED);
+                    }
+                    Err(e) => return Err(e.into()),
+                }
+                for (s, f) in states.iter_mut().zip(&forces) {
+                    (s.vx, s.vy, s.omega) = (f.fx, f.fy, f.torque);
+                }
+                step += 1;
+            }
+        }
+        "adapter-hang" => {
+            let mut ad = adapter(&run, timeouts());
+            ad.announce(&Hello::new("echo", n, HASH))?;
+            ad.send_states(0, 0.0, &vec![ParticleState::default(); n])?;
+            linger();
+            Ok(0)
+        }
+        "adapter-stop-exit" => {
+            let mut ad = adapter(&run, timeouts());
+            ad.announce(&Hello::new("echo", n, HASH))?;
+            ad.send_states(0, 0.0, &vec![ParticleState::default(); n])?;
+            ad.recv_forces(&mut vec![HydroForce::default(); n])?;
+            ad.stop(1, 1.0, true, "contact law diverged at particle 1")?;
+            Ok(0)
+        }
+        "service-hang" => {
+            let mut svc = service(&run, timeouts());
+            svc.handshake(&expected(n))?;
+            svc.recv_states(&mut vec![ParticleState::default(); n])?;
+            linger();
+            Ok(0)
+        }
+        "service-refuse-exit" => {
+            let mut svc = service(&run, timeouts());
+            match svc.handshake(&expected(n)) {
+                Err(HandshakeError::Refused(_)) => Ok(0),
+                other => Err(format!("expected a refusal, got {other:?}").into()),
+            }
+        }
+        other => Err(format!("unknown peer role {other}").into()),
+    }
+}
