@@ -10,7 +10,6 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::boundary::Edge;
-use crate::collision::{Bgk, Mrt};
 use crate::fluid::{Fluid, Operator};
 use crate::stream_collide::Geometry;
 
@@ -104,38 +103,40 @@ pub enum Walls {
     Cavity,
 }
 
-/// A benchmark lattice of `nx × ny` nodes.
-pub fn bench_fluid(nx: usize, ny: usize, mrt: bool, walls: Walls) -> Fluid {
-    let (side, lid) = match walls {
-        Walls::Periodic => (Edge::Periodic, Edge::Periodic),
-        Walls::Cavity => (Edge::Wall, Edge::Moving { ux: 0.05, uy: 0.0 }),
-    };
-    let bottom = if walls == Walls::Periodic {
-        Edge::Periodic
-    } else {
-        Edge::Wall
-    };
+/// A lid-driven cavity of `nx × ny` nodes: three static walls and a lid moving at lattice
+/// velocity `u_lid` in +x, fluid at rest.
+pub fn cavity(nx: usize, ny: usize, op: Operator, u_lid: f64) -> Fluid {
     let geo = Geometry::new(
         nx,
         ny,
         vec![false; nx * ny],
-        vec![side; ny],
-        vec![side; ny],
-        vec![bottom; nx],
-        vec![lid; nx],
+        vec![Edge::Wall; ny],
+        vec![Edge::Wall; ny],
+        vec![Edge::Wall; nx],
+        vec![Edge::Moving { ux: u_lid, uy: 0.0 }; nx],
     );
-    let tau = 0.6;
-    let op = if mrt {
-        Operator::Mrt(Mrt::new(
-            1.64,
-            1.54,
-            8.0 * (2.0 - 1.0 / tau) / (8.0 - 1.0 / tau),
-            1.0 / tau,
-        ))
-    } else {
-        Operator::Bgk(Bgk::new(tau))
-    };
-    Fluid::new(geo, op, [0.0, 0.0], [0.01, 0.0])
+    Fluid::new(geo, op, [0.0, 0.0], [0.0, 0.0])
+}
+
+/// A benchmark lattice of `nx × ny` nodes at τ = 0.6 (MRT with the default rates).
+pub fn bench_fluid(nx: usize, ny: usize, mrt: bool, walls: Walls) -> Fluid {
+    let op = crate::stability::operator(mrt, 0.6);
+    match walls {
+        Walls::Cavity => cavity(nx, ny, op, 0.05),
+        Walls::Periodic => {
+            let p = Edge::Periodic;
+            let geo = Geometry::new(
+                nx,
+                ny,
+                vec![false; nx * ny],
+                vec![p; ny],
+                vec![p; ny],
+                vec![p; nx],
+                vec![p; nx],
+            );
+            Fluid::new(geo, op, [0.0, 0.0], [0.01, 0.0])
+        }
+    }
 }
 
 /// MLUPS of `fluid` with the current rayon pool: median over `reps` timings of `steps`

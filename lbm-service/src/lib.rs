@@ -11,5 +11,6 @@ pub mod lattice;
 pub mod output;
 pub mod probe;
 pub mod run;
+pub mod stability;
 pub mod stream_collide;
 pub mod vortex;

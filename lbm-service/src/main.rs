@@ -8,6 +8,7 @@ use protocol::scene::fluid::Side;
 use protocol::scene::Scene;
 
 mod bench_cli;
+mod stability_cli;
 
 /// The scene run when `lbm-service run` is given none: the Re 100 lid-driven cavity.
 const DEFAULT_SCENE: &str = include_str!("../../scenarios/cavity/re100.toml");
@@ -47,6 +48,8 @@ enum Command {
     },
     /// Measure copy bandwidth and kernel MLUPS on the paper's 1385×801 lattice.
     Bench(bench_cli::BenchArgs),
+    /// Sweep τ towards ½ and the lid velocity up to Ma 0.3 for BGK and MRT cavities.
+    Stability(stability_cli::StabilityArgs),
 }
 
 fn load(path: &Path) -> Result<Scene, String> {
@@ -172,6 +175,7 @@ fn main() -> ExitCode {
         } => run(scene, out, threads, quiet),
         Command::Check { scene } => check(&scene),
         Command::Bench(args) => bench_cli::bench(&args),
+        Command::Stability(args) => stability_cli::stability(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

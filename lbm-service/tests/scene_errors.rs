@@ -1,0 +1,157 @@
+//! Invalid scenes are refused by `lbm-service check` with a message that names the key
+//! and the fix, and a non-zero exit code; never a panic.
+
+mod common;
+
+use std::process::Command;
+
+use common::scratch;
+
+const VALID: &str = r#"
+[run]
+steps = 10
+[fluid]
+nodes_x = 16
+nodes_y = 16
+spacing_m = 0.01
+lattice_speed_m_s = 10.0
+density_kg_m3 = 1000.0
+viscosity_m2_s = 1e-3
+[fluid.boundaries]
+left = { kind = "wall" }
+right = { kind = "wall" }
+bottom = { kind = "wall" }
+top = { kind = "moving_wall", velocity_m_s = [1.0, 0.0] }
+"#;
+
+/// Runs `lbm-service check` on `text`; returns (success, stdout + stderr).
+fn check(text: &str) -> (bool, String) {
+    let dir = scratch("scene");
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, text).expect("write scene");
+    let out = Command::new(env!("CARGO_BIN_EXE_lbm-service"))
+        .arg("check")
+        .arg(&path)
+        .output()
+        .expect("start lbm-service");
+    let _ = std::fs::remove_dir_all(&dir);
+    let all =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(!all.contains("panicked"), "panic: {all}");
+    (out.status.success(), all)
+}
+
+fn refused(text: &str, needles: &[&str]) {
+    let (ok, msg) = check(text);
+    assert!(!ok, "scene was accepted:\n{msg}");
+    for n in needles {
+        assert!(msg.contains(n), "message lacks {n:?}:\n{msg}");
+    }
+}
+
+#[test]
+fn valid_scene_prints_derived_parameters() {
+    let (ok, msg) = check(VALID);
+    assert!(ok, "{msg}");
+    // τ = ½ + 3ν/(h c) = 0.5 + 3e-3/(0.01·10) = 0.53; lid 1 m/s at c = 10 → 0.1, Ma 0.1732.
+    for n in [
+        "tau              0.530000",
+        "lattice 0.100000",
+        "Ma = |u|/c_s = 0.1732",
+        "Re               160.0",
+    ] {
+        assert!(msg.contains(n), "output lacks {n:?}:\n{msg}");
+    }
+}
+
+#[test]
+fn tau_at_or_below_one_half_is_refused() {
+    refused(
+        &VALID.replace("viscosity_m2_s = 1e-3", "viscosity_m2_s = 0.0"),
+        &["fluid.viscosity_m2_s", "fix"],
+    );
+    refused(
+        &VALID.replace("viscosity_m2_s = 1e-3", "viscosity_m2_s = 1e-30"),
+        &[
+            "fluid.viscosity_m2_s",
+            "τ must exceed ½",
+            "raise `fluid.viscosity_m2_s`",
+        ],
+    );
+}
+
+#[test]
+fn mach_above_limit_is_refused() {
+    refused(
+        &VALID.replace("velocity_m_s = [1.0, 0.0]", "velocity_m_s = [3.0, 0.0]"),
+        &[
+            "fluid.boundaries.top.velocity_m_s",
+            "Mach",
+            "raise `fluid.lattice_speed_m_s`",
+        ],
+    );
+}
+
+#[test]
+fn negative_sizes_are_refused() {
+    refused(
+        &VALID.replace("spacing_m = 0.01", "spacing_m = -0.01"),
+        &["fluid.spacing_m", "greater than zero"],
+    );
+    refused(
+        &VALID.replace("nodes_x = 16", "nodes_x = -16"),
+        &["nodes_x"],
+    );
+    refused(
+        &VALID.replace("nodes_x = 16", "nodes_x = 2"),
+        &["fluid.nodes_x", "at least 3"],
+    );
+}
+
+#[test]
+fn unknown_keys_are_refused() {
+    refused(
+        &VALID.replace("density_kg_m3", "densty_kg_m3"),
+        &["unknown field", "densty_kg_m3"],
+    );
+    refused(
+        &VALID.replace("kind = \"wall\" }", "kind = \"wal\" }"),
+        &["wal"],
+    );
+}
+
+#[test]
+fn missing_file_is_refused() {
+    let out = Command::new(env!("CARGO_BIN_EXE_lbm-service"))
+        .args(["check", "/nonexistent/scene.toml"])
+        .output()
+        .expect("start lbm-service");
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        msg.contains("cannot read scene file /nonexistent/scene.toml"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn unpaired_periodic_side_is_refused() {
+    refused(
+        &VALID.replace(
+            "left = { kind = \"wall\" }",
+            "left = { kind = \"periodic\" }",
+        ),
+        &[
+            "fluid.boundaries.left",
+            "make `fluid.boundaries.right` periodic",
+        ],
+    );
+}
+
+#[test]
+fn probe_outside_domain_is_refused() {
+    let text = format!(
+        "{VALID}\n[[probe]]\nname = \"p\"\nfrom_m = [0.0, 0.0]\nto_m = [0.5, 0.1]\npoints = 3\n"
+    );
+    refused(&text, &["probe[0].to_m", "must lie in the domain"]);
+}
