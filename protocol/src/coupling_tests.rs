@@ -378,7 +378,7 @@ fn dropped_peer_silent_peer_and_termination_are_reported() {
         .announce(&Hello::new("rapier", 1, HASH))
         .unwrap_err();
     assert!(
-        matches!(err, HandshakeError::Transport(TransportError::Timeout { peer: Side::Service, waited }) if waited >= short.handshake),
+        matches!(err, HandshakeError::Transport(TransportError::NoPeer { peer: Side::Service, waited }) if waited >= short.handshake),
         "{err:?}"
     );
     assert!(err.to_string().contains("LBM service"), "{err}");

@@ -164,3 +164,32 @@ fn closed_peer_is_reported_as_gone() {
     );
     assert!(err.to_string().contains("DEM adapter"), "{err}");
 }
+
+#[test]
+fn absent_peer_and_taken_side_are_reported() {
+    let run = RunId::fresh();
+    let short = Timeouts {
+        handshake: Duration::from_millis(300),
+        step: Duration::from_millis(300),
+    };
+    let mut ad = AdapterSide::new(
+        IpcAdapter::open(&run, &IpcConfig::default()).expect("open"),
+        short,
+    );
+    let err = ad.announce(&Hello::new("rapier", 1, HASH)).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            HandshakeError::Transport(TransportError::NoPeer {
+                peer: Side::Service,
+                ..
+            })
+        ),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("same run id"), "{err}");
+    // A second adapter end for the same run is refused when it opens.
+    let second = IpcAdapter::open(&run, &IpcConfig::default());
+    assert!(second.is_err(), "a side of a run can be taken once");
+    let _ = ad;
+}

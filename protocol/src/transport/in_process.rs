@@ -3,7 +3,8 @@
 //! It exists to test the protocol logic ([`crate::coupling`]) without spawning processes:
 //! messages are copied through the channels exactly as they would be through shared
 //! memory, a dropped end shows as [`TransportError::PeerGone`], silence as
-//! [`TransportError::Timeout`], and a [`TerminationHandle`] stands in for SIGINT.
+//! [`TransportError::NoPeer`] before the first message and as [`TransportError::Timeout`]
+//! after it, and a [`TerminationHandle`] stands in for SIGINT.
 
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -33,6 +34,8 @@ pub struct InProcess<R: Role> {
     pending_step: Option<(StepHeader, Vec<R::In>)>,
     pending_handshake: Option<R::HandshakeIn>,
     terminate: Arc<AtomicBool>,
+    /// Whether anything arrived yet: silence before is [`TransportError::NoPeer`].
+    heard: bool,
     _role: PhantomData<R>,
 }
 
@@ -66,6 +69,7 @@ impl<R: Role> InProcess<R> {
             pending_step: None,
             pending_handshake: None,
             terminate: Arc::new(AtomicBool::new(false)),
+            heard: false,
             _role: PhantomData,
         }
     }
@@ -89,17 +93,21 @@ impl<R: Role> InProcess<R> {
             }
             let left = timeout.saturating_sub(start.elapsed());
             if left.is_zero() {
-                return Err(TransportError::Timeout {
-                    peer: R::SIDE.peer(),
-                    waited: start.elapsed(),
+                let (peer, waited) = (R::SIDE.peer(), start.elapsed());
+                return Err(if self.heard {
+                    TransportError::Timeout { peer, waited }
+                } else {
+                    TransportError::NoPeer { peer, waited }
                 });
             }
             match self.rx.recv_timeout(left.min(TERMINATION_POLL)) {
                 Ok(Msg::Handshake(h)) => {
+                    self.heard = true;
                     self.pending_handshake = Some(h);
                     return Ok(());
                 }
                 Ok(Msg::Step(h, p)) => {
+                    self.heard = true;
                     self.pending_step = Some((*h, p));
                     return Ok(());
                 }

@@ -553,9 +553,11 @@ impl<R: IpcRole> Ipc<R> {
                     });
                 }
                 if expired {
-                    return Err(TransportError::Timeout {
-                        peer: R::SIDE.peer(),
-                        waited: start.elapsed(),
+                    let (peer, waited) = (R::SIDE.peer(), start.elapsed());
+                    return Err(if self.peer_nodes.is_empty() {
+                        TransportError::NoPeer { peer, waited }
+                    } else {
+                        TransportError::Timeout { peer, waited }
                     });
                 }
             }

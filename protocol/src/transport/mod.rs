@@ -154,6 +154,14 @@ pub enum TransportError {
         /// How long this end waited.
         waited: Duration,
     },
+    /// The peer never showed up (handshake): no process opened the other end in time.
+    #[error("{peer} did not connect within {waited:?} (is it running, with the same run id?)")]
+    NoPeer {
+        /// The side awaited.
+        peer: Side,
+        /// How long this end waited.
+        waited: Duration,
+    },
     /// SIGINT or SIGTERM was received by this process while waiting.
     #[error("termination requested (SIGINT/SIGTERM)")]
     TerminationRequested,
@@ -192,6 +200,7 @@ impl TransportError {
             TransportError::PeerDied { peer }
             | TransportError::PeerGone { peer }
             | TransportError::Timeout { peer, .. }
+            | TransportError::NoPeer { peer, .. }
             | TransportError::PayloadLength { peer, .. }
             | TransportError::Malformed { peer, .. } => Some(*peer),
             TransportError::TerminationRequested | TransportError::Ipc { .. } => None,

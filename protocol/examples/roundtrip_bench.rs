@@ -1,0 +1,156 @@
+//! Round-trip time of one coupling step over the iceoryx2 transport, between two processes.
+//!
+//! ```text
+//! cargo run -p protocol --release --example roundtrip_bench [-- --runs 7]
+//! ```
+//!
+//! The program plays the LBM service and re-executes itself as an echoing DEM adapter. One
+//! round trip is `send_forces(n)` → adapter receives the forces, writes them into its states
+//! → `send_states(n+1)` → `recv_states` returns: two messages, each copied into and out of
+//! shared memory once. For 1, 5000 and 50000 particles it prints the median over `--runs`
+//! runs of the mean round trip of each run, with the spread, and for scale the time a plain
+//! `memcpy` of the same bytes takes on this machine.
+
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+use protocol::coupling::{AdapterSide, Expected, Incoming, ServiceSide, Timeouts};
+use protocol::messages::{Hello, HydroForce, ParticleState};
+use protocol::transport::ipc::{IpcAdapter, IpcConfig, IpcService};
+use protocol::transport::RunId;
+
+const HASH: u64 = 1;
+
+fn timeouts() -> Timeouts {
+    Timeouts {
+        handshake: Duration::from_secs(30),
+        step: Duration::from_secs(10),
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(String::as_str) == Some("--peer") {
+        let (Some(run), Some(n)) = (args.get(2), args.get(3)) else {
+            return Err("usage: roundtrip_bench --peer RUN_ID N".into());
+        };
+        return peer(&RunId::new(run)?, n.parse()?);
+    }
+    let runs: usize = match args.iter().position(|a| a == "--runs") {
+        Some(i) => args.get(i + 1).ok_or("--runs needs a number")?.parse()?,
+        None => 7,
+    };
+    println!(
+        "round trip (forces out, states back) over iceoryx2 ipc, {runs} runs, median [min, max] of per-run means"
+    );
+    println!(
+        "{:>9} {:>10} {:>14} {:>22} {:>14}",
+        "particles", "bytes", "round trip", "spread", "memcpy same"
+    );
+    for (n, iters) in [(1usize, 20_000usize), (5_000, 2_000), (50_000, 300)] {
+        let mut means = Vec::with_capacity(runs);
+        for _ in 0..runs {
+            means.push(measure(n, iters)?);
+        }
+        means.sort_by(|a, b| a.total_cmp(b));
+        let bytes = n * (std::mem::size_of::<HydroForce>() + std::mem::size_of::<ParticleState>());
+        println!(
+            "{n:>9} {bytes:>10} {:>11.2} µs {:>22} {:>11.2} µs",
+            means[means.len() / 2],
+            format!("[{:.2}, {:.2}] µs", means[0], means[means.len() - 1]),
+            memcpy_us(bytes),
+        );
+    }
+    Ok(())
+}
+
+/// Mean round trip (µs) of `iters` steps with `n` particles, after a warm-up.
+fn measure(n: usize, iters: usize) -> Result<f64, Box<dyn std::error::Error>> {
+    let run = RunId::fresh();
+    let mut svc = ServiceSide::new(IpcService::open(&run, &IpcConfig::default())?, timeouts());
+    let mut child = PeerProcess(
+        Command::new(std::env::current_exe()?)
+            .args(["--peer", run.as_str(), &n.to_string()])
+            .spawn()?,
+    );
+    svc.handshake(&Expected {
+        particle_count: n,
+        scene_hash: HASH,
+    })?;
+    let mut states = vec![ParticleState::default(); n];
+    let forces: Vec<HydroForce> = (0..n)
+        .map(|i| HydroForce {
+            fx: i as f64,
+            fy: 1.0,
+            torque: 0.0,
+        })
+        .collect();
+    let warmup = iters / 10 + 10;
+    let mut step = match svc.recv_states(&mut states)? {
+        Incoming::Step(h) => h.step,
+        Incoming::Stopped(s) => return Err(s.reason.into()),
+    };
+    let mut start = Instant::now();
+    for k in 0..warmup + iters {
+        if k == warmup {
+            start = Instant::now();
+        }
+        svc.send_forces(step, 0.0, &forces)?;
+        step = match svc.recv_states(&mut states)? {
+            Incoming::Step(h) => h.step,
+            Incoming::Stopped(s) => return Err(s.reason.into()),
+        };
+    }
+    let mean = start.elapsed().as_secs_f64() * 1e6 / iters as f64;
+    if states[n - 1].vx != forces[n - 1].fx {
+        return Err("echo mismatch".into());
+    }
+    svc.stop(step, 0.0, false, "benchmark done")?;
+    child.0.wait()?;
+    Ok(mean)
+}
+
+/// Time (µs) of copying `bytes` once, as the floor of what the transport adds.
+fn memcpy_us(bytes: usize) -> f64 {
+    let src = vec![1u8; bytes.max(1)];
+    let mut dst = vec![0u8; bytes.max(1)];
+    let reps = (200_000_000 / bytes.max(64)).clamp(10, 100_000);
+    let start = Instant::now();
+    for _ in 0..reps {
+        dst.copy_from_slice(std::hint::black_box(&src));
+        std::hint::black_box(&mut dst);
+    }
+    start.elapsed().as_secs_f64() * 1e6 / reps as f64
+}
+
+/// The echoing adapter: states carry back the forces received.
+fn peer(run: &RunId, n: usize) -> Result<(), Box<dyn std::error::Error>> {
+    let mut ad = AdapterSide::new(IpcAdapter::open(run, &IpcConfig::default())?, timeouts());
+    ad.announce(&Hello::new("echo", n, HASH))?;
+    let mut states = vec![ParticleState::default(); n];
+    let mut forces = vec![HydroForce::default(); n];
+    let mut step = 0;
+    loop {
+        ad.send_states(step, 0.0, &states)?;
+        match ad.recv_forces(&mut forces)? {
+            Incoming::Step(_) => {}
+            Incoming::Stopped(_) => return Ok(()),
+        }
+        for (s, f) in states.iter_mut().zip(&forces) {
+            s.vx = f.fx;
+        }
+        step += 1;
+    }
+}
+
+/// Kills the peer if the benchmark fails half-way.
+struct PeerProcess(Child);
+
+impl Drop for PeerProcess {
+    fn drop(&mut self) {
+        if matches!(self.0.try_wait(), Ok(None)) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
