@@ -50,7 +50,7 @@ fn stream_copy(src: &[f64], dst: &mut [f64]) {
     use std::arch::x86_64::{_mm_loadu_pd, _mm_sfence, _mm_stream_pd};
     let n = dst.len().min(src.len());
     // Align the destination to 16 bytes for the streaming store.
-    let head = (dst.as_ptr() as usize % 16 != 0) as usize;
+    let head = !(dst.as_ptr() as usize).is_multiple_of(16) as usize;
     dst[..head].copy_from_slice(&src[..head]);
     let body = (n - head) / 2 * 2;
     for k in (head..head + body).step_by(2) {

@@ -33,7 +33,7 @@ pub fn operator(mrt: bool, tau: f64) -> Operator {
         Operator::Mrt(Mrt::new(
             protocol::scene::fluid::DEFAULT_S_E,
             protocol::scene::fluid::DEFAULT_S_EPS,
-            8.0 * (2.0 - s) / (8.0 - s),
+            protocol::scene::fluid::default_s_q(s),
             s,
         ))
     } else {

@@ -9,7 +9,7 @@ use common::{lerp, scene_from, Table};
 use lbm::fluid::Fluid;
 
 /// Scene text of a channel `N` nodes high, `nx` long, relaxation time `tau`, with the
-/// given `[fluid]` extras and boundaries. Lattice speed 1 m/s, H = 1 m.
+/// collision keys (e.g. `collision = "bgk"`), other `[fluid]` extras and boundaries. Lattice speed 1 m/s, H = 1 m.
 fn channel(
     n: usize,
     nx: usize,
@@ -31,7 +31,7 @@ spacing_m = {h:e}
 lattice_speed_m_s = 1.0
 density_kg_m3 = 1.0
 viscosity_m2_s = {nu:e}
-collision = "{collision}"
+{collision}
 {extra}
 [fluid.boundaries]
 {boundaries}
@@ -142,6 +142,9 @@ top = {{ kind = "wall" }}"#,
     (poiseuille_error(&fluid, nx / 2, u_max), g_local / g_lat)
 }
 
+const BGK: &str = r#"collision = "bgk""#;
+const MRT_DEFAULT: &str = r#"collision = "mrt""#;
+
 fn order(errors: &[f64]) -> Vec<f64> {
     errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
 }
@@ -151,14 +154,14 @@ fn order(errors: &[f64]) -> Vec<f64> {
 /// level of round-off and the steady-state tolerance.
 #[test]
 fn force_driven_poiseuille_mrt_is_exact_at_32_nodes() {
-    let e = force_driven(32, 0.8, "mrt");
+    let e = force_driven(32, 0.8, MRT_DEFAULT);
     println!("force-driven MRT N=32: relative L2 {e:.3e}");
     assert!(e < 1e-3, "relative L2 error {e}");
 }
 
 #[test]
 fn pressure_driven_poiseuille_mrt_below_1e3_at_32_nodes() {
-    let (e, ratio) = pressure_driven(32, 0.8, "mrt");
+    let (e, ratio) = pressure_driven(32, 0.8, MRT_DEFAULT);
     println!(
         "pressure-driven MRT N=32: relative L2 {e:.3e}, developed/imposed gradient {ratio:.5}"
     );
@@ -176,7 +179,7 @@ fn pressure_driven_poiseuille_mrt_below_1e3_at_32_nodes() {
 fn force_driven_poiseuille_bgk_converges_at_second_order() {
     let e: Vec<f64> = [16, 32, 64]
         .iter()
-        .map(|&n| force_driven(n, 1.0, "bgk"))
+        .map(|&n| force_driven(n, 1.0, BGK))
         .collect();
     let p = order(&e);
     println!("force-driven BGK τ=1: errors {e:.3?}, orders {p:.3?}");
@@ -189,7 +192,7 @@ fn force_driven_poiseuille_bgk_converges_at_second_order() {
 fn pressure_driven_poiseuille_bgk_converges_at_second_order() {
     let e: Vec<f64> = [16, 32, 64]
         .iter()
-        .map(|&n| pressure_driven(n, 1.0, "bgk").0)
+        .map(|&n| pressure_driven(n, 1.0, BGK).0)
         .collect();
     let p = order(&e);
     println!("pressure-driven BGK τ=1: errors {e:.3?}, orders {p:.3?}");
@@ -215,7 +218,7 @@ right = {{ kind = "periodic" }}
 bottom = {{ kind = "wall" }}
 top = {{ kind = "moving_wall", velocity_m_s = [{u_wall}, 0.0] }}"#
     );
-    let scene = scene_from(&channel(n, 3, tau, "mrt", "", &b));
+    let scene = scene_from(&channel(n, 3, tau, MRT_DEFAULT, "", &b));
     let mut fluid = Fluid::from_scene(scene.fluid.as_ref().expect("fluid"));
     let nu_lat = (tau - 0.5) / 3.0;
     let t = Table::reference("analytic_plane_couette_startup.csv");

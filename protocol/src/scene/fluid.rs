@@ -111,11 +111,22 @@ pub struct MrtRates {
     /// Energy square `ε`. Default 1.54 (Lallemand & Luo 2000, Sec. IV).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub s_eps: Option<f64>,
-    /// Energy flux `q_x, q_y`. Default `8(2 − s_ν)/(8 − s_ν)`, the "magic" choice
-    /// Λ = (1/s_ν − ½)(1/s_q − ½) = 3/16 that puts half-way bounce-back walls exactly
-    /// half a cell out for any τ (Ginzburg, d'Humières & Kuzmin 2008).
+    /// Energy flux `q_x, q_y`. Default `max(8(2 − s_ν)/(8 − s_ν), 0.8)`: the "magic"
+    /// choice Λ = (1/s_ν − ½)(1/s_q − ½) = 3/16, which puts half-way bounce-back walls
+    /// exactly half a cell out (Ginzburg, d'Humières & Kuzmin 2008), for τ ≥ 0.75; below,
+    /// where the magic rate tends to 0 as τ → ½ and the energy flux barely relaxes, it is
+    /// held at 0.8 (docs/stability.md: the Re 10000 cavity diverges with s_q = 0.04 and 0.3,
+    /// runs with 0.6 and above).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub s_q: Option<f64>,
+}
+
+/// Smallest default `s_q`, see [`MrtRates::s_q`].
+pub const MIN_DEFAULT_S_Q: f64 = 0.8;
+
+/// Default `s_q` for a shear rate `s_nu`, see [`MrtRates::s_q`].
+pub fn default_s_q(s_nu: f64) -> f64 {
+    (8.0 * (2.0 - s_nu) / (8.0 - s_nu)).max(MIN_DEFAULT_S_Q)
 }
 
 /// Default `s_e`.
@@ -129,7 +140,7 @@ impl MrtRates {
         (
             self.s_e.unwrap_or(DEFAULT_S_E),
             self.s_eps.unwrap_or(DEFAULT_S_EPS),
-            self.s_q.unwrap_or(8.0 * (2.0 - s_nu) / (8.0 - s_nu)),
+            self.s_q.unwrap_or_else(|| default_s_q(s_nu)),
         )
     }
 
