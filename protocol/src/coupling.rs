@@ -68,6 +68,47 @@
 //! disk during the step; it travels bit for bit and the DEM applies exactly it, so fluid
 //! plus particle momentum is conserved to round-off. States are instantaneous samples the
 //! LBM reads where it needs them; nothing is conserved in their mapping.
+//!
+//! # How the binaries use it
+//!
+//! ```no_run
+//! use protocol::coupling::{Expected, Incoming, ServiceSide, Timeouts};
+//! use protocol::messages::{scene_hash, HydroForce, ParticleState};
+//! use protocol::transport::ipc::{IpcConfig, IpcService};
+//! use protocol::transport::{RunId, TransportError};
+//! use protocol::coupling::StepError;
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! # let (scene_bytes, n, last_step) = (Vec::<u8>::new(), 10usize, 100u64);
+//! let run_id = RunId::fresh(); // passed to the adapter, e.g. `--run-id {run_id}`
+//! let end = IpcService::open(&run_id, &IpcConfig::default())?;
+//! let mut svc = ServiceSide::new(end, Timeouts::default());
+//! let peer = svc.handshake(&Expected { particle_count: n, scene_hash: scene_hash(&scene_bytes) })?;
+//! eprintln!("DEM adapter connected, backend {}", peer.backend);
+//! let (mut states, mut forces) = (vec![ParticleState::default(); n], vec![HydroForce::default(); n]);
+//! loop {
+//!     let step = match svc.recv_states(&mut states) {
+//!         Ok(Incoming::Step(s)) => s,
+//!         Ok(Incoming::Stopped(stop)) => return Err(stop.reason.into()), // the adapter failed
+//!         Err(StepError::Transport(TransportError::TerminationRequested)) => {
+//!             svc.stop(0, 0.0, true, "interrupted (SIGINT/SIGTERM)")?; // keep outputs, exit
+//!             return Ok(());
+//!         }
+//!         Err(e) => return Err(e.into()), // names the side: died, hung, closed
+//!     };
+//!     if step.step == last_step {
+//!         svc.stop(step.step, step.time, false, "end of run")?;
+//!         return Ok(());
+//!     }
+//!     // ... map `states`, run the fluid step, sum `forces` ...
+//!     svc.send_forces(step.step, step.time, &forces)?;
+//! }
+//! # }
+//! ```
+//!
+//! The adapter mirrors it with [`AdapterSide`]: `IpcAdapter::open(&run_id, ..)`,
+//! [`AdapterSide::announce`], then `send_states(n)` / `recv_forces` until
+//! [`Incoming::Stopped`].
 
 use std::time::Duration;
 
