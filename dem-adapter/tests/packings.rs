@@ -1,0 +1,118 @@
+//! The committed packings `scenarios/packings/S*.txt` (samples S1–S10 of Ngoma et al.
+//! 2018, Table I): each has exactly the paper's particle count, lies in its container,
+//! and carries in its header the bed height and solid fraction that re-measuring its disks
+//! gives. S1 is re-deposited from its scene and must match the committed file bit for bit
+//! (deposition is deterministic from the seed).
+
+use std::path::{Path, PathBuf};
+
+use dem::deposit;
+use dem::packing::{measure, Packing};
+use dem::setup;
+use dem::Dem;
+use protocol::scene::Scene;
+
+/// Table I of the paper: (N, H_0 in mm, Φ_0).
+const TABLE_I: [(usize, f64, f64); 10] = [
+    (504, 8.0, 0.79),
+    (1022, 17.2, 0.81),
+    (1539, 26.3, 0.81),
+    (2068, 36.9, 0.80),
+    (2578, 45.4, 0.81),
+    (3096, 53.8, 0.82),
+    (3606, 62.7, 0.82),
+    (4126, 72.2, 0.82),
+    (4644, 79.9, 0.83),
+    (5000, 85.8, 0.83),
+];
+
+fn dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/packings")
+}
+
+fn header_f64(p: &Packing, key: &str) -> f64 {
+    p.get(key)
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("header key {key} missing or not a number"))
+}
+
+#[test]
+fn committed_packings_match_table_i_counts_and_their_headers() {
+    for (k, &(n, _, _)) in TABLE_I.iter().enumerate() {
+        let path = dir().join(format!("S{}.txt", k + 1));
+        let p = Packing::read(&path).expect("packing file readable");
+        assert_eq!(p.disks.len(), n, "{}: particle count", path.display());
+        let scene = Scene::load(&dir().join(format!("S{}.toml", k + 1))).expect("scene");
+        let width = scene.dem.as_ref().expect("dem").container.width_m;
+        // Inside the container up to the blow-up guard's overlap with a wall.
+        let guard = scene.dem.as_ref().expect("dem").guards.max_overlap_fraction;
+        for d in &p.disks {
+            let slack = guard * d[2];
+            assert!(d[0] - d[2] > -slack && d[0] + d[2] < width + slack && d[1] - d[2] > -slack);
+            assert!(d[2] >= 0.8e-3 && d[2] <= 1.2e-3);
+        }
+        let m = measure(&p.disks, width, 2e-3);
+        let h = header_f64(&p, "bed_height_m");
+        let phi = header_f64(&p, "solid_fraction");
+        assert!(
+            (m.bed_height - h).abs() < 1e-8,
+            "{}: H_0 {} vs header {h}",
+            path.display(),
+            m.bed_height
+        );
+        assert!(
+            (m.solid_fraction - phi).abs() < 2e-6,
+            "{}: Φ_0 {} vs header {phi}",
+            path.display(),
+            m.solid_fraction
+        );
+    }
+}
+
+#[test]
+fn s1_deposition_is_reproducible_bit_for_bit() {
+    let scene_path = dir().join("S1.toml");
+    let scene = Scene::load(&scene_path).expect("scene");
+    let s = setup::load(&scene, &dir(), None).expect("setup");
+    let dem_s = scene.dem.as_ref().expect("dem");
+    let mut dem = Dem::new(&s.disks, s.params).expect("builds");
+    let dep = dem_s.deposit.as_ref().expect("deposit table");
+    deposit::settle(&mut dem, dep, dem_s.container.width_m, |_, _| {}).expect("settles");
+    let committed = Packing::read(&dir().join("S1.txt")).expect("packing");
+    assert_eq!(
+        committed.get("steps").and_then(|v| v.parse::<u64>().ok()),
+        Some(dem.step_count())
+    );
+    for (k, (p, d)) in dem.positions().iter().zip(&committed.disks).enumerate() {
+        assert_eq!(
+            (p[0].to_bits(), p[1].to_bits()),
+            (d[0].to_bits(), d[1].to_bits()),
+            "particle {k}"
+        );
+    }
+}
+
+/// The targets: H_0 within 5 % and Φ_0 within 0.02 of Table I. Not met yet for
+/// Φ_0 (our beds are 0.02–0.04 denser, see docs/dem.md): run with
+/// `cargo test -p dem-adapter --release --test packings -- --ignored`.
+#[test]
+#[ignore]
+fn table_i_within_paper_tolerances() {
+    let mut misses = Vec::new();
+    for (k, &(_, h0, phi0)) in TABLE_I.iter().enumerate() {
+        let p = Packing::read(&dir().join(format!("S{}.txt", k + 1))).expect("packing");
+        let h = header_f64(&p, "bed_height_m") * 1e3;
+        let phi = header_f64(&p, "solid_fraction");
+        if (h / h0 - 1.0).abs() > 0.05 || (phi - phi0).abs() > 0.02 {
+            misses.push(format!(
+                "S{}: H_0 {h:.2} mm (paper {h0}), Φ_0 {phi:.4} (paper {phi0})",
+                k + 1
+            ));
+        }
+    }
+    assert!(
+        misses.is_empty(),
+        "outside the Table I tolerances:\n{}",
+        misses.join("\n")
+    );
+}
