@@ -5,7 +5,8 @@ use protocol::units::LatticeUnits;
 
 use crate::boundary::Edge;
 use crate::collision::{Bgk, Mrt};
-use crate::lattice::{equilibrium, Q};
+use crate::lattice::{equilibrium, CX, CY, Q};
+use crate::psm::{self, Disk, ParticleMap};
 use crate::stream_collide::{self, Geometry};
 
 /// The collision operator chosen by a scene.
@@ -107,6 +108,70 @@ impl Fluid {
             }
         }
         std::mem::swap(&mut self.f, &mut self.scratch);
+    }
+
+    /// Relaxation time τ of the operator (`1/s_ν` for MRT).
+    pub fn tau(&self) -> f64 {
+        match self.op {
+            Operator::Bgk(b) => 1.0 / b.omega,
+            Operator::Mrt(m) => 1.0 / m.s_nu,
+        }
+    }
+
+    /// Advances one step with particles: the covered cells collide by the partially
+    /// saturated method and `out` (zeroed here, one `[fx, fy, torque]` per disk) receives the
+    /// hydrodynamic force and torque on each disk in lattice units.
+    pub fn step_with_particles(&mut self, map: &ParticleMap, disks: &[Disk], out: &mut [[f64; 3]]) {
+        out.iter_mut().for_each(|o| *o = [0.0; 3]);
+        let [fx, fy] = self.force;
+        let tau = self.tau();
+        match self.op {
+            Operator::Bgk(op) => {
+                stream_collide::step(&self.geo, op, fx, fy, &self.f, &mut self.scratch);
+                psm::collide_covered(
+                    &self.geo,
+                    op,
+                    tau,
+                    self.force,
+                    &self.f,
+                    &mut self.scratch,
+                    map,
+                    disks,
+                    out,
+                );
+            }
+            Operator::Mrt(op) => {
+                stream_collide::step(&self.geo, op, fx, fy, &self.f, &mut self.scratch);
+                psm::collide_covered(
+                    &self.geo,
+                    op,
+                    tau,
+                    self.force,
+                    &self.f,
+                    &mut self.scratch,
+                    map,
+                    disks,
+                    out,
+                );
+            }
+        }
+        std::mem::swap(&mut self.f, &mut self.scratch);
+    }
+
+    /// Total fluid momentum `Σ_nodes Σ_i c_i f_i` of the stored populations, lattice units.
+    pub fn momentum(&self) -> [f64; 2] {
+        let (nx, ny) = (self.geo.nx, self.geo.ny);
+        let mut m = [0.0; 2];
+        for y in 0..ny {
+            for x in 0..nx {
+                for i in 1..Q {
+                    let v = self.f[self.geo.idx(x, y, i)];
+                    m[0] += CX[i] as f64 * v;
+                    m[1] += CY[i] as f64 * v;
+                }
+            }
+        }
+        m
     }
 
     /// Density and velocity at node `(x, y)`; `u = (Σ c f* − F/2)/ρ` from the stored

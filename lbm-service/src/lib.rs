@@ -5,11 +5,13 @@
 pub mod bench;
 pub mod boundary;
 pub mod collision;
+pub mod coverage;
 pub mod fluid;
 pub mod guard;
 pub mod lattice;
 pub mod output;
 pub mod probe;
+pub mod psm;
 pub mod run;
 pub mod stability;
 pub mod stream_collide;

@@ -1,0 +1,233 @@
+//! Fluid–particle coupling by the partially saturated (immersed moving boundary) method of
+//! Noble & Torczynski (1998), Int. J. Mod. Phys. C 9:1189, doi:10.1142/S0129183198001084,
+//! with MRT or BGK as the fluid operator (paper Sec. II C).
+//!
+//! A cell covered to the fraction ε by the disk of hydraulic radius `R_h = k R` collides as
+//! `f_i* = f_i + (1 − ΣB) Ω_i^fluid + Σ_s B_s Ω_i^s`, with the weight
+//! `B = ε (τ − ½) / ((1 − ε) + (τ − ½))` and the solid collision (superposition form)
+//! `Ω_i^s = f_{−i} − f_i + f_i^eq(ρ, u_s) − f_{−i}^eq(ρ, u)`, `u_s = V + ω × (x − X)` the
+//! local solid velocity and `u` the fluid velocity. The force on the particle is the
+//! momentum the solid term takes from the fluid, `F = −Σ_cells B Σ_i Ω_i^s c_i`, and the
+//! torque `T = Σ_cells (x − X) × F_cell`. Only covered cells are visited: the fused kernel
+//! updates every node as fluid, then the covered ones are recomputed from the same
+//! pre-collision populations, so the cost is proportional to the covered cells.
+//!
+//! ε is the exact area fraction of the cell inside the disk (`coverage`). Several disks may
+//! cover a cell; their ε are scaled down together if they sum above 1.
+
+use rayon::prelude::*;
+
+use crate::collision::Collide;
+use crate::coverage::cell_fraction;
+use crate::lattice::{equilibrium, CX, CY, OPP, Q};
+use crate::stream_collide::{gather, Geometry};
+
+/// A particle as the fluid sees it, lattice units (lengths in h from the lower-left corner
+/// of the domain, velocities in c).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Disk {
+    /// Centre x.
+    pub x: f64,
+    /// Centre y.
+    pub y: f64,
+    /// Velocity x.
+    pub vx: f64,
+    /// Velocity y.
+    pub vy: f64,
+    /// Angular velocity (rad per time step), counter-clockwise.
+    pub omega: f64,
+    /// Hydraulic radius `R_h`.
+    pub radius: f64,
+}
+
+/// One (cell, particle) pair of the map.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cover {
+    /// Node index `y · nx + x`.
+    pub node: usize,
+    /// Particle index.
+    pub particle: usize,
+    /// Solid fraction of the cell due to this particle.
+    pub eps: f64,
+    /// Position of the cell centre relative to the particle centre (unwrapped across
+    /// periodic sides), x.
+    pub rx: f64,
+    /// Same, y.
+    pub ry: f64,
+}
+
+/// The cells covered by particles, grouped by node in increasing node order.
+#[derive(Debug, Clone, Default)]
+pub struct ParticleMap {
+    /// All pairs, sorted by node then particle.
+    pub covers: Vec<Cover>,
+    /// `[start, end)` ranges of `covers` sharing a node.
+    pub groups: Vec<(usize, usize)>,
+}
+
+/// Noble–Torczynski weight `B(ε, τ)`.
+#[inline]
+pub fn weight(eps: f64, tau: f64) -> f64 {
+    eps * (tau - 0.5) / ((1.0 - eps) + (tau - 0.5))
+}
+
+impl ParticleMap {
+    /// Maps `disks` onto the lattice. Static solid nodes are skipped; periodic sides wrap.
+    pub fn new(geo: &Geometry, disks: &[Disk]) -> Self {
+        let (nx, ny) = (geo.nx as isize, geo.ny as isize);
+        let per_disk: Vec<Vec<Cover>> = disks
+            .par_iter()
+            .enumerate()
+            .map(|(p, d)| {
+                let mut v = Vec::new();
+                let (i0, i1) = (
+                    (d.x - d.radius).floor() as isize,
+                    (d.x + d.radius).ceil() as isize,
+                );
+                let (j0, j1) = (
+                    (d.y - d.radius).floor() as isize,
+                    (d.y + d.radius).ceil() as isize,
+                );
+                for j in j0..j1 {
+                    let jw = if geo.periodic_y() {
+                        j.rem_euclid(ny)
+                    } else {
+                        j
+                    };
+                    if jw < 0 || jw >= ny {
+                        continue;
+                    }
+                    for i in i0..i1 {
+                        let iw = if geo.periodic_x() {
+                            i.rem_euclid(nx)
+                        } else {
+                            i
+                        };
+                        if iw < 0 || iw >= nx {
+                            continue;
+                        }
+                        let node = (jw * nx + iw) as usize;
+                        if geo.solid[node] {
+                            continue;
+                        }
+                        let eps = cell_fraction(d.x, d.y, d.radius, i as f64, j as f64);
+                        if eps > 0.0 {
+                            v.push(Cover {
+                                node,
+                                particle: p,
+                                eps,
+                                rx: i as f64 + 0.5 - d.x,
+                                ry: j as f64 + 0.5 - d.y,
+                            });
+                        }
+                    }
+                }
+                v
+            })
+            .collect();
+        let mut covers: Vec<Cover> = per_disk.into_iter().flatten().collect();
+        covers.sort_by_key(|c| (c.node, c.particle));
+        let mut groups = Vec::new();
+        let mut start = 0;
+        for k in 1..=covers.len() {
+            if k == covers.len() || covers[k].node != covers[start].node {
+                // Several disks overlapping one cell: scale their fractions to sum ≤ 1.
+                let total: f64 = covers[start..k].iter().map(|c| c.eps).sum();
+                if total > 1.0 {
+                    for c in &mut covers[start..k] {
+                        c.eps /= total;
+                    }
+                }
+                groups.push((start, k));
+                start = k;
+            }
+        }
+        ParticleMap { covers, groups }
+    }
+
+    /// Total solid fraction per node (row-major), for output.
+    pub fn solid_fraction(&self, n_nodes: usize) -> Vec<f64> {
+        let mut phi = vec![0.0; n_nodes];
+        for c in &self.covers {
+            phi[c.node] += c.eps;
+        }
+        phi
+    }
+}
+
+/// Result of one covered cell: its post-collision populations and the force on each of
+/// its particles.
+struct CellUpdate {
+    node: usize,
+    f: [f64; Q],
+    /// `(particle, fx, fy, rx, ry)` per cover of the cell.
+    forces: Vec<(usize, f64, f64, f64, f64)>,
+}
+
+/// Recomputes the covered cells into `dst` from the pre-collision state pulled from `src`
+/// and adds the hydrodynamic force and torque on each particle to `out` (`[fx, fy, T]`,
+/// lattice units). Deterministic: forces are summed in node order.
+#[allow(clippy::too_many_arguments)]
+pub fn collide_covered<C: Collide>(
+    geo: &Geometry,
+    op: C,
+    tau: f64,
+    force: [f64; 2],
+    src: &[f64],
+    dst: &mut [f64],
+    map: &ParticleMap,
+    disks: &[Disk],
+    out: &mut [[f64; 3]],
+) {
+    let nx = geo.nx;
+    let updates: Vec<CellUpdate> = map
+        .groups
+        .par_iter()
+        .filter_map(|&(a, b)| {
+            let node = map.covers[a].node;
+            let f = gather(geo, src, node % nx, node / nx)?;
+            let mut fluid = f;
+            let (ux, uy) = op.collide(&mut fluid, force[0], force[1]);
+            let rho: f64 = f.iter().sum();
+            let feq_f = equilibrium(rho, ux, uy);
+            let mut total_b = 0.0;
+            let mut solid = [0.0; Q];
+            let mut forces = Vec::with_capacity(b - a);
+            for c in &map.covers[a..b] {
+                let d = &disks[c.particle];
+                let bw = weight(c.eps, tau);
+                total_b += bw;
+                let (usx, usy) = (d.vx - d.omega * c.ry, d.vy + d.omega * c.rx);
+                let feq_s = equilibrium(rho, usx, usy);
+                let (mut px, mut py) = (0.0, 0.0);
+                for i in 0..Q {
+                    let omega_s = bw * (f[OPP[i]] - f[i] + feq_s[i] - feq_f[OPP[i]]);
+                    solid[i] += omega_s;
+                    px += omega_s * CX[i] as f64;
+                    py += omega_s * CY[i] as f64;
+                }
+                forces.push((c.particle, -px, -py, c.rx, c.ry));
+            }
+            let mut post = [0.0; Q];
+            for i in 0..Q {
+                post[i] = f[i] + (1.0 - total_b) * (fluid[i] - f[i]) + solid[i];
+            }
+            Some(CellUpdate {
+                node,
+                f: post,
+                forces,
+            })
+        })
+        .collect();
+    for u in updates {
+        let (x, y) = (u.node % nx, u.node / nx);
+        for i in 0..Q {
+            dst[geo.idx(x, y, i)] = u.f[i];
+        }
+        for (p, fx, fy, rx, ry) in u.forces {
+            out[p][0] += fx;
+            out[p][1] += fy;
+            out[p][2] += rx * fy - ry * fx;
+        }
+    }
+}

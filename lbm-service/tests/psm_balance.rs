@@ -1,0 +1,166 @@
+//! Momentum balance of the partially saturated coupling, in process (the two-process
+//! versions live in the workspace `tests/`).
+
+mod common;
+
+use lbm::boundary::Edge;
+use lbm::fluid::Fluid;
+use lbm::psm::{weight, Disk, ParticleMap};
+use lbm::stability::operator;
+use lbm::stream_collide::Geometry;
+
+fn periodic_box(n: usize, mrt: bool, tau: f64, force: [f64; 2]) -> Fluid {
+    let p = Edge::Periodic;
+    let geo = Geometry::new(
+        n,
+        n,
+        vec![false; n * n],
+        vec![p; n],
+        vec![p; n],
+        vec![p; n],
+        vec![p; n],
+    );
+    Fluid::new(geo, operator(mrt, tau), force, [0.0, 0.0])
+}
+
+/// Closed periodic box, free disks moving through the fluid, no gravity: the total momentum
+/// of fluid plus disks changes by no more than round-off per step (relative 1e-12 of the
+/// momentum scale) and does not drift over the run. The disks are advanced here with the
+/// hydrodynamic force (explicit Euler, `m dV = F`): what is tested is that the force the
+/// coupling reports is exactly the momentum it removed from the fluid.
+#[test]
+fn periodic_box_conserves_total_momentum() {
+    let n = 48;
+    let mut fluid = periodic_box(n, true, 0.7, [0.0, 0.0]);
+    let mut disks = vec![
+        Disk {
+            x: 12.3,
+            y: 14.1,
+            vx: 0.02,
+            vy: -0.01,
+            omega: 0.001,
+            radius: 4.2,
+        },
+        Disk {
+            x: 33.7,
+            y: 30.2,
+            vx: -0.015,
+            vy: 0.012,
+            omega: -0.002,
+            radius: 5.1,
+        },
+        Disk {
+            x: 20.0,
+            y: 40.5,
+            vx: 0.01,
+            vy: 0.02,
+            omega: 0.0,
+            radius: 3.3,
+        },
+    ];
+    // Mass per unit depth in lattice units: density ratio 2 to the fluid.
+    let mass: Vec<f64> = disks
+        .iter()
+        .map(|d| 2.0 * std::f64::consts::PI * d.radius * d.radius)
+        .collect();
+    let total = |fluid: &Fluid, disks: &[Disk]| {
+        let m = fluid.momentum();
+        let px: f64 = disks.iter().zip(&mass).map(|(d, m)| m * d.vx).sum();
+        let py: f64 = disks.iter().zip(&mass).map(|(d, m)| m * d.vy).sum();
+        [m[0] + px, m[1] + py]
+    };
+    let scale: f64 = disks
+        .iter()
+        .zip(&mass)
+        .map(|(d, m)| m * d.vx.hypot(d.vy))
+        .sum();
+    let start = total(&fluid, &disks);
+    let mut out = vec![[0.0; 3]; disks.len()];
+    let mut worst_step: f64 = 0.0;
+    let mut prev = start;
+    for _ in 0..2000 {
+        let map = ParticleMap::new(&fluid.geo, &disks);
+        fluid.step_with_particles(&map, &disks, &mut out);
+        for (k, d) in disks.iter_mut().enumerate() {
+            d.vx += out[k][0] / mass[k];
+            d.vy += out[k][1] / mass[k];
+            d.x = (d.x + d.vx).rem_euclid(n as f64);
+            d.y = (d.y + d.vy).rem_euclid(n as f64);
+        }
+        let now = total(&fluid, &disks);
+        worst_step = worst_step.max((now[0] - prev[0]).abs().max((now[1] - prev[1]).abs()) / scale);
+        prev = now;
+    }
+    let drift = (prev[0] - start[0]).abs().max((prev[1] - start[1]).abs()) / scale;
+    println!("worst step change {worst_step:.2e}, drift over 2000 steps {drift:.2e} (relative)");
+    assert!(worst_step < 1e-12, "per-step change {worst_step}");
+    assert!(drift < 1e-10, "drift {drift}");
+}
+
+/// Momentum given to the walls in one step by half-way bounce-back: each population that
+/// leaves the fluid through a wall returns reversed, so the wall receives `2 c_i f*_i`.
+fn wall_force_x(fluid: &Fluid) -> f64 {
+    let (nx, ny) = (fluid.geo.nx, fluid.geo.ny);
+    let mut fx = 0.0;
+    for x in 0..nx {
+        for (y, out) in [(0, [4usize, 7, 8]), (ny - 1, [2, 5, 6])] {
+            for i in out {
+                fx += 2.0 * lbm::lattice::CX[i] as f64 * fluid.f[fluid.geo.idx(x, y, i)];
+            }
+        }
+    }
+    fx
+}
+
+/// A fixed disk in a force-driven channel (periodic in x, walls at y = 0 and H): at steady
+/// state the momentum the body force puts into the fluid per step, `Σ_cells (1 − B) g`,
+/// equals the drag on the disk plus the wall shear, both measured independently (the disk
+/// force from the coupling, the wall force from the populations crossing the walls), within
+/// 0.5 % (issue bound; the residual imbalance is the unsteadiness left after settling).
+#[test]
+fn fixed_disk_in_channel_balances_body_force() {
+    let (nx, ny) = (80, 41);
+    let g = 2e-6;
+    let geo = Geometry::new(
+        nx,
+        ny,
+        vec![false; nx * ny],
+        vec![Edge::Periodic; ny],
+        vec![Edge::Periodic; ny],
+        vec![Edge::Wall; nx],
+        vec![Edge::Wall; nx],
+    );
+    let tau = 0.8;
+    let mut fluid = Fluid::new(geo, operator(true, tau), [g, 0.0], [0.0, 0.0]);
+    let disks = [Disk {
+        x: 40.0,
+        y: 20.5,
+        vx: 0.0,
+        vy: 0.0,
+        omega: 0.0,
+        radius: 6.0,
+    }];
+    let map = ParticleMap::new(&fluid.geo, &disks);
+    let input: f64 = map
+        .groups
+        .iter()
+        .map(|&(a, b)| {
+            let bsum: f64 = map.covers[a..b].iter().map(|c| weight(c.eps, tau)).sum();
+            (1.0 - bsum) * g
+        })
+        .sum::<f64>()
+        + (nx * ny - map.groups.len()) as f64 * g;
+    let mut out = [[0.0; 3]];
+    for _ in 0..40_000 {
+        fluid.step_with_particles(&map, &disks, &mut out);
+    }
+    let drag = out[0][0];
+    let wall = wall_force_x(&fluid);
+    let imbalance = (input - drag - wall) / input;
+    println!("body force {input:.6e}, drag {drag:.6e}, wall {wall:.6e}, imbalance {imbalance:.2e}");
+    assert!(
+        drag > 0.1 * input,
+        "the disk must carry a real share of the load"
+    );
+    assert!(imbalance.abs() < 5e-3, "imbalance {imbalance}");
+}
