@@ -145,6 +145,13 @@ top = {{ kind = "wall" }}"#,
 const BGK: &str = r#"collision = "bgk""#;
 const MRT_DEFAULT: &str = r#"collision = "mrt""#;
 
+fn sci(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x:.3e}"))
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
 fn order(errors: &[f64]) -> Vec<f64> {
     errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
 }
@@ -182,7 +189,7 @@ fn force_driven_poiseuille_bgk_converges_at_second_order() {
         .map(|&n| force_driven(n, 1.0, BGK))
         .collect();
     let p = order(&e);
-    println!("force-driven BGK τ=1: errors {e:.3?}, orders {p:.3?}");
+    println!("force-driven BGK τ=1: errors {}, orders {p:.3?}", sci(&e));
     assert!(p.iter().all(|&q| (q - 2.0).abs() < 0.1), "orders {p:?}");
     assert!(e[1] < 1e-2);
 }
@@ -195,7 +202,10 @@ fn pressure_driven_poiseuille_bgk_converges_at_second_order() {
         .map(|&n| pressure_driven(n, 1.0, BGK).0)
         .collect();
     let p = order(&e);
-    println!("pressure-driven BGK τ=1: errors {e:.3?}, orders {p:.3?}");
+    println!(
+        "pressure-driven BGK τ=1: errors {}, orders {p:.3?}",
+        sci(&e)
+    );
     // Two error terms (the τ-dependent wall slip ∝ 1/N² and the Zou–He end layers, whose
     // influence on the local gradient falls faster) make the observed order 2.3–3 here:
     // demand at least second order.
