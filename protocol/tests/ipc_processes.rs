@@ -180,6 +180,7 @@ fn killed_adapter_is_detected_within_2s_and_run_id_reusable() {
     );
     assert!(err.to_string().contains("DEM adapter"), "{err}");
     assert!(took < Duration::from_secs(2), "detected after {took:?}");
+    eprintln!("killed adapter reported after {took:?}");
     drop(svc);
     assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
 
@@ -216,6 +217,7 @@ fn killed_service_is_detected_within_2s() {
     );
     assert!(err.to_string().contains("LBM service"), "{err}");
     assert!(took < Duration::from_secs(2), "detected after {took:?}");
+    eprintln!("killed service reported after {took:?}");
     drop(ad);
     assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
 }
@@ -240,6 +242,10 @@ fn hung_adapter_is_reported_by_the_timeout() {
         other => panic!("{other:?}"),
     }
     assert!(took < Duration::from_secs(2), "reported after {took:?}");
+    eprintln!(
+        "hung adapter (timeout {:?}) reported after {took:?}",
+        t.step
+    );
 }
 
 #[test]

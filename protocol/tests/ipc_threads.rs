@@ -193,3 +193,37 @@ fn absent_peer_and_taken_side_are_reported() {
     assert!(second.is_err(), "a side of a run can be taken once");
     let _ = ad;
 }
+
+#[test]
+fn both_ends_opening_at_once_connect_and_early_stop_arrives() {
+    // The spawning service and the spawned adapter may open the services in any order,
+    // even at the same moment. A stop sent as the first message, by an end that closes
+    // straight after, was once lost (the subscriber had not mapped the publisher's memory).
+    for _ in 0..10 {
+        let run = RunId::fresh();
+        let barrier = std::sync::Arc::new(std::sync::Barrier::new(2));
+        let (r, b) = (run.clone(), barrier.clone());
+        let t = thread::spawn(move || {
+            b.wait();
+            let mut ad = open_adapter(&r);
+            ad.announce(&Hello::new("rapier", 1, HASH))
+                .expect("accepted");
+            // Fail at once and leave: the stop must still arrive.
+            ad.stop(0, 0.0, true, "initial overlap").expect("stop");
+        });
+        barrier.wait();
+        let mut svc = open_service(&run);
+        svc.handshake(&Expected {
+            particle_count: 1,
+            scene_hash: HASH,
+        })
+        .expect("handshake");
+        let mut states = [ParticleState::default(); 1];
+        let got = svc.recv_states(&mut states);
+        assert!(
+            matches!(&got, Ok(Incoming::Stopped(s)) if s.error && s.reason == "initial overlap"),
+            "{got:?}"
+        );
+        t.join().expect("adapter thread");
+    }
+}

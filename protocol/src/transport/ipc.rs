@@ -2,7 +2,7 @@
 //!
 //! # Services
 //!
-//! Six iceoryx2 services per run, each name prefixed with `chimney/{run_id}/`:
+//! Eight iceoryx2 services per run, each name prefixed with `chimney/{run_id}/`:
 //!
 //! | name | pattern | from → to | message |
 //! |---|---|---|---|
@@ -10,6 +10,8 @@
 //! | `reply` | publish–subscribe | service → adapter | [`HandshakeReply`] |
 //! | `particles` | publish–subscribe, slice | adapter → service | [`StepHeader`] + `[ParticleState]` |
 //! | `forces` | publish–subscribe, slice | service → adapter | [`StepHeader`] + `[HydroForce]` |
+//! | `stop-from-adapter` | publish–subscribe | adapter → service | [`StepHeader`] with `STOP` |
+//! | `stop-from-service` | publish–subscribe | service → adapter | [`StepHeader`] with `STOP` |
 //! | `wake-service` | event | adapter → service | "a message is there" |
 //! | `wake-adapter` | event | service → adapter | "a message is there" |
 //!
@@ -17,6 +19,13 @@
 //! `history_size(0)` and a subscriber buffer of 2 (the exchange is lock-step, so at most a
 //! step and a stop are ever in flight). Slice publishers use
 //! [`AllocationStrategy::PowerOfTwo`], so the particle count is not needed in advance.
+//!
+//! Stops travel apart from the steps, on fixed-size services, for one reason: a
+//! subscriber maps a growing (dynamic) publisher's memory only when a message from it
+//! arrives, so a message sent just before its sender exits can be lost there; fixed-size
+//! memory is mapped when the ends connect (right after the handshake), so the stop (or
+//! refusal) a peer sends just before it exits always arrives. A receive looks at the step
+//! channel first, so a stop is seen after any step sent before it.
 //! Both ends create all their ports when they open, with identical service settings, in
 //! any order; [`Ipc::wait_for_peer`] then waits for the peer's subscribers and listener
 //! before the first message is sent, since nothing is kept for late subscribers.
@@ -131,6 +140,10 @@ pub trait IpcRole:
     const DATA_OUT: &'static str;
     /// Service carrying the step messages this end receives.
     const DATA_IN: &'static str;
+    /// Service carrying the stop this end sends.
+    const STOP_OUT: &'static str;
+    /// Service carrying the stop this end receives.
+    const STOP_IN: &'static str;
     /// Event this end notifies.
     const WAKE_OUT: &'static str;
     /// Event this end listens on.
@@ -142,6 +155,8 @@ impl IpcRole for ServiceRole {
     const HANDSHAKE_IN: &'static str = "hello";
     const DATA_OUT: &'static str = "forces";
     const DATA_IN: &'static str = "particles";
+    const STOP_OUT: &'static str = "stop-from-service";
+    const STOP_IN: &'static str = "stop-from-adapter";
     const WAKE_OUT: &'static str = "wake-adapter";
     const WAKE_IN: &'static str = "wake-service";
 }
@@ -151,17 +166,21 @@ impl IpcRole for AdapterRole {
     const HANDSHAKE_IN: &'static str = "reply";
     const DATA_OUT: &'static str = "particles";
     const DATA_IN: &'static str = "forces";
+    const STOP_OUT: &'static str = "stop-from-adapter";
+    const STOP_IN: &'static str = "stop-from-service";
     const WAKE_OUT: &'static str = "wake-service";
     const WAKE_IN: &'static str = "wake-adapter";
 }
 
 /// The names of every service of a run, for diagnostics and the stale-resource check.
-pub fn service_names(run_id: &RunId) -> [String; 6] {
+pub fn service_names(run_id: &RunId) -> [String; 8] {
     [
         "hello",
         "reply",
         "particles",
         "forces",
+        "stop-from-adapter",
+        "stop-from-service",
         "wake-service",
         "wake-adapter",
     ]
@@ -187,14 +206,18 @@ pub struct Ipc<R: IpcRole> {
     hs_sub: Subscriber<ipc::Service, R::HandshakeIn, ()>,
     data_pub: Publisher<ipc::Service, [R::Out], StepHeader>,
     data_sub: Subscriber<ipc::Service, [R::In], StepHeader>,
+    stop_pub: Publisher<ipc::Service, StepHeader, ()>,
+    stop_sub: Subscriber<ipc::Service, StepHeader, ()>,
     notifier: Notifier<ipc::Service>,
     listener: Listener<ipc::Service>,
     hs_out_svc: publish_subscribe::PortFactory<ipc::Service, R::HandshakeOut, ()>,
     data_out_svc: publish_subscribe::PortFactory<ipc::Service, [R::Out], StepHeader>,
     data_in_svc: publish_subscribe::PortFactory<ipc::Service, [R::In], StepHeader>,
+    stop_out_svc: publish_subscribe::PortFactory<ipc::Service, StepHeader, ()>,
     wake_out_svc: event::PortFactory<ipc::Service>,
     _others: (
         publish_subscribe::PortFactory<ipc::Service, R::HandshakeIn, ()>,
+        publish_subscribe::PortFactory<ipc::Service, StepHeader, ()>,
         event::PortFactory<ipc::Service>,
     ),
     /// The peer's node id and process id once seen; empty before.
@@ -362,6 +385,8 @@ impl<R: IpcRole> Ipc<R> {
         let hs_in_svc = fixed_service::<R::HandshakeIn>(&node, run_id, R::HANDSHAKE_IN)?;
         let data_out_svc = slice_service::<R::Out>(&node, run_id, R::DATA_OUT)?;
         let data_in_svc = slice_service::<R::In>(&node, run_id, R::DATA_IN)?;
+        let stop_out_svc = fixed_service::<StepHeader>(&node, run_id, R::STOP_OUT)?;
+        let stop_in_svc = fixed_service::<StepHeader>(&node, run_id, R::STOP_IN)?;
         let wake_out_svc = event_service(&node, run_id, R::WAKE_OUT)?;
         let wake_in_svc = event_service(&node, run_id, R::WAKE_IN)?;
 
@@ -385,6 +410,15 @@ impl<R: IpcRole> Ipc<R> {
             .subscriber_builder()
             .create()
             .map_err(|e| port_err("subscriber", R::DATA_IN, e))?;
+        let stop_pub = stop_out_svc
+            .publisher_builder()
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| port_err("publisher", R::STOP_OUT, e))?;
+        let stop_sub = stop_in_svc
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_err("subscriber", R::STOP_IN, e))?;
         let notifier = wake_out_svc
             .notifier_builder()
             .create()
@@ -399,13 +433,16 @@ impl<R: IpcRole> Ipc<R> {
             hs_sub,
             data_pub,
             data_sub,
+            stop_pub,
+            stop_sub,
             notifier,
             listener,
             hs_out_svc,
             data_out_svc,
             data_in_svc,
+            stop_out_svc,
             wake_out_svc,
-            _others: (hs_in_svc, wake_in_svc),
+            _others: (hs_in_svc, stop_in_svc, wake_in_svc),
             peer_nodes: Vec::new(),
             config: config.clone(),
             run_id: run_id.clone(),
@@ -423,11 +460,26 @@ impl<R: IpcRole> Ipc<R> {
     fn peer_ports_ready(&self) -> bool {
         self.hs_out_svc.dynamic_config().number_of_subscribers() >= 1
             && self.data_out_svc.dynamic_config().number_of_subscribers() >= 1
+            && self.stop_out_svc.dynamic_config().number_of_subscribers() >= 1
             && self.wake_out_svc.dynamic_config().number_of_listeners() >= 1
     }
 
-    /// Records the alive nodes other than ours on the inbound data service as the peer.
+    /// Records the alive nodes other than ours on the inbound data service as the peer, and
+    /// connects our subscribers to the peer's publishers (which exist by now).
+    ///
+    /// A subscriber maps a fixed-size publisher's memory when it connects, which it does
+    /// only when it looks for samples; connecting right after the handshake keeps a stop
+    /// (or a refusal) that the peer sends just before it exits.
     fn learn_peer(&mut self) -> Result<(), TransportError> {
+        self.hs_sub
+            .has_samples()
+            .map_err(|e| ipc_err("connect to the peer's handshake publisher", e))?;
+        self.data_sub
+            .has_samples()
+            .map_err(|e| ipc_err("connect to the peer's step publisher", e))?;
+        self.stop_sub
+            .has_samples()
+            .map_err(|e| ipc_err("connect to the peer's stop publisher", e))?;
         if !self.peer_nodes.is_empty() {
             return Ok(());
         }
@@ -609,6 +661,12 @@ impl<R: IpcRole> Transport for Ipc<R> {
                 ),
             });
         }
+        if header.is_stop() {
+            self.stop_pub
+                .send_copy(*header)
+                .map_err(|e| ipc_err("send a stop message", e))?;
+            return self.notify();
+        }
         let mut sample = self
             .data_pub
             .loan_slice_uninit(payload.len())
@@ -627,15 +685,30 @@ impl<R: IpcRole> Transport for Ipc<R> {
         timeout: Duration,
     ) -> Result<StepHeader, TransportError> {
         self.wait_for(timeout, |s| {
-            let Some(sample) = s
+            if let Some(sample) = s
                 .data_sub
                 .receive()
                 .map_err(|e| ipc_err("receive a step message", e))?
+            {
+                let header = *sample.user_header();
+                copy_payload(R::SIDE.peer(), &header, sample.payload(), payload)?;
+                return Ok(Some(header));
+            }
+            let Some(sample) = s
+                .stop_sub
+                .receive()
+                .map_err(|e| ipc_err("receive a stop message", e))?
             else {
                 return Ok(None);
             };
-            let header = *sample.user_header();
-            copy_payload(R::SIDE.peer(), &header, sample.payload(), payload)?;
+            let header = *sample.payload();
+            if !header.is_stop() {
+                return Err(TransportError::Malformed {
+                    peer: R::SIDE.peer(),
+                    detail: "message on the stop channel without the STOP flag".into(),
+                });
+            }
+            copy_payload(R::SIDE.peer(), &header, &[], payload)?;
             Ok(Some(header))
         })
     }
