@@ -215,11 +215,10 @@ pub struct Ipc<R: IpcRole> {
     data_in_svc: publish_subscribe::PortFactory<ipc::Service, [R::In], StepHeader>,
     stop_out_svc: publish_subscribe::PortFactory<ipc::Service, StepHeader, ()>,
     wake_out_svc: event::PortFactory<ipc::Service>,
-    _others: (
-        publish_subscribe::PortFactory<ipc::Service, R::HandshakeIn, ()>,
-        publish_subscribe::PortFactory<ipc::Service, StepHeader, ()>,
-        event::PortFactory<ipc::Service>,
-    ),
+    // Kept open for the lifetime of the end; only their ports are used.
+    _hs_in_svc: publish_subscribe::PortFactory<ipc::Service, R::HandshakeIn, ()>,
+    _stop_in_svc: publish_subscribe::PortFactory<ipc::Service, StepHeader, ()>,
+    _wake_in_svc: event::PortFactory<ipc::Service>,
     /// The peer's node id and process id once seen; empty before.
     peer_nodes: Vec<(iceoryx2::identifiers::UniqueNodeId, Option<i32>)>,
     config: IpcConfig,
@@ -442,7 +441,9 @@ impl<R: IpcRole> Ipc<R> {
             data_in_svc,
             stop_out_svc,
             wake_out_svc,
-            _others: (hs_in_svc, stop_in_svc, wake_in_svc),
+            _hs_in_svc: hs_in_svc,
+            _stop_in_svc: stop_in_svc,
+            _wake_in_svc: wake_in_svc,
             peer_nodes: Vec::new(),
             config: config.clone(),
             run_id: run_id.clone(),
