@@ -4,10 +4,12 @@ use protocol::scene::fluid::{Collision, Condition, FluidSection, Obstacle, Profi
 use protocol::units::LatticeUnits;
 
 use crate::boundary::Edge;
+use crate::collision::Collide;
 use crate::collision::{Bgk, Mrt};
 use crate::lattice::{equilibrium, CX, CY, Q};
 use crate::psm::{self, Disk, ParticleMap};
 use crate::stream_collide::{self, Geometry};
+use std::time::{Duration, Instant};
 
 /// The collision operator chosen by a scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,41 +123,45 @@ impl Fluid {
     /// Advances one step with particles: the covered cells collide by the partially
     /// saturated method and `out` (zeroed here, one `[fx, fy, torque]` per disk) receives the
     /// hydrodynamic force and torque on each disk in lattice units.
-    pub fn step_with_particles(&mut self, map: &ParticleMap, disks: &[Disk], out: &mut [[f64; 3]]) {
+    /// Returns the time spent in the fused kernel and in the covered cells.
+    pub fn step_with_particles(
+        &mut self,
+        map: &ParticleMap,
+        disks: &[Disk],
+        out: &mut [[f64; 3]],
+    ) -> (Duration, Duration) {
         out.iter_mut().for_each(|o| *o = [0.0; 3]);
-        let [fx, fy] = self.force;
-        let tau = self.tau();
         match self.op {
-            Operator::Bgk(op) => {
-                stream_collide::step(&self.geo, op, fx, fy, &self.f, &mut self.scratch);
-                psm::collide_covered(
-                    &self.geo,
-                    op,
-                    tau,
-                    self.force,
-                    &self.f,
-                    &mut self.scratch,
-                    map,
-                    disks,
-                    out,
-                );
-            }
-            Operator::Mrt(op) => {
-                stream_collide::step(&self.geo, op, fx, fy, &self.f, &mut self.scratch);
-                psm::collide_covered(
-                    &self.geo,
-                    op,
-                    tau,
-                    self.force,
-                    &self.f,
-                    &mut self.scratch,
-                    map,
-                    disks,
-                    out,
-                );
-            }
+            Operator::Bgk(op) => self.coupled_step(op, map, disks, out),
+            Operator::Mrt(op) => self.coupled_step(op, map, disks, out),
         }
+    }
+
+    fn coupled_step<C: Collide>(
+        &mut self,
+        op: C,
+        map: &ParticleMap,
+        disks: &[Disk],
+        out: &mut [[f64; 3]],
+    ) -> (Duration, Duration) {
+        let t0 = Instant::now();
+        let [fx, fy] = self.force;
+        stream_collide::step(&self.geo, op, fx, fy, &self.f, &mut self.scratch);
+        let t1 = Instant::now();
+        let tau = self.tau();
+        psm::collide_covered(
+            &self.geo,
+            op,
+            tau,
+            self.force,
+            &self.f,
+            &mut self.scratch,
+            map,
+            disks,
+            out,
+        );
         std::mem::swap(&mut self.f, &mut self.scratch);
+        (t1 - t0, t1.elapsed())
     }
 
     /// Total fluid momentum `Σ_nodes Σ_i c_i f_i` of the stored populations, lattice units.

@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod boundary;
 pub mod collision;
+pub mod coupled;
 pub mod coverage;
 pub mod fluid;
 pub mod guard;

@@ -12,9 +12,12 @@
 //! updates every node as fluid, then the covered ones are recomputed from the same
 //! pre-collision populations, so the cost is proportional to the covered cells.
 //!
-//! ε is the exact area fraction of the cell inside the disk (`coverage`). Several disks may
+//! ε is the exact area fraction of the cell inside the disk (`coverage`), or, as the
+//! cruder alternative for the work–precision study, 1 or 0 as the cell centre lies inside
+//! or outside. Several disks may
 //! cover a cell; their ε are scaled down together if they sum above 1.
 
+use protocol::scene::coupling::SolidFraction;
 use rayon::prelude::*;
 
 use crate::collision::Collide;
@@ -72,8 +75,9 @@ pub fn weight(eps: f64, tau: f64) -> f64 {
 }
 
 impl ParticleMap {
-    /// Maps `disks` onto the lattice. Static solid nodes are skipped; periodic sides wrap.
-    pub fn new(geo: &Geometry, disks: &[Disk]) -> Self {
+    /// Maps `disks` onto the lattice with the given solid-fraction method. Static solid
+    /// nodes are skipped; periodic sides wrap.
+    pub fn new(geo: &Geometry, disks: &[Disk], method: SolidFraction) -> Self {
         let (nx, ny) = (geo.nx as isize, geo.ny as isize);
         let per_disk: Vec<Vec<Cover>> = disks
             .par_iter()
@@ -110,14 +114,20 @@ impl ParticleMap {
                         if geo.solid[node] {
                             continue;
                         }
-                        let eps = cell_fraction(d.x, d.y, d.radius, i as f64, j as f64);
+                        let (rx, ry) = (i as f64 + 0.5 - d.x, j as f64 + 0.5 - d.y);
+                        let eps = match method {
+                            SolidFraction::Exact => {
+                                cell_fraction(d.x, d.y, d.radius, i as f64, j as f64)
+                            }
+                            SolidFraction::CellCentre => (rx.hypot(ry) <= d.radius) as u8 as f64,
+                        };
                         if eps > 0.0 {
                             v.push(Cover {
                                 node,
                                 particle: p,
                                 eps,
-                                rx: i as f64 + 0.5 - d.x,
-                                ry: j as f64 + 0.5 - d.y,
+                                rx,
+                                ry,
                             });
                         }
                     }

@@ -41,6 +41,8 @@ pub enum Status {
     Converged,
     /// A guard stopped the run.
     Diverged,
+    /// SIGINT/SIGTERM stopped the run; the outputs so far are kept.
+    Interrupted,
 }
 
 /// Contents of `summary.json`.
@@ -129,8 +131,14 @@ fn residual(fluid: &Fluid, prev: &mut [(f64, f64)]) -> f64 {
     }
 }
 
-/// Writes density and velocity (SI: kg/m³ and m/s) of the current state as `.vti`.
-pub fn write_fields(fluid: &Fluid, units: &LatticeUnits, path: &Path) -> Result<(), WriteError> {
+/// Writes density and velocity (SI: kg/m³ and m/s), the static solid mask and, in coupled
+/// runs, the particles' solid fraction of the current state as `.vti`.
+pub fn write_fields(
+    fluid: &Fluid,
+    units: &LatticeUnits,
+    solid_fraction: Option<&[f64]>,
+    path: &Path,
+) -> Result<(), WriteError> {
     let (nx, ny) = (fluid.geo.nx, fluid.geo.ny);
     let n = nx * ny;
     let (mut rho, mut ux, mut uy) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
@@ -142,33 +150,40 @@ pub fn write_fields(fluid: &Fluid, units: &LatticeUnits, path: &Path) -> Result<
         velocity[3 * k + 1] = units.velocity_to_si(uy[k]);
     }
     let solid: Vec<f64> = fluid.geo.solid.iter().map(|&s| s as u8 as f64).collect();
-    vti::write(
-        path,
-        nx,
-        ny,
-        units.h,
-        &[
-            Field {
-                name: "density",
-                components: 1,
-                data: &density,
-            },
-            Field {
-                name: "velocity",
-                components: 3,
-                data: &velocity,
-            },
-            Field {
-                name: "solid",
-                components: 1,
-                data: &solid,
-            },
-        ],
-    )
+    let mut fields = vec![
+        Field {
+            name: "density",
+            components: 1,
+            data: &density,
+        },
+        Field {
+            name: "velocity",
+            components: 3,
+            data: &velocity,
+        },
+        Field {
+            name: "solid",
+            components: 1,
+            data: &solid,
+        },
+    ];
+    if let Some(phi) = solid_fraction {
+        fields.push(Field {
+            name: "solid_fraction",
+            components: 1,
+            data: phi,
+        });
+    }
+    vti::write(path, nx, ny, units.h, &fields)
 }
 
-/// Writes `velocity.png`, the velocity magnitude scaled to its maximum.
-pub fn write_picture(fluid: &Fluid, path: &Path) -> Result<(), WriteError> {
+/// Writes `velocity.png`, the velocity magnitude scaled to its maximum, with the outlines
+/// of `disks` (lattice units) drawn over it.
+pub fn write_picture(
+    fluid: &Fluid,
+    disks: &[crate::psm::Disk],
+    path: &Path,
+) -> Result<(), WriteError> {
     let (nx, ny) = (fluid.geo.nx, fluid.geo.ny);
     let speed: Vec<f64> = (0..nx * ny)
         .map(|k| {
@@ -177,10 +192,14 @@ pub fn write_picture(fluid: &Fluid, path: &Path) -> Result<(), WriteError> {
         })
         .collect();
     let max = speed.iter().cloned().fold(0.0, f64::max);
-    Picture::of_field(&speed, nx, ny, max, &fluid.geo.solid).save(path)
+    let mut picture = Picture::of_field(&speed, nx, ny, max, &fluid.geo.solid);
+    for d in disks {
+        picture.circle(nx, ny, d.x, d.y, d.radius);
+    }
+    picture.save(path)
 }
 
-fn write_probes(
+pub(crate) fn write_probes(
     scene: &Scene,
     fluid: &Fluid,
     units: &LatticeUnits,
@@ -283,7 +302,12 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
             }
         }
         if out_cfg.vtk_every_steps > 0 && step % out_cfg.vtk_every_steps == 0 {
-            write_fields(&fluid, &units, &out.join(format!("fluid_{step:09}.vti")))?;
+            write_fields(
+                &fluid,
+                &units,
+                None,
+                &out.join(format!("fluid_{step:09}.vti")),
+            )?;
         }
         if let Some(b) = &bar {
             b.set_position(step);
@@ -299,10 +323,10 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
     }
     series.finish()?;
     if failure.is_none() {
-        write_fields(&fluid, &units, &out.join("fluid_final.vti"))?;
+        write_fields(&fluid, &units, None, &out.join("fluid_final.vti"))?;
         write_probes(scene, &fluid, &units, &out.join("probes"))?;
         if out_cfg.png {
-            write_picture(&fluid, &out.join("velocity.png"))?;
+            write_picture(&fluid, &[], &out.join("velocity.png"))?;
         }
     }
     let cav = cavity(fl);
@@ -337,7 +361,7 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
     }
 }
 
-fn progress_bar(enabled: bool, total: u64) -> Option<indicatif::ProgressBar> {
+pub(crate) fn progress_bar(enabled: bool, total: u64) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
     if !enabled || !std::io::stderr().is_terminal() {
         return None;

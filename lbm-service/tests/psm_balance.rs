@@ -8,6 +8,7 @@ use lbm::fluid::Fluid;
 use lbm::psm::{weight, Disk, ParticleMap};
 use lbm::stability::operator;
 use lbm::stream_collide::Geometry;
+use protocol::scene::coupling::SolidFraction;
 
 fn periodic_box(n: usize, mrt: bool, tau: f64, force: [f64; 2]) -> Fluid {
     let p = Edge::Periodic;
@@ -79,7 +80,7 @@ fn periodic_box_conserves_total_momentum() {
     let mut worst_step: f64 = 0.0;
     let mut prev = start;
     for _ in 0..2000 {
-        let map = ParticleMap::new(&fluid.geo, &disks);
+        let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact);
         fluid.step_with_particles(&map, &disks, &mut out);
         for (k, d) in disks.iter_mut().enumerate() {
             d.vx += out[k][0] / mass[k];
@@ -140,7 +141,7 @@ fn fixed_disk_in_channel_balances_body_force() {
         omega: 0.0,
         radius: 6.0,
     }];
-    let map = ParticleMap::new(&fluid.geo, &disks);
+    let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact);
     let input: f64 = map
         .groups
         .iter()

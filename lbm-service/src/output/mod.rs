@@ -5,3 +5,4 @@ pub mod atomic;
 pub mod colormap;
 pub mod png_image;
 pub mod vti;
+pub mod vtp;

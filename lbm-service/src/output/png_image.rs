@@ -40,6 +40,21 @@ impl Picture {
         Picture { width, height, rgb }
     }
 
+    /// Draws the outline of a disk (lattice units: centre and radius in nodes) in white.
+    pub fn circle(&mut self, nx: usize, ny: usize, cx: f64, cy: f64, r: f64) {
+        let s = (self.width / nx.max(1)).max(1) as f64;
+        let steps = ((2.0 * std::f64::consts::PI * r * s).ceil() as usize).max(16);
+        for k in 0..steps {
+            let a = 2.0 * std::f64::consts::PI * k as f64 / steps as f64;
+            let px = ((cx + r * a.cos()) * s).floor();
+            let py = ((ny as f64 - (cy + r * a.sin())) * s).floor();
+            if px >= 0.0 && py >= 0.0 && (px as usize) < self.width && (py as usize) < self.height {
+                let o = (py as usize * self.width + px as usize) * 3;
+                self.rgb[o..o + 3].copy_from_slice(&[255, 255, 255]);
+            }
+        }
+    }
+
     /// Writes the picture as an 8-bit RGB PNG.
     pub fn save(&self, path: &Path) -> Result<(), WriteError> {
         atomic::write(path, |w| {

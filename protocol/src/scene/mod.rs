@@ -5,6 +5,7 @@
 //! [`Scene::load`], which parses it and then [`Scene::validate`]s every section, so that an
 //! invalid scene is refused before anything runs, with an error naming the key and the fix.
 
+pub mod coupling;
 pub mod dem;
 pub mod error;
 pub mod fluid;
@@ -30,6 +31,9 @@ pub struct Scene {
     /// The particles. Absent: no DEM and no coupling.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dem: Option<dem::DemSection>,
+    /// How the fluid sees the particles (scenes with both `[fluid]` and `[dem]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coupling: Option<coupling::CouplingSection>,
     /// Line probes sampled at the end of a fluid run.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub probe: Vec<fluid::Probe>,
@@ -79,10 +83,26 @@ impl Scene {
                 "remove the [[probe]] tables or add a [fluid] table",
             ));
         }
+        if let Some(c) = &self.coupling {
+            if self.fluid.is_none() || self.dem.is_none() {
+                return Err(SceneError::invalid(
+                    "coupling",
+                    "present",
+                    "[coupling] needs both a [fluid] and a [dem] table",
+                    "remove [coupling] or add the missing table",
+                ));
+            }
+            c.validate()?;
+        }
         if let Some(dem) = &self.dem {
             dem.validate(base_dir)?;
         }
         self.output.validate()
+    }
+
+    /// The coupling settings of a scene with fluid and particles (defaults if absent).
+    pub fn coupling_or_default(&self) -> coupling::CouplingSection {
+        self.coupling.clone().unwrap_or_default()
     }
 
     /// Resolves a path given in the scene relative to the scene file's directory.

@@ -1,0 +1,310 @@
+//! Runs a coupled scene from the fluid side: handshake with the DEM adapter, then per
+//! coupling step receive `ParticleState[n]`, map the disks, run the fluid step with the
+//! partially saturated coupling, and send `HydroForce[n]` (see `protocol::coupling` for the
+//! state machine). The transport is a type parameter: iceoryx2 between processes, or the
+//! in-process one in tests.
+
+use std::time::Instant;
+
+use protocol::coupling::{Expected, HandshakeError, Incoming, PeerStop, ServiceSide, StepError};
+use protocol::messages::{HydroForce, ParticleState};
+use protocol::scene::coupling::CouplingSection;
+use protocol::scene::Scene;
+use protocol::transport::{ServiceRole, Transport, TransportError};
+use protocol::units::LatticeUnits;
+use serde::Serialize;
+
+use crate::fluid::Fluid;
+use crate::guard::{self, Divergence};
+use crate::output::atomic::{self, Appender, WriteError};
+use crate::output::vtp::{self, DiskRecord};
+use crate::psm::{Disk, ParticleMap};
+use crate::run::{
+    progress_bar, write_fields, write_picture, write_probes, RunOptions, Status, Summary,
+};
+
+/// Why a coupled run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CoupledError {
+    /// The handshake failed or was refused.
+    #[error("handshake with the DEM adapter failed: {0}")]
+    Handshake(#[from] HandshakeError),
+    /// The exchange failed (the DEM adapter died, hung or broke the protocol).
+    #[error("coupling exchange failed: {0}")]
+    Exchange(#[from] StepError),
+    /// The DEM adapter stopped the run.
+    #[error("the DEM adapter stopped the run at step {}: {}", .0.step, .0.reason)]
+    AdapterStopped(PeerStop),
+    /// A stop could not be sent.
+    #[error("cannot tell the DEM adapter to stop: {0}")]
+    Transport(#[from] TransportError),
+    /// The fluid diverged (the adapter was told to stop).
+    #[error(transparent)]
+    Diverged(#[from] Divergence),
+    /// An output file could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// The scene lacks a table a coupled run needs.
+    #[error("a coupled run needs both [fluid] and [dem] tables")]
+    NotCoupled,
+}
+
+/// Median time per coupling step of each part, in seconds.
+#[derive(Debug, Clone, Serialize)]
+pub struct StepBreakdown {
+    /// Fused stream–collide over the whole lattice.
+    pub fluid_kernel_s: f64,
+    /// Mapping the disks onto the lattice (solid fractions).
+    pub particle_mapping_s: f64,
+    /// Partially saturated collision of the covered cells and the force sums.
+    pub covered_cells_and_forces_s: f64,
+    /// Waiting for the DEM adapter: its sub-steps plus both message transfers.
+    pub dem_and_exchange_s: f64,
+    /// Whole coupling step.
+    pub total_s: f64,
+}
+
+/// `summary.json` of a coupled run.
+#[derive(Debug, Clone, Serialize)]
+pub struct CoupledSummary {
+    /// The fluid part.
+    #[serde(flatten)]
+    pub fluid: Summary,
+    /// Particles in the run.
+    pub particles: usize,
+    /// The adapter's contact-detection backend.
+    pub dem_backend: String,
+    /// Where a coupling step spends its time.
+    pub step_breakdown: StepBreakdown,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    crate::bench::median(std::mem::take(&mut v))
+}
+
+/// The disks as the fluid sees them (lattice units, hydraulic radius).
+pub fn disks_of(
+    states: &[ParticleState],
+    units: &LatticeUnits,
+    coupling: &CouplingSection,
+    disks: &mut Vec<Disk>,
+) {
+    disks.clear();
+    disks.extend(states.iter().map(|s| Disk {
+        x: s.x / units.h,
+        y: s.y / units.h,
+        vx: units.velocity_to_lattice(s.vx),
+        vy: units.velocity_to_lattice(s.vy),
+        omega: s.omega * units.dt,
+        radius: coupling.hydraulic_radius_factor * s.radius / units.h,
+    }));
+}
+
+fn records(states: &[ParticleState], forces: &[HydroForce]) -> Vec<DiskRecord> {
+    states
+        .iter()
+        .zip(forces)
+        .map(|(s, f)| DiskRecord {
+            position: [s.x, s.y],
+            radius: s.radius,
+            velocity: [s.vx, s.vy],
+            omega: s.omega,
+            force: [f.fx, f.fy],
+        })
+        .collect()
+}
+
+/// Runs the coupled scene over `svc`, writing into `opts.out`. `scene_hash` is the hash
+/// of the scene file's bytes, `particle_count` the count the service expects.
+pub fn run_coupled<T: Transport<Role = ServiceRole>>(
+    scene: &Scene,
+    scene_hash: u64,
+    particle_count: usize,
+    svc: &mut ServiceSide<T>,
+    opts: &RunOptions,
+) -> Result<CoupledSummary, CoupledError> {
+    let fl = scene.fluid.as_ref().ok_or(CoupledError::NotCoupled)?;
+    if scene.dem.is_none() {
+        return Err(CoupledError::NotCoupled);
+    }
+    let coupling = scene.coupling_or_default();
+    let units = fl.units();
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(|source| WriteError {
+        path: out.clone(),
+        source,
+    })?;
+    let resolved = toml::to_string_pretty(scene).unwrap_or_default();
+    atomic::write(&out.join("scene.toml"), |w| {
+        std::io::Write::write_all(w, resolved.as_bytes())
+    })?;
+
+    let peer = svc.handshake(&Expected {
+        particle_count,
+        scene_hash,
+    })?;
+    let mut fluid = Fluid::from_scene(fl);
+    let n_nodes = fl.nodes_x * fl.nodes_y;
+    let total = scene.run.total_steps(units.dt);
+    let mut states = vec![ParticleState::default(); particle_count];
+    let mut forces = vec![HydroForce::default(); particle_count];
+    let mut lattice_forces = vec![[0.0; 3]; particle_count];
+    let mut disks = Vec::with_capacity(particle_count);
+    let mut series = Appender::create(
+        &out.join("series.csv"),
+        "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,hydro_force_x_n_m,hydro_force_y_n_m",
+    )?;
+    let bar = progress_bar(opts.progress, total);
+    let cell_mass = units.rho * units.h * units.h;
+    let (mut t_kernel, mut t_map, mut t_cov, mut t_wait, mut t_step) =
+        (vec![], vec![], vec![], vec![], vec![]);
+    let t0 = Instant::now();
+    let mut status = Status::Completed;
+    let mut failure: Option<CoupledError> = None;
+    let mut done = 0u64;
+    let mut map = ParticleMap::default();
+    let mut wait_start = Instant::now();
+    let mut step_start = Instant::now();
+    loop {
+        let info = match svc.recv_states(&mut states) {
+            Ok(Incoming::Step(s)) => s,
+            Ok(Incoming::Stopped(stop)) => {
+                failure = Some(CoupledError::AdapterStopped(stop));
+                break;
+            }
+            Err(StepError::Transport(TransportError::TerminationRequested)) => {
+                let _ = svc.stop(
+                    done,
+                    done as f64 * units.dt,
+                    false,
+                    "interrupted (SIGINT/SIGTERM)",
+                );
+                status = Status::Interrupted;
+                break;
+            }
+            Err(e) => {
+                failure = Some(e.into());
+                break;
+            }
+        };
+        if done > 0 {
+            t_wait.push(wait_start.elapsed().as_secs_f64());
+            t_step.push(step_start.elapsed().as_secs_f64());
+        }
+        step_start = Instant::now();
+        if done == total {
+            svc.stop(info.step, info.time, false, "end of run")?;
+            break;
+        }
+        disks_of(&states, &units, &coupling, &mut disks);
+        let t = Instant::now();
+        map = ParticleMap::new(&fluid.geo, &disks, coupling.solid_fraction);
+        t_map.push(t.elapsed().as_secs_f64());
+        let times = fluid.step_with_particles(&map, &disks, &mut lattice_forces);
+        t_kernel.push(times.0.as_secs_f64());
+        t_cov.push(times.1.as_secs_f64());
+        for (f, l) in forces.iter_mut().zip(&lattice_forces) {
+            *f = HydroForce {
+                fx: units.force_to_si(l[0]),
+                fy: units.force_to_si(l[1]),
+                torque: units.torque_to_si(l[2]),
+            };
+        }
+        done += 1;
+        let is_series = done % scene.output.series_every_steps == 0 || done == total;
+        if is_series || done % fl.guards.check_every_steps == 0 {
+            match guard::scan(&fluid, done, fl.guards.max_mach) {
+                Ok(scan) if is_series => {
+                    let (fx, fy) = forces
+                        .iter()
+                        .fold((0.0, 0.0), |a, f| (a.0 + f.fx, a.1 + f.fy));
+                    series.line(&format!(
+                        "{done},{:.9e},{:.12e},{:.9e},{:.6e},{fx:.9e},{fy:.9e}",
+                        done as f64 * units.dt,
+                        scan.mass * cell_mass,
+                        units.velocity_to_si(scan.max_speed),
+                        scan.max_speed * 3f64.sqrt(),
+                    ))?;
+                }
+                Ok(_) => {}
+                Err(d) => {
+                    let _ = svc.stop(info.step, info.time, true, &d.to_string());
+                    failure = Some(d.into());
+                    break;
+                }
+            }
+        }
+        if scene.output.vtk_every_steps > 0 && done % scene.output.vtk_every_steps == 0 {
+            let phi = map.solid_fraction(n_nodes);
+            write_fields(
+                &fluid,
+                &units,
+                Some(&phi),
+                &out.join(format!("fluid_{done:09}.vti")),
+            )?;
+            vtp::write(
+                &out.join(format!("particles_{done:09}.vtp")),
+                &records(&states, &forces),
+            )?;
+        }
+        svc.send_forces(info.step, info.time, &forces)?;
+        wait_start = Instant::now();
+        if let Some(b) = &bar {
+            b.set_position(done);
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    series.finish()?;
+    if failure.is_none() {
+        let phi = map.solid_fraction(n_nodes);
+        write_fields(&fluid, &units, Some(&phi), &out.join("fluid_final.vti"))?;
+        vtp::write(&out.join("particles_final.vtp"), &records(&states, &forces))?;
+        write_probes(scene, &fluid, &units, &out.join("probes"))?;
+        if scene.output.png {
+            write_picture(&fluid, &disks, &out.join("velocity.png"))?;
+        }
+    } else if let Some(CoupledError::Diverged(_)) = &failure {
+        status = Status::Diverged;
+    }
+    let summary = CoupledSummary {
+        fluid: Summary {
+            title: scene.title.clone(),
+            status,
+            steps: done,
+            simulated_time_s: done as f64 * units.dt,
+            wall_time_s: wall,
+            mlups: n_nodes as f64 * done as f64 / wall.max(1e-12) / 1e6,
+            final_residual: None,
+            h_m: units.h,
+            dt_s: units.dt,
+            tau: units.tau,
+            nodes: [fl.nodes_x, fl.nodes_y],
+            threads: rayon::current_num_threads(),
+            lid_speed_si: None,
+            length_si: None,
+            vortex_center_m: None,
+            vortex_psi_m2_s: None,
+            error: failure.as_ref().map(|e| e.to_string()),
+        },
+        particles: particle_count,
+        dem_backend: peer.backend,
+        step_breakdown: StepBreakdown {
+            fluid_kernel_s: median(t_kernel),
+            particle_mapping_s: median(t_map),
+            covered_cells_and_forces_s: median(t_cov),
+            dem_and_exchange_s: median(t_wait),
+            total_s: median(t_step),
+        },
+    };
+    let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
+    atomic::write(&out.join("summary.json"), |w| {
+        std::io::Write::write_all(w, json.as_bytes())
+    })?;
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(summary),
+    }
+}

@@ -1,0 +1,63 @@
+//! `[coupling]`: how the fluid sees the particles (paper Sec. II C). Optional in a scene
+//! with both `[fluid]` and `[dem]`; the defaults are the paper's.
+
+use serde::{Deserialize, Serialize};
+
+use super::SceneError;
+
+/// How the solid fraction of a lattice cell is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SolidFraction {
+    /// Exact area of the cell inside the disk of hydraulic radius (default).
+    #[default]
+    Exact,
+    /// 1 if the cell centre lies inside the disk, else 0 (a staircase boundary).
+    CellCentre,
+}
+
+/// The `[coupling]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingSection {
+    /// `k` of the hydraulic radius `R_h = k R` (paper Sec. II C: 0.8, so that the fluid
+    /// can pass between touching grains in 2D).
+    #[serde(default = "default_k")]
+    pub hydraulic_radius_factor: f64,
+    /// Solid-fraction method.
+    #[serde(default)]
+    pub solid_fraction: SolidFraction,
+    /// Ids of particles held in place by the DEM (their force is still measured).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fixed_particles: Vec<usize>,
+}
+
+fn default_k() -> f64 {
+    0.8
+}
+
+impl Default for CouplingSection {
+    fn default() -> Self {
+        CouplingSection {
+            hydraulic_radius_factor: default_k(),
+            solid_fraction: SolidFraction::Exact,
+            fixed_particles: Vec::new(),
+        }
+    }
+}
+
+impl CouplingSection {
+    /// Checks the section.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let k = self.hydraulic_radius_factor;
+        if !(k > 0.0 && k <= 1.0) {
+            return Err(SceneError::invalid(
+                "coupling.hydraulic_radius_factor",
+                k,
+                "must lie in (0, 1]: the hydraulic disk cannot exceed the grain",
+                "set `coupling.hydraulic_radius_factor` to e.g. 0.8 (the paper's value) or 1",
+            ));
+        }
+        Ok(())
+    }
+}
