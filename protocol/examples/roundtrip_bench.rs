@@ -9,15 +9,20 @@
 //! → `send_states(n+1)` → `recv_states` returns: two messages, each copied into and out of
 //! shared memory once. For 1, 5000 and 50000 particles it prints the median over `--runs`
 //! runs of the mean round trip of each run, with the spread, and for scale the time a plain
-//! `memcpy` of the same bytes takes on this machine.
+//! `memcpy` of the same bytes takes on this machine. A second table gives the same round
+//! trip with both ends in one thread (no waiting, no wake-up, no scheduling): the cost of
+//! the transport's copies and bookkeeping alone. The difference between the two is the
+//! waiting and scheduling of the two processes, which depends on how loaded the machine is
+//! (the load average is printed).
 
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use protocol::coupling::{AdapterSide, Expected, Incoming, ServiceSide, Timeouts};
+use protocol::messages::StepHeader;
 use protocol::messages::{Hello, HydroForce, ParticleState};
 use protocol::transport::ipc::{IpcAdapter, IpcConfig, IpcService};
-use protocol::transport::RunId;
+use protocol::transport::{RunId, Transport};
 
 const HASH: u64 = 1;
 
@@ -47,7 +52,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{:>9} {:>10} {:>14} {:>22} {:>14}",
         "particles", "bytes", "round trip", "spread", "memcpy same"
     );
-    for (n, iters) in [(1usize, 20_000usize), (5_000, 2_000), (50_000, 300)] {
+    for (n, iters) in [(1usize, 3_000usize), (5_000, 1_000), (50_000, 200)] {
         let mut means = Vec::with_capacity(runs);
         for _ in 0..runs {
             means.push(measure(n, iters)?);
@@ -61,7 +66,60 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             memcpy_us(bytes),
         );
     }
+    println!(
+        "\nsame round trip, both ends in one thread (transport cost alone), median of {runs} runs"
+    );
+    println!("{:>9} {:>14}", "particles", "round trip");
+    for (n, iters) in [(1usize, 20_000usize), (5_000, 2_000), (50_000, 200)] {
+        let mut means = Vec::with_capacity(runs);
+        for _ in 0..runs {
+            means.push(same_thread(n, iters)?);
+        }
+        means.sort_by(|a, b| a.total_cmp(b));
+        println!("{n:>9} {:>11.2} µs", means[means.len() / 2]);
+    }
+    if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
+        println!(
+            "\nload average (1, 5, 15 min): {}",
+            load.split_whitespace()
+                .take(3)
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    }
+    println!(
+        "cores: {}",
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(0)
+    );
     Ok(())
+}
+
+/// Mean round trip (µs) with both ends driven by this thread: every receive finds its
+/// message already there.
+fn same_thread(n: usize, iters: usize) -> Result<f64, Box<dyn std::error::Error>> {
+    let run = RunId::fresh();
+    let mut s = IpcService::open(&run, &IpcConfig::default())?;
+    let mut a = IpcAdapter::open(&run, &IpcConfig::default())?;
+    a.wait_for_peer(Duration::from_secs(5))?;
+    s.wait_for_peer(Duration::from_secs(5))?;
+    let forces = vec![HydroForce::default(); n];
+    let states = vec![ParticleState::default(); n];
+    let (mut f_in, mut s_in) = (forces.clone(), states.clone());
+    let wait = Duration::from_secs(5);
+    let mut start = Instant::now();
+    let warmup = iters / 10 + 10;
+    for k in 0..warmup + iters {
+        if k == warmup {
+            start = Instant::now();
+        }
+        s.send_step(&StepHeader::step(k as u64, 0.0, n), &forces)?;
+        a.recv_step(&mut f_in, wait)?;
+        a.send_step(&StepHeader::step(k as u64, 0.0, n), &states)?;
+        s.recv_step(&mut s_in, wait)?;
+    }
+    Ok(start.elapsed().as_secs_f64() * 1e6 / iters as f64)
 }
 
 /// Mean round trip (µs) of `iters` steps with `n` particles, after a warm-up.
