@@ -211,8 +211,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
             };
         }
         done += 1;
-        let is_series = done % scene.output.series_every_steps == 0 || done == total;
-        if is_series || done % fl.guards.check_every_steps == 0 {
+        let is_series = done.is_multiple_of(scene.output.series_every_steps) || done == total;
+        if is_series || done.is_multiple_of(fl.guards.check_every_steps) {
             match guard::scan(&fluid, done, fl.guards.max_mach) {
                 Ok(scan) if is_series => {
                     let (fx, fy) = forces
@@ -234,7 +234,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                 }
             }
         }
-        if scene.output.vtk_every_steps > 0 && done % scene.output.vtk_every_steps == 0 {
+        if scene.output.vtk_every_steps > 0 && done.is_multiple_of(scene.output.vtk_every_steps) {
             let phi = map.solid_fraction(n_nodes);
             write_fields(
                 &fluid,

@@ -8,6 +8,7 @@ use protocol::scene::fluid::Side;
 use protocol::scene::Scene;
 
 mod bench_cli;
+mod coupled_cli;
 mod stability_cli;
 
 /// The scene run when `lbm-service run` is given none: the Re 100 lid-driven cavity.
@@ -40,6 +41,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Coupled scenes: how the DEM adapter is found.
+        #[command(flatten)]
+        coupled: coupled_cli::CoupledArgs,
     },
     /// Validate a scene and print the derived lattice parameters.
     Check {
@@ -124,6 +128,7 @@ fn run(
     out: Option<PathBuf>,
     threads: Option<usize>,
     quiet: bool,
+    coupled: coupled_cli::CoupledArgs,
 ) -> Result<(), String> {
     let (scene, name, stem) = match &scene_path {
         Some(p) => {
@@ -142,6 +147,19 @@ fn run(
     };
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(stem));
     eprintln!("running {name} → {}", out.display());
+    if let (Some(path), true) = (&scene_path, scene.fluid.is_some() && scene.dem.is_some()) {
+        let line = pool(threads)?
+            .install(|| coupled_cli::run(&scene, path, out.clone(), quiet, &coupled))?;
+        eprintln!("{line}");
+        eprintln!("results in {}: velocity.png (fluid and particles), fluid_*.vti, particles_*.vtp, series.csv, summary.json", out.display());
+        return Ok(());
+    }
+    if scene.fluid.is_none() {
+        return Err(
+            "this scene has no [fluid] table: run particle-only scenes with `dem-adapter run`"
+                .into(),
+        );
+    }
     let opts = lbm::run::RunOptions {
         out: out.clone(),
         progress: !quiet,
@@ -172,7 +190,8 @@ fn main() -> ExitCode {
             out,
             threads,
             quiet,
-        } => run(scene, out, threads, quiet),
+            coupled,
+        } => run(scene, out, threads, quiet, coupled),
         Command::Check { scene } => check(&scene),
         Command::Bench(args) => bench_cli::bench(&args),
         Command::Stability(args) => stability_cli::stability(&args),

@@ -1,0 +1,166 @@
+//! `lbm-service run` for a coupled scene: opens the shared-memory services under a run id,
+//! spawns the DEM adapter (or waits for one started by hand with `--dem connect`), runs the
+//! exchange, and makes sure the child process ends with the run.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+use clap::{Args, ValueEnum};
+use lbm::coupled::run_coupled;
+use lbm::run::RunOptions;
+use protocol::coupling::{ServiceSide, Timeouts};
+use protocol::messages::scene_hash;
+use protocol::scene::Scene;
+use protocol::transport::ipc::{IpcConfig, IpcService};
+use protocol::transport::RunId;
+
+/// How the DEM side of a coupled run is obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DemMode {
+    /// Start the DEM adapter as a child process.
+    Spawn,
+    /// Wait for an adapter started by hand with the same `--run-id`.
+    Connect,
+}
+
+/// Options of coupled runs.
+#[derive(Args, Debug, Clone)]
+pub struct CoupledArgs {
+    /// Spawn the DEM adapter, or connect to one started by hand.
+    #[arg(long, value_enum, default_value_t = DemMode::Spawn)]
+    dem: DemMode,
+    /// The DEM adapter program [default: `dem-adapter` next to this executable].
+    #[arg(long)]
+    dem_command: Option<PathBuf>,
+    /// Run id naming the shared-memory services [default: fresh]; required with
+    /// `--dem connect` so that both sides meet.
+    #[arg(long)]
+    run_id: Option<String>,
+    /// Contact-detection backend passed to the spawned adapter (`cell-list`, `rapier`).
+    #[arg(long)]
+    backend: Option<String>,
+}
+
+/// Particles in the scene: the packing file's data lines, or the deposit count.
+fn particle_count(scene: &Scene, scene_path: &Path) -> Result<usize, String> {
+    let dem = scene.dem.as_ref().ok_or("the scene has no [dem] table")?;
+    if let Some(file) = &dem.packing_file {
+        let base = scene_path.parent().unwrap_or(Path::new("."));
+        let path = Scene::resolve(base, file);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            format!(
+                "cannot read packing file {} (dem.packing_file): {e}",
+                path.display()
+            )
+        })?;
+        Ok(text
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+            .count())
+    } else if let Some(d) = &dem.deposit {
+        Ok(d.count)
+    } else {
+        Err("the [dem] table gives neither `packing_file` nor [dem.deposit]".into())
+    }
+}
+
+fn adapter_program(args: &CoupledArgs) -> Result<PathBuf, String> {
+    if let Some(p) = &args.dem_command {
+        return Ok(p.clone());
+    }
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate this executable: {e}"))?;
+    let sibling = exe.with_file_name(format!("dem-adapter{}", std::env::consts::EXE_SUFFIX));
+    if sibling.is_file() {
+        Ok(sibling)
+    } else {
+        Err(format!(
+            "no dem-adapter next to {} — build it (`cargo build --release -p dem-adapter`) or give --dem-command",
+            exe.display()
+        ))
+    }
+}
+
+/// Ends the child: waits up to 3 s for it to exit on its own, then kills it.
+fn reap(mut child: Child) -> Option<std::process::ExitStatus> {
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_secs(3) {
+        if let Ok(Some(status)) = child.try_wait() {
+            return Some(status);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    child.wait().ok()
+}
+
+/// Runs a coupled scene; returns the summary's short description.
+pub fn run(
+    scene: &Scene,
+    scene_path: &Path,
+    out: PathBuf,
+    quiet: bool,
+    args: &CoupledArgs,
+) -> Result<String, String> {
+    let bytes = std::fs::read(scene_path)
+        .map_err(|e| format!("cannot read {}: {e}", scene_path.display()))?;
+    let hash = scene_hash(&bytes);
+    let count = particle_count(scene, scene_path)?;
+    let run_id = match (&args.run_id, args.dem) {
+        (Some(id), _) => RunId::new(id).map_err(|e| format!("--run-id: {e}"))?,
+        (None, DemMode::Spawn) => RunId::fresh(),
+        (None, DemMode::Connect) => {
+            return Err(
+                "--dem connect needs --run-id ID (start the adapter with the same id)".into(),
+            )
+        }
+    };
+    let end = IpcService::open(&run_id, &IpcConfig::default()).map_err(|e| e.to_string())?;
+    let child =
+        match args.dem {
+            DemMode::Spawn => {
+                let program = adapter_program(args)?;
+                let mut cmd = Command::new(&program);
+                cmd.arg("serve")
+                    .arg(scene_path)
+                    .arg("--run-id")
+                    .arg(run_id.as_str());
+                if let Some(b) = &args.backend {
+                    cmd.arg("--backend").arg(b);
+                }
+                Some(cmd.spawn().map_err(|e| {
+                    format!("cannot start the DEM adapter {}: {e}", program.display())
+                })?)
+            }
+            DemMode::Connect => {
+                eprintln!(
+                    "waiting for a DEM adapter: start it with `dem-adapter serve {} --run-id {}`",
+                    scene_path.display(),
+                    run_id.as_str()
+                );
+                None
+            }
+        };
+    let mut svc = ServiceSide::new(end, Timeouts::default());
+    let opts = RunOptions {
+        out,
+        progress: !quiet,
+    };
+    let result = run_coupled(scene, hash, count, &mut svc, &opts);
+    drop(svc);
+    let child_status = child.and_then(reap);
+    match result {
+        Ok(s) => {
+            if let Some(st) = child_status {
+                if !st.success() {
+                    return Err(format!("the DEM adapter exited with {st} after the run"));
+                }
+            }
+            Ok(format!(
+                "{:?} after {} coupling steps ({:.3e} s simulated), {} particles, DEM backend {}, in {:.1} s",
+                s.fluid.status, s.fluid.steps, s.fluid.simulated_time_s, s.particles, s.dem_backend, s.fluid.wall_time_s
+            ))
+        }
+        Err(e) => Err(e.to_string()),
+    }
+}
