@@ -249,6 +249,36 @@ fn hung_adapter_is_reported_by_the_timeout() {
 }
 
 #[test]
+fn hung_service_is_reported_by_the_timeout() {
+    let run = RunId::fresh();
+    let t = Timeouts {
+        handshake: Duration::from_secs(20),
+        step: Duration::from_millis(500),
+    };
+    let mut ad = adapter(&run, t);
+    let _peer = Peer::spawn("service-hang", &run, 2);
+    ad.announce(&Hello::new("echo", 2, HASH)).expect("accepted");
+    ad.send_states(0, 0.0, &[ParticleState::default(); 2])
+        .expect("states");
+    let start = Instant::now();
+    let mut forces = [HydroForce::default(); 2];
+    let err = ad.recv_forces(&mut forces).unwrap_err();
+    let took = start.elapsed();
+    assert!(
+        matches!(
+            err,
+            StepError::Transport(TransportError::Timeout {
+                peer: Side::Service,
+                ..
+            })
+        ),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("stopped answering"), "{err}");
+    assert!(took < Duration::from_secs(2), "reported after {took:?}");
+}
+
+#[test]
 fn stop_sent_just_before_exit_arrives() {
     let run = RunId::fresh();
     let mut svc = service(&run, timeouts());
