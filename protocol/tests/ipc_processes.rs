@@ -223,6 +223,37 @@ fn killed_service_is_detected_within_2s() {
 }
 
 #[test]
+fn adapter_killed_before_its_hello_is_reported_not_awaited() {
+    // An adapter started by hand (`--dem connect`) that dies after opening its end must
+    // not leave the service waiting for the whole handshake timeout.
+    let run = RunId::fresh();
+    let mut svc = service(&run, timeouts());
+    let mut peer = Peer::spawn("adapter-open-hang", &run, 1);
+    // Wait until the adapter's end exists, then kill it.
+    let start = Instant::now();
+    while !svc.transport().peer_ports_ready() {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "adapter never opened"
+        );
+        thread::sleep(Duration::from_millis(10));
+    }
+    peer.kill();
+    let killed = Instant::now();
+    let err = svc.handshake(&expected(1)).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            HandshakeError::Transport(TransportError::PeerDied {
+                peer: Side::Adapter
+            })
+        ),
+        "{err:?}"
+    );
+    assert!(killed.elapsed() < Duration::from_secs(2));
+}
+
+#[test]
 fn hung_adapter_is_reported_by_the_timeout() {
     let run = RunId::fresh();
     let t = Timeouts {
@@ -388,6 +419,11 @@ fn run_peer(role: &str) -> Result<i32, Box<dyn std::error::Error>> {
             let mut ad = adapter(&run, timeouts());
             ad.announce(&Hello::new("echo", n, HASH))?;
             ad.send_states(0, 0.0, &vec![ParticleState::default(); n])?;
+            linger();
+            Ok(0)
+        }
+        "adapter-open-hang" => {
+            let _ad = adapter(&run, timeouts());
             linger();
             Ok(0)
         }

@@ -457,8 +457,9 @@ impl<R: IpcRole> Ipc<R> {
         &self.run_id
     }
 
-    /// Whether the peer's receiving ports all exist.
-    fn peer_ports_ready(&self) -> bool {
+    /// Whether the peer has opened its end: all its receiving ports exist. Non-blocking;
+    /// [`Transport::wait_for_peer`] waits for it.
+    pub fn peer_ports_ready(&self) -> bool {
         self.hs_out_svc.dynamic_config().number_of_subscribers() >= 1
             && self.data_out_svc.dynamic_config().number_of_subscribers() >= 1
             && self.stop_out_svc.dynamic_config().number_of_subscribers() >= 1
@@ -526,7 +527,10 @@ impl<R: IpcRole> Ipc<R> {
                     }
                 }
                 NodeState::Dead(v) => {
-                    if self.is_peer(v.id()) {
+                    // Before the handshake any dead node on our run's services is a peer
+                    // that connected and died: leftovers of earlier runs were removed
+                    // when our node was created.
+                    if self.peer_nodes.is_empty() || self.is_peer(v.id()) {
                         died = true;
                     }
                     dead.push(v);
