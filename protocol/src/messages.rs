@@ -315,6 +315,23 @@ mod tests {
         assert_eq!(decode_text(&[0xff, b'x', 0]), "\u{fffd}x");
     }
 
+    proptest::proptest! {
+        /// Any text comes back as its longest prefix that fits, cut at a character
+        /// boundary; text that fits (and has no NUL) comes back whole.
+        #[test]
+        fn text_encoding_keeps_a_prefix(text in "\\PC{0,300}") {
+            let bytes: [u8; REASON_LEN] = encode_text(&text);
+            let back = decode_text(&bytes);
+            proptest::prop_assert!(text.starts_with(&back));
+            proptest::prop_assert!(back.len() <= REASON_LEN);
+            if text.len() <= REASON_LEN && !text.contains('\0') {
+                proptest::prop_assert_eq!(back, text);
+            } else if !text.contains('\0') {
+                proptest::prop_assert!(back.len() + 4 > REASON_LEN);
+            }
+        }
+    }
+
     #[test]
     fn stop_header_flags() {
         let s = StepHeader::stop(7, 0.5, true, "diverged");

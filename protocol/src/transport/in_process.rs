@@ -6,6 +6,7 @@
 //! [`TransportError::NoPeer`] before the first message and as [`TransportError::Timeout`]
 //! after it, and a [`TerminationHandle`] stands in for SIGINT.
 
+use std::collections::VecDeque;
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
@@ -30,9 +31,9 @@ type Rx<R> = Receiver<Msg<<R as Role>::HandshakeIn, <R as Role>::In>>;
 pub struct InProcess<R: Role> {
     tx: Tx<R>,
     rx: Rx<R>,
-    /// Handshake messages are kept apart from step messages that arrived with them.
-    pending_step: Option<(StepHeader, Vec<R::In>)>,
-    pending_handshake: Option<R::HandshakeIn>,
+    /// Messages received while waiting for the other kind, in arrival order.
+    pending_steps: VecDeque<(StepHeader, Vec<R::In>)>,
+    pending_handshakes: VecDeque<R::HandshakeIn>,
     terminate: Arc<AtomicBool>,
     /// Whether anything arrived yet: silence before is [`TransportError::NoPeer`].
     heard: bool,
@@ -66,8 +67,8 @@ impl<R: Role> InProcess<R> {
         InProcess {
             tx,
             rx,
-            pending_step: None,
-            pending_handshake: None,
+            pending_steps: VecDeque::new(),
+            pending_handshakes: VecDeque::new(),
             terminate: Arc::new(AtomicBool::new(false)),
             heard: false,
             _role: PhantomData,
@@ -103,12 +104,12 @@ impl<R: Role> InProcess<R> {
             match self.rx.recv_timeout(left.min(TERMINATION_POLL)) {
                 Ok(Msg::Handshake(h)) => {
                     self.heard = true;
-                    self.pending_handshake = Some(h);
+                    self.pending_handshakes.push_back(h);
                     return Ok(());
                 }
                 Ok(Msg::Step(h, p)) => {
                     self.heard = true;
-                    self.pending_step = Some((*h, p));
+                    self.pending_steps.push_back((*h, p));
                     return Ok(());
                 }
                 Err(RecvTimeoutError::Timeout) => {}
@@ -137,7 +138,7 @@ impl<R: Role> Transport for InProcess<R> {
     fn recv_handshake(&mut self, timeout: Duration) -> Result<R::HandshakeIn, TransportError> {
         let start = Instant::now();
         loop {
-            if let Some(h) = self.pending_handshake.take() {
+            if let Some(h) = self.pending_handshakes.pop_front() {
                 return Ok(h);
             }
             self.pump(start, timeout)?;
@@ -165,7 +166,7 @@ impl<R: Role> Transport for InProcess<R> {
     ) -> Result<StepHeader, TransportError> {
         let start = Instant::now();
         loop {
-            if let Some((h, p)) = self.pending_step.take() {
+            if let Some((h, p)) = self.pending_steps.pop_front() {
                 copy_payload(R::SIDE.peer(), &h, &p, payload)?;
                 return Ok(h);
             }
