@@ -26,6 +26,7 @@
 //! memory is mapped when the ends connect (right after the handshake), so the stop (or
 //! refusal) a peer sends just before it exits always arrives. A receive looks at the step
 //! channel first, so a stop is seen after any step sent before it.
+//!
 //! Both ends create all their ports when they open, with identical service settings, in
 //! any order; [`Ipc::wait_for_peer`] then waits for the peer's subscribers and listener
 //! before the first message is sent, since nothing is kept for late subscribers.
@@ -35,12 +36,18 @@
 //! A receive polls its subscriber for at most [`IpcConfig::spin`] (0.5 ms), then sleeps on
 //! the event listener in slices of [`IpcConfig::liveness_interval`] (200 ms); the sender
 //! notifies after every message, so a sleeping receiver wakes within tens of microseconds.
-//! Each slice that expires with nothing received checks the peer: its node
+//! Each slice that expires with nothing received checks the peer (about 0.1 ms): its node
 //! `NodeState::Dead` (killed, crashed) gives [`TransportError::PeerDied`] after removing
-//! its stale resources (`try_remove_stale_resources`); no alive peer node gives
-//! [`TransportError::PeerGone`]. A peer alive but silent for the whole timeout given to the
-//! receive gives [`TransportError::Timeout`]. A dead peer is therefore reported about
-//! 0.2 s after its death, a hung one when the caller's timeout expires.
+//! its stale resources (`try_remove_stale_resources`). A peer node that has vanished
+//! (another process may have removed a dead node's resources first) is judged by the
+//! peer's process: ended or a zombie gives [`TransportError::PeerDied`], still running
+//! [`TransportError::PeerGone`] (it closed its end without a stop). A peer alive but
+//! silent for the whole timeout given to the receive gives [`TransportError::Timeout`];
+//! no peer at all, [`TransportError::NoPeer`]. A dead peer is therefore reported 0.2 to
+//! 0.4 s after its death, a hung one when the caller's timeout expires.
+//!
+//! Ends are not `Send` (iceoryx2 `ipc::Service` ports are not): open each end in the
+//! thread that uses it.
 //!
 //! # Termination
 //!
