@@ -239,6 +239,11 @@ pub fn scene_hash(bytes: &[u8]) -> u64 {
         .fold(OFFSET, |h, &b| (h ^ u64::from(b)).wrapping_mul(PRIME))
 }
 
+/// [`scene_hash`] of the file at `path` (the scene file as loaded, byte for byte).
+pub fn scene_file_hash(path: &std::path::Path) -> std::io::Result<u64> {
+    std::fs::read(path).map(|bytes| scene_hash(&bytes))
+}
+
 /// Copies `text` into a NUL-padded byte array, cut at a character boundary if too long.
 pub fn encode_text<const N: usize>(text: &str) -> [u8; N] {
     let mut out = [0u8; N];
@@ -301,6 +306,16 @@ mod tests {
         assert_eq!(scene_hash(b""), 0xcbf2_9ce4_8422_2325);
         assert_eq!(scene_hash(b"a"), 0xaf63_dc4c_8601_ec8c);
         assert_eq!(scene_hash(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+
+    #[test]
+    fn scene_file_hash_hashes_the_bytes() {
+        let path = std::env::temp_dir().join(format!("chimney-hash-{}.toml", std::process::id()));
+        std::fs::write(&path, b"foobar").unwrap();
+        let h = scene_file_hash(&path);
+        let _ = std::fs::remove_file(&path);
+        assert_eq!(h.unwrap(), 0x8594_4171_f739_67e8);
+        assert!(scene_file_hash(std::path::Path::new("/nonexistent/scene.toml")).is_err());
     }
 
     #[test]
