@@ -123,7 +123,8 @@ pub struct Timeouts {
     /// For the handshake: the peer may still be starting (default 30 s).
     pub handshake: Duration,
     /// For every step message: the peer's compute time for one step must stay below it
-    /// (default 1.5 s, so a hung peer is reported within 2 s).
+    /// (default 1.5 s, so a hung peer is reported within 2 s). Finish set-up work before
+    /// the handshake: from then on each side must answer within this.
     pub step: Duration,
 }
 
@@ -440,6 +441,11 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
             .send_step(&StepHeader::stop(step, time, error, reason), &[])
     }
 
+    /// Changes the timeouts, e.g. for a step known to take longer.
+    pub fn set_timeouts(&mut self, timeouts: Timeouts) {
+        self.timeouts = timeouts;
+    }
+
     /// Whether SIGINT/SIGTERM was received (see [`Transport::termination_requested`]).
     pub fn termination_requested(&self) -> bool {
         self.transport.termination_requested()
@@ -592,6 +598,11 @@ impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
         self.state = AdapterState::Ended;
         self.transport
             .send_step(&StepHeader::stop(step, time, error, reason), &[])
+    }
+
+    /// Changes the timeouts, e.g. for a step known to take longer.
+    pub fn set_timeouts(&mut self, timeouts: Timeouts) {
+        self.timeouts = timeouts;
     }
 
     /// Whether SIGINT/SIGTERM was received (see [`Transport::termination_requested`]).
