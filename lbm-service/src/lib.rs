@@ -11,6 +11,7 @@ pub mod fluid;
 pub mod guard;
 pub mod lattice;
 pub mod output;
+pub mod periodic_array;
 pub mod probe;
 pub mod psm;
 pub mod run;

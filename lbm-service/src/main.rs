@@ -10,6 +10,7 @@ use protocol::scene::Scene;
 mod bench_cli;
 mod coupled_cli;
 mod stability_cli;
+mod study_cli;
 
 /// The scene run when `lbm-service run` is given none: the Re 100 lid-driven cavity.
 const DEFAULT_SCENE: &str = include_str!("../../scenarios/cavity/re100.toml");
@@ -54,6 +55,8 @@ enum Command {
     Bench(bench_cli::BenchArgs),
     /// Sweep τ towards ½ and the lid velocity up to Ma 0.3 for BGK and MRT cavities.
     Stability(stability_cli::StabilityArgs),
+    /// Drag error against resolution and coupling choices, fixed disk in a periodic array.
+    WorkPrecision(study_cli::StudyArgs),
 }
 
 fn load(path: &Path) -> Result<Scene, String> {
@@ -195,6 +198,7 @@ fn main() -> ExitCode {
         Command::Check { scene } => check(&scene),
         Command::Bench(args) => bench_cli::bench(&args),
         Command::Stability(args) => stability_cli::stability(&args),
+        Command::WorkPrecision(args) => study_cli::study(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
