@@ -3,7 +3,8 @@
 //! default S2, 1 022 disks, released from the grid), run for a fixed simulated time. A
 //! point is stable when no guard fired (overlap above `dem.guards.max_overlap_fraction`
 //! of the radius, or a NaN); the table gives the largest overlap reached, or the step
-//! and the particle at which the run was stopped.
+//! and the particle at which the run was stopped, and the kinetic energy per particle
+//! over `m̄ |g_eff| d` at the end (the deposition's rest criterion is 1e-7).
 
 use std::path::PathBuf;
 
@@ -38,14 +39,15 @@ pub fn run(a: &StabilityArgs) -> Result<(), Box<dyn std::error::Error>> {
     let scene = Scene::load(&a.scene)?;
     let base = a.scene.parent().unwrap_or(std::path::Path::new("."));
     let dem0 = scene.dem.clone().ok_or("no [dem] table")?;
+    let d_mean = dem0.deposit.as_ref().map_or(2e-3, |d| d.mean_diameter_m);
     println!(
         "Scene `{}`, {} s simulated per point, guard `max_overlap_fraction` = {}.\n",
         a.scene.display(),
         a.duration_s,
         dem0.guards.max_overlap_fraction
     );
-    println!("| k_n (N/m²) | λ | Δt_D (s) | result | max overlap / r |");
-    println!("|---|---|---|---|---|");
+    println!("| k_n (N/m²) | λ | Δt_D (s) | result | max overlap / r | KE ratio at end |");
+    println!("|---|---|---|---|---|---|");
     for &k in &a.stiffness {
         for &lambda in &a.lambdas {
             let mut s = scene.clone();
@@ -58,6 +60,7 @@ pub fn run(a: &StabilityArgs) -> Result<(), Box<dyn std::error::Error>> {
             let dt = setup.params.dt;
             let steps = (a.duration_s / dt).ceil() as u64;
             let mut max_frac = 0.0_f64;
+            let mut ke = f64::NAN;
             let result = match Dem::new(&setup.disks, setup.params.clone()) {
                 Err(e) => format!("refused at start: {e}"),
                 Ok(mut dem) => {
@@ -78,10 +81,11 @@ pub fn run(a: &StabilityArgs) -> Result<(), Box<dyn std::error::Error>> {
                         }
                         max_frac = max_frac.max(dem.stats().max_overlap_fraction);
                     }
+                    ke = dem::deposit::kinetic_energy_ratio(&dem, d_mean);
                     out
                 }
             };
-            println!("| {k:e} | {lambda} | {dt:.3e} | {result} | {max_frac:.4} |");
+            println!("| {k:e} | {lambda} | {dt:.3e} | {result} | {max_frac:.4} | {ke:.1e} |");
         }
     }
     Ok(())

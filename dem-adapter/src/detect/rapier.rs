@@ -40,8 +40,7 @@ pub struct RapierDetector {
     narrow: NarrowPhase,
     pipeline: CollisionPipeline,
     disks: Vec<ColliderHandle>,
-    radii: Vec<f64>,
-    walls: Vec<(ColliderHandle, Wall)>,
+    walls: Vec<ColliderHandle>,
 }
 
 impl Default for RapierDetector {
@@ -54,7 +53,6 @@ impl Default for RapierDetector {
             narrow: NarrowPhase::new(),
             pipeline: CollisionPipeline::new(),
             disks: Vec::new(),
-            radii: Vec::new(),
             walls: Vec::new(),
         }
     }
@@ -70,8 +68,8 @@ impl std::fmt::Debug for RapierDetector {
 }
 
 impl RapierDetector {
-    /// Brings the collider set in line with the disks and walls, then runs one pass of
-    /// the pipeline with the given prediction distance.
+    /// Builds the collider set of the disks and walls, then runs one pass of the pipeline
+    /// with the given prediction distance.
     fn sync_and_step(
         &mut self,
         positions: &[[f64; 2]],
@@ -79,36 +77,29 @@ impl RapierDetector {
         walls: &[Wall],
         prediction: f64,
     ) {
-        let same_walls = self.walls.len() == walls.len()
-            && self.walls.iter().zip(walls).all(|((_, a), b)| a == b);
-        if self.radii.as_slice() != radii || !same_walls {
-            *self = RapierDetector::default();
-            for (k, (p, &r)) in positions.iter().zip(radii).enumerate() {
-                let c = ColliderBuilder::ball(r)
-                    .translation(Vector::new(p[0], p[1]))
-                    .active_collision_types(ActiveCollisionTypes::all())
-                    .user_data(k as u128)
-                    .build();
-                self.disks.push(self.colliders.insert(c));
-            }
-            for (w, wall) in walls.iter().enumerate() {
-                let c = ColliderBuilder::segment(
-                    Vector::new(wall.a[0], wall.a[1]),
-                    Vector::new(wall.b[0], wall.b[1]),
-                )
+        // A fresh collider set and pipeline every pass: moving the body-less colliders of
+        // an existing set (`set_translation`) makes the next pass pathologically slow in
+        // rapier2d-f64 0.36.1 (measured: 15–22 s for 2 000 disks after a 1e-7 m move,
+        // against 11–28 ms for a fresh set; 81 % of it in `NarrowPhase::add_pair`).
+        // Passes are rare (only when a disk has moved half the skin), so this is cheap.
+        *self = RapierDetector::default();
+        for (k, (p, &r)) in positions.iter().zip(radii).enumerate() {
+            let c = ColliderBuilder::ball(r)
+                .translation(Vector::new(p[0], p[1]))
                 .active_collision_types(ActiveCollisionTypes::all())
-                .user_data(WALL_TAG | w as u128)
+                .user_data(k as u128)
                 .build();
-                let h = self.colliders.insert(c);
-                self.walls.push((h, wall.clone()));
-            }
-            self.radii = radii.to_vec();
-        } else {
-            for (h, p) in self.disks.iter().zip(positions) {
-                if let Some(c) = self.colliders.get_mut(*h) {
-                    c.set_translation(Vector::new(p[0], p[1]));
-                }
-            }
+            self.disks.push(self.colliders.insert(c));
+        }
+        for (w, wall) in walls.iter().enumerate() {
+            let c = ColliderBuilder::segment(
+                Vector::new(wall.a[0], wall.a[1]),
+                Vector::new(wall.b[0], wall.b[1]),
+            )
+            .active_collision_types(ActiveCollisionTypes::all())
+            .user_data(WALL_TAG | w as u128)
+            .build();
+            self.walls.push(self.colliders.insert(c));
         }
         self.pipeline.step(
             prediction,
