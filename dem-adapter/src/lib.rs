@@ -22,6 +22,7 @@ pub mod model;
 pub mod output;
 pub mod packing;
 pub mod rng;
+pub mod serve;
 pub mod setup;
 pub mod walls;
 

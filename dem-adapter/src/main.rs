@@ -1,6 +1,6 @@
 //! `dem-adapter`: runs DEM-only scenes, deposits packings, benchmarks the contact
-//! detectors and sweeps the stability of the integration. (Serving a coupled run over the
-//! protocol comes with the coupling issue.)
+//! detectors, sweeps the stability of the integration, and serves coupled runs over the
+//! protocol (`serve`, normally started by `lbm-service run`).
 
 mod bench;
 mod stability;
@@ -61,6 +61,18 @@ enum Command {
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
+        /// Contact detector (overrides `dem.backend`).
+        #[arg(long)]
+        backend: Option<String>,
+    },
+    /// Serve one coupled run to an LBM service over shared memory (started by
+    /// `lbm-service run`, or by hand for `lbm-service run --dem connect`).
+    Serve {
+        /// The coupled scene file (the same file the LBM service loads).
+        scene: PathBuf,
+        /// Run id naming the shared-memory services (the service's `--run-id`).
+        #[arg(long)]
+        run_id: String,
         /// Contact detector (overrides `dem.backend`).
         #[arg(long)]
         backend: Option<String>,
@@ -359,6 +371,27 @@ fn run_cmd(scene: &Path, out: &Path, backend: &Option<String>) -> Result<(), Any
     }
 }
 
+fn serve_cmd(scene_path: &Path, run_id: &str, backend: &Option<String>) -> Result<(), AnyError> {
+    use protocol::coupling::{AdapterSide, Timeouts};
+    use protocol::transport::ipc::{IpcAdapter, IpcConfig};
+    use protocol::transport::RunId;
+    let scene = Scene::load(scene_path)?;
+    let hash = protocol::messages::scene_file_hash(scene_path)?;
+    let base = scene_path.parent().unwrap_or(Path::new("."));
+    let model = dem::serve::coupled_model(&scene, base, backend_arg(backend)?)?;
+    let (Some(fluid), Some(d)) = (&scene.fluid, &scene.dem) else {
+        return Err(dem::serve::ServeError::NotCoupled.into());
+    };
+    let end = IpcAdapter::open(&RunId::new(run_id)?, &IpcConfig::default())?;
+    let mut adapter = AdapterSide::new(end, Timeouts::default());
+    let served = dem::serve::serve(model, d.substeps, fluid.units().dt, hash, &mut adapter)?;
+    eprintln!(
+        "dem-adapter: served {} coupling steps ({})",
+        served.steps, served.reason
+    );
+    Ok(())
+}
+
 fn main() {
     let cli = Cli::parse();
     let r = match &cli.command {
@@ -374,6 +407,11 @@ fn main() {
             out,
             backend,
         } => run_cmd(scene, out, backend),
+        Command::Serve {
+            scene,
+            run_id,
+            backend,
+        } => serve_cmd(scene, run_id, backend),
         Command::Bench(a) => bench::run(a),
         Command::Stability(a) => stability::run(a),
     };

@@ -399,6 +399,9 @@ impl Dem {
         let g = self.g_eff;
         for k in 0..self.pos.len() {
             let im = self.inv_mass[k];
+            if im == 0.0 {
+                continue; // fixed: infinite mass, see `Dem::fix`
+            }
             let e = self.ext[k];
             let f = self.force[k];
             self.vel[k][0] += h * ((f[0] + e[0]) * im + g[0]);
@@ -618,13 +621,43 @@ impl Dem {
         out
     }
 
+    /// Holds particle `k` in place for the rest of the run (a fixed obstacle whose
+    /// hydrodynamic force is still measured): zero velocity and spin, and infinite mass and
+    /// inertia, so that neither contacts, gravity nor the external force move it. Its
+    /// contact forces still act on its neighbours. Returns `false` (and changes nothing)
+    /// if there is no particle `k`.
+    pub fn fix(&mut self, k: usize) -> bool {
+        if k >= self.len() {
+            return false;
+        }
+        self.inv_mass[k] = 0.0;
+        self.inv_inertia[k] = 0.0;
+        self.vel[k] = [0.0; 2];
+        self.omega[k] = 0.0;
+        true
+    }
+
+    /// Whether particle `k` is fixed.
+    pub fn is_fixed(&self, k: usize) -> bool {
+        self.inv_mass[k] == 0.0
+    }
+
+    /// Moment of inertia of particle `k` (0 for a fixed one, whose spin is 0).
+    fn inertia(&self, k: usize) -> f64 {
+        if self.inv_inertia[k] == 0.0 {
+            0.0
+        } else {
+            1.0 / self.inv_inertia[k]
+        }
+    }
+
     /// Total kinetic energy `Σ ½ m v² + ½ I ω²` (J/m).
     pub fn kinetic_energy(&self) -> f64 {
         (0..self.len())
             .map(|k| {
                 let v = self.vel[k];
                 0.5 * self.mass[k] * (v[0] * v[0] + v[1] * v[1])
-                    + 0.5 * self.omega[k] * self.omega[k] / self.inv_inertia[k]
+                    + 0.5 * self.omega[k] * self.omega[k] * self.inertia(k)
             })
             .sum()
     }
@@ -644,7 +677,7 @@ impl Dem {
         (0..self.len())
             .map(|k| {
                 let (r, v) = (self.pos[k], self.vel[k]);
-                self.mass[k] * (r[0] * v[1] - r[1] * v[0]) + self.omega[k] / self.inv_inertia[k]
+                self.mass[k] * (r[0] * v[1] - r[1] * v[0]) + self.omega[k] * self.inertia(k)
             })
             .sum()
     }

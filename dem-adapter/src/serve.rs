@@ -1,0 +1,198 @@
+//! Serving one coupled run over the protocol (see `protocol::coupling` for the state
+//! machine): announce, then per coupling step send `ParticleState[n]`, receive
+//! `HydroForce[n]`, and run `N_sub` DEM sub-steps with that force held constant (paper
+//! Eq. 25), until the LBM service stops the run. Generic over the transport, so the same
+//! loop runs between processes (iceoryx2) and inside a test (in-process transport).
+//!
+//! The DEM time step of a coupled scene is `Δt_D = Δt / N_sub`, `Δt = h / c` the lattice
+//! time step; it must satisfy `Δt_D ≤ λ Δt_cr` (Eq. 20) like any DEM step. Particles listed
+//! in `coupling.fixed_particles` are held in place ([`Dem::fix`]).
+
+use std::path::Path;
+
+use protocol::coupling::{AdapterSide, HandshakeError, Incoming, PeerStop, StepError};
+use protocol::messages::{Hello, HydroForce, ParticleState};
+use protocol::scene::dem::DemBackend;
+use protocol::scene::Scene;
+use protocol::transport::{AdapterRole, Transport, TransportError};
+
+use crate::model::{BlowUp, ExternalError};
+use crate::setup::{self, SetupError};
+use crate::Dem;
+
+/// Why serving a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    /// The scene is not a coupled one.
+    #[error("`dem-adapter serve` needs a scene with both [fluid] and [dem] tables")]
+    NotCoupled,
+    /// `dem.time_step_s` is given and differs from `Δt / N_sub`.
+    #[error(
+        "scene key `dem.time_step_s` = {given:e} s, but a coupled run steps the DEM at Δt/N_sub = \
+         {required:e} s (lattice Δt = {dt_lbm:e} s, `dem.substeps` = {n_sub}); fix: remove \
+         `dem.time_step_s`, or change `dem.substeps` or `fluid.lattice_speed_m_s`"
+    )]
+    TimeStepMismatch {
+        /// The scene's DEM step.
+        given: f64,
+        /// `Δt / N_sub`.
+        required: f64,
+        /// Lattice time step.
+        dt_lbm: f64,
+        /// `N_sub`.
+        n_sub: u32,
+    },
+    /// The model could not be built (includes the Eq. 20 check of `Δt / N_sub`).
+    #[error("{0}; in a coupled run Δt_D = Δt/N_sub: raise `dem.substeps` or `fluid.lattice_speed_m_s` to lower it")]
+    Setup(#[from] SetupError),
+    /// A fixed particle id is out of range.
+    #[error("scene key `coupling.fixed_particles` lists particle {id}, but the packing has {count} particles (ids 0..{count})")]
+    FixedId {
+        /// The id.
+        id: usize,
+        /// Particles in the run.
+        count: usize,
+    },
+    /// The handshake failed or was refused.
+    #[error("handshake with the LBM service failed: {0}")]
+    Handshake(#[from] HandshakeError),
+    /// The exchange failed (the service died, hung or broke the protocol).
+    #[error("coupling exchange failed: {0}")]
+    Exchange(#[from] StepError),
+    /// The service stopped the run because of a failure on its side.
+    #[error("the LBM service stopped the run at step {}: {}", .0.step, .0.reason)]
+    ServiceFailed(PeerStop),
+    /// The hydrodynamic force is unusable.
+    #[error("hydrodynamic force from the LBM service: {0}")]
+    External(#[from] ExternalError),
+    /// The DEM blew up (the service was told to stop).
+    #[error(transparent)]
+    BlowUp(#[from] BlowUp),
+    /// A stop could not be sent.
+    #[error("cannot tell the LBM service to stop: {0}")]
+    Transport(#[from] TransportError),
+}
+
+/// What a served run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Served {
+    /// Coupling steps answered.
+    pub steps: u64,
+    /// The service's reason for stopping.
+    pub reason: String,
+    /// `true` when SIGINT/SIGTERM ended the run.
+    pub interrupted: bool,
+}
+
+/// Builds the DEM of a coupled scene, with `Δt_D = Δt / N_sub` and the fixed particles.
+pub fn coupled_model(
+    scene: &Scene,
+    base_dir: &Path,
+    backend: Option<DemBackend>,
+) -> Result<Dem, ServeError> {
+    let (Some(fluid), Some(dem)) = (&scene.fluid, &scene.dem) else {
+        return Err(ServeError::NotCoupled);
+    };
+    let dt_lbm = fluid.units().dt;
+    let required = dt_lbm / dem.substeps as f64;
+    if let Some(given) = dem.time_step_s {
+        if (given - required).abs() > 1e-12 * required {
+            return Err(ServeError::TimeStepMismatch {
+                given,
+                required,
+                dt_lbm,
+                n_sub: dem.substeps,
+            });
+        }
+    }
+    let mut coupled = scene.clone();
+    if let Some(d) = coupled.dem.as_mut() {
+        d.time_step_s = Some(required);
+    }
+    let s = setup::load(&coupled, base_dir, backend)?;
+    let mut model = Dem::new(&s.disks, s.params).map_err(SetupError::from)?;
+    for &id in &scene.coupling_or_default().fixed_particles {
+        if !model.fix(id) {
+            return Err(ServeError::FixedId {
+                id,
+                count: model.len(),
+            });
+        }
+    }
+    Ok(model)
+}
+
+fn fill_states(dem: &Dem, states: &mut [ParticleState]) {
+    let (p, v, w, r) = (dem.positions(), dem.velocities(), dem.omegas(), dem.radii());
+    for (k, s) in states.iter_mut().enumerate() {
+        *s = ParticleState {
+            x: p[k][0],
+            y: p[k][1],
+            vx: v[k][0],
+            vy: v[k][1],
+            omega: w[k],
+            radius: r[k],
+            flags: if dem.is_fixed(k) {
+                ParticleState::FIXED
+            } else {
+                0
+            },
+        };
+    }
+}
+
+/// Serves the coupled run of `scene` (whose file hashes to `scene_hash`) over `adapter`.
+pub fn serve<T: Transport<Role = AdapterRole>>(
+    mut dem: Dem,
+    substeps: u32,
+    dt_lbm: f64,
+    scene_hash: u64,
+    adapter: &mut AdapterSide<T>,
+) -> Result<Served, ServeError> {
+    let n = dem.len();
+    adapter.announce(&Hello::new(dem.backend_name(), n, scene_hash))?;
+    let mut states = vec![ParticleState::default(); n];
+    let mut forces = vec![HydroForce::default(); n];
+    let mut ext = vec![[0.0; 3]; n];
+    let mut step = 0u64;
+    loop {
+        let time = step as f64 * dt_lbm;
+        fill_states(&dem, &mut states);
+        adapter.send_states(step, time, &states)?;
+        match adapter.recv_forces(&mut forces) {
+            Ok(Incoming::Step(_)) => {}
+            Ok(Incoming::Stopped(stop)) if stop.error => {
+                return Err(ServeError::ServiceFailed(stop))
+            }
+            Ok(Incoming::Stopped(stop)) => {
+                let interrupted = stop.reason.contains("interrupted");
+                return Ok(Served {
+                    steps: step,
+                    reason: stop.reason,
+                    interrupted,
+                });
+            }
+            Err(StepError::Transport(TransportError::TerminationRequested)) => {
+                adapter.stop(step, time, false, "interrupted (SIGINT/SIGTERM)")?;
+                return Ok(Served {
+                    steps: step,
+                    reason: "interrupted".into(),
+                    interrupted: true,
+                });
+            }
+            Err(e) => return Err(e.into()),
+        }
+        for (e, f) in ext.iter_mut().zip(&forces) {
+            *e = [f.fx, f.fy, f.torque];
+        }
+        if let Err(e) = dem.set_external(&ext) {
+            adapter.stop(step, time, true, &e.to_string())?;
+            return Err(e.into());
+        }
+        if let Err(b) = dem.advance(substeps as u64) {
+            adapter.stop(step, time, true, &b.to_string())?;
+            return Err(b.into());
+        }
+        step += 1;
+    }
+}
