@@ -114,6 +114,49 @@ fn records(states: &[ParticleState], forces: &[HydroForce]) -> Vec<DiskRecord> {
         .collect()
 }
 
+/// Total momentum per unit depth (kg·m/s per m) of the fluid, `ρ_f h² c Σ c_i f_i`, plus
+/// the free particles, `Σ ρ_s π R² v` (fixed particles, held by the DEM, excluded).
+pub fn total_momentum(
+    fluid: &Fluid,
+    states: &[ParticleState],
+    units: &LatticeUnits,
+    rho_s: f64,
+) -> [f64; 2] {
+    let f = fluid.momentum();
+    let scale = units.rho * units.h * units.h * units.c;
+    let mut p = [f[0] * scale, f[1] * scale];
+    for s in states.iter().filter(|s| !s.is_fixed()) {
+        let m = rho_s * std::f64::consts::PI * s.radius * s.radius;
+        p[0] += m * s.vx;
+        p[1] += m * s.vy;
+    }
+    p
+}
+
+/// Writes the final particle states and forces, every value in the shortest decimal form
+/// that reads back to the same bits (for comparisons between runs).
+fn write_particles_csv(
+    path: &std::path::Path,
+    states: &[ParticleState],
+    forces: &[HydroForce],
+) -> Result<(), WriteError> {
+    atomic::write(path, |w| {
+        use std::io::Write;
+        writeln!(
+            w,
+            "id,x_m,y_m,vx_m_s,vy_m_s,omega_rad_s,radius_m,fx_n_m,fy_n_m,torque_n"
+        )?;
+        for (k, (s, f)) in states.iter().zip(forces).enumerate() {
+            writeln!(
+                w,
+                "{k},{},{},{},{},{},{},{},{},{}",
+                s.x, s.y, s.vx, s.vy, s.omega, s.radius, f.fx, f.fy, f.torque
+            )?;
+        }
+        Ok(())
+    })
+}
+
 /// Runs the coupled scene over `svc`, writing into `opts.out`. `scene_hash` is the hash
 /// of the scene file's bytes, `particle_count` the count the service expects.
 pub fn run_coupled<T: Transport<Role = ServiceRole>>(
@@ -152,7 +195,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let mut disks = Vec::with_capacity(particle_count);
     let mut series = Appender::create(
         &out.join("series.csv"),
-        "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,hydro_force_x_n_m,hydro_force_y_n_m",
+        "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,hydro_force_x_n_m,hydro_force_y_n_m,\
+         momentum_x_kg_m_s_per_m,momentum_y_kg_m_s_per_m",
     )?;
     let bar = progress_bar(opts.progress, total);
     let cell_mass = units.rho * units.h * units.h;
@@ -165,6 +209,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let mut map = ParticleMap::default();
     let mut wait_start = Instant::now();
     let mut step_start = Instant::now();
+    let mut pending_row: Option<String> = None;
+    let particle_density = scene.dem.as_ref().map(|d| d.density_kg_m3).unwrap_or(0.0);
     loop {
         let info = match svc.recv_states(&mut states) {
             Ok(Incoming::Step(s)) => s,
@@ -190,6 +236,11 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         if done > 0 {
             t_wait.push(wait_start.elapsed().as_secs_f64());
             t_step.push(step_start.elapsed().as_secs_f64());
+            if let Some(row) = pending_row.take() {
+                // Fluid after `done` steps and particles after `done` DEM coupling steps.
+                let p = total_momentum(&fluid, &states, &units, particle_density);
+                series.line(&format!("{row},{:e},{:e}", p[0], p[1]))?;
+            }
         }
         step_start = Instant::now();
         if done == total {
@@ -262,6 +313,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         let phi = map.solid_fraction(n_nodes);
         write_fields(&fluid, &units, Some(&phi), &out.join("fluid_final.vti"))?;
         vtp::write(&out.join("particles_final.vtp"), &records(&states, &forces))?;
+        write_particles_csv(&out.join("particles_final.csv"), &states, &forces)?;
         write_probes(scene, &fluid, &units, &out.join("probes"))?;
         if scene.output.png {
             write_picture(&fluid, &disks, &out.join("velocity.png"))?;
