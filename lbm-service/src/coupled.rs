@@ -269,13 +269,13 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                     let (fx, fy) = forces
                         .iter()
                         .fold((0.0, 0.0), |a, f| (a.0 + f.fx, a.1 + f.fy));
-                    series.line(&format!(
+                    pending_row = Some(format!(
                         "{done},{:.9e},{:.12e},{:.9e},{:.6e},{fx:.9e},{fy:.9e}",
                         done as f64 * units.dt,
                         scan.mass * cell_mass,
                         units.velocity_to_si(scan.max_speed),
                         scan.max_speed * 3f64.sqrt(),
-                    ))?;
+                    ));
                 }
                 Ok(_) => {}
                 Err(d) => {
