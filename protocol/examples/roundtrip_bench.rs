@@ -13,7 +13,8 @@
 //! trip with both ends in one thread (no waiting, no wake-up, no scheduling): the cost of
 //! the transport's copies and bookkeeping alone. The difference between the two is the
 //! waiting and scheduling of the two processes, which depends on how loaded the machine is
-//! (the load average is printed).
+//! (the load average is printed). `CHIMNEY_SPIN_US=…` overrides the spin time of the hybrid
+//! wait (default 500 µs) in both processes.
 
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
@@ -125,7 +126,7 @@ fn same_thread(n: usize, iters: usize) -> Result<f64, Box<dyn std::error::Error>
 /// Mean round trip (µs) of `iters` steps with `n` particles, after a warm-up.
 fn measure(n: usize, iters: usize) -> Result<f64, Box<dyn std::error::Error>> {
     let run = RunId::fresh();
-    let mut svc = ServiceSide::new(IpcService::open(&run, &IpcConfig::default())?, timeouts());
+    let mut svc = ServiceSide::new(IpcService::open(&run, &ipc_config())?, timeouts());
     let mut child = PeerProcess(
         Command::new(std::env::current_exe()?)
             .args(["--peer", run.as_str(), &n.to_string()])
@@ -183,7 +184,7 @@ fn memcpy_us(bytes: usize) -> f64 {
 
 /// The echoing adapter: states carry back the forces received.
 fn peer(run: &RunId, n: usize) -> Result<(), Box<dyn std::error::Error>> {
-    let mut ad = AdapterSide::new(IpcAdapter::open(run, &IpcConfig::default())?, timeouts());
+    let mut ad = AdapterSide::new(IpcAdapter::open(run, &ipc_config())?, timeouts());
     ad.announce(&Hello::new("echo", n, HASH))?;
     let mut states = vec![ParticleState::default(); n];
     let mut forces = vec![HydroForce::default(); n];
@@ -199,6 +200,19 @@ fn peer(run: &RunId, n: usize) -> Result<(), Box<dyn std::error::Error>> {
         }
         step += 1;
     }
+}
+
+/// The transport settings, with the spin time from `CHIMNEY_SPIN_US` if set (both
+/// processes read it) to study the hybrid wait.
+fn ipc_config() -> IpcConfig {
+    let mut c = IpcConfig::default();
+    if let Some(us) = std::env::var("CHIMNEY_SPIN_US")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        c.spin = Duration::from_micros(us);
+    }
+    c
 }
 
 /// Kills the peer if the benchmark fails half-way.

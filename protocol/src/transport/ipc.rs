@@ -36,6 +36,9 @@
 //! A receive polls its subscriber for at most [`IpcConfig::spin`] (0.5 ms), then sleeps on
 //! the event listener in slices of [`IpcConfig::liveness_interval`] (200 ms); the sender
 //! notifies after every message, so a sleeping receiver wakes within tens of microseconds.
+//! The spin is used only while it pays: a wait that spun in vain and had to sleep turns it
+//! off, and it is tried again after a run of quick sleeping waits (`SpinPolicy`): a peer
+//! that computes for milliseconds, or shares the core, is not robbed of CPU.
 //! Each slice that expires with nothing received checks the peer (about 0.1 ms): its node
 //! `NodeState::Dead` (killed, crashed) gives [`TransportError::PeerDied`] after removing
 //! its stale resources (`try_remove_stale_resources`). A peer node that has vanished
@@ -226,12 +229,55 @@ pub struct Ipc<R: IpcRole> {
     _hs_in_svc: publish_subscribe::PortFactory<ipc::Service, R::HandshakeIn, ()>,
     _stop_in_svc: publish_subscribe::PortFactory<ipc::Service, StepHeader, ()>,
     _wake_in_svc: event::PortFactory<ipc::Service>,
+    spin: SpinPolicy,
     /// The peer's node id and process id once seen; empty before.
     peer_nodes: Vec<(iceoryx2::identifiers::UniqueNodeId, Option<i32>)>,
     config: IpcConfig,
     run_id: RunId,
     node: Node<ipc::Service>,
     _role: PhantomData<R>,
+}
+
+/// Whether a wait spins before it sleeps.
+///
+/// Spinning pays only when the message comes within the spin time and the peer has a core
+/// of its own meanwhile. When the peer takes longer (a real coupling step: milliseconds),
+/// or shares the core with the spinner (two processes on a loaded 2-core machine, where a
+/// spin of 0.5 ms made every round trip about three times the spin), it only takes CPU from
+/// the peer. So a wait spins while spinning has been catching messages; a wait that spun
+/// and then had to sleep turns spinning off; and after [`SpinPolicy::PROBE_AFTER`]
+/// consecutive sleeping waits that ended within the spin time, spinning is tried again.
+#[derive(Debug)]
+struct SpinPolicy {
+    enabled: bool,
+    fast_blocks: u32,
+}
+
+impl SpinPolicy {
+    const PROBE_AFTER: u32 = 64;
+
+    fn new() -> Self {
+        SpinPolicy {
+            enabled: true,
+            fast_blocks: 0,
+        }
+    }
+
+    /// A wait had to sleep and got its message after `waited`.
+    fn blocked(&mut self, waited: Duration, spin: Duration) {
+        if self.enabled {
+            self.enabled = false;
+            self.fast_blocks = 0;
+        } else if waited < spin {
+            self.fast_blocks += 1;
+            if self.fast_blocks >= Self::PROBE_AFTER {
+                self.enabled = true;
+                self.fast_blocks = 0;
+            }
+        } else {
+            self.fast_blocks = 0;
+        }
+    }
 }
 
 /// Result of a liveness check.
@@ -452,6 +498,7 @@ impl<R: IpcRole> Ipc<R> {
             _stop_in_svc: stop_in_svc,
             _wake_in_svc: wake_in_svc,
             peer_nodes: Vec::new(),
+            spin: SpinPolicy::new(),
             config: config.clone(),
             run_id: run_id.clone(),
             node,
@@ -566,24 +613,40 @@ impl<R: IpcRole> Ipc<R> {
         })
     }
 
-    /// The hybrid wait: spin on `poll` briefly, then sleep on the listener in liveness
-    /// slices until `poll` yields, the peer fails, `timeout` passes or termination is
-    /// requested.
+    /// The hybrid wait: spin on `poll` briefly (if spinning has been paying off, see
+    /// [`SpinPolicy`]), then sleep on the listener in liveness slices until `poll` yields,
+    /// the peer fails, `timeout` passes or termination is requested.
     fn wait_for<X>(
         &mut self,
         timeout: Duration,
         mut poll: impl FnMut(&Self) -> Result<Option<X>, TransportError>,
     ) -> Result<X, TransportError> {
         let start = Instant::now();
-        loop {
-            if let Some(x) = poll(self)? {
-                return Ok(x);
-            }
-            if start.elapsed() >= self.config.spin {
-                break;
-            }
-            std::hint::spin_loop();
+        if let Some(x) = poll(self)? {
+            return Ok(x); // already there: says nothing about spinning
         }
+        if self.spin.enabled {
+            while start.elapsed() < self.config.spin {
+                std::hint::spin_loop();
+                if let Some(x) = poll(self)? {
+                    return Ok(x); // the spin paid off: keep spinning
+                }
+            }
+        }
+        let got = self.block(start, timeout, poll);
+        if got.is_ok() {
+            self.spin.blocked(start.elapsed(), self.config.spin);
+        }
+        got
+    }
+
+    /// The sleeping part of [`Ipc::wait_for`].
+    fn block<X>(
+        &mut self,
+        start: Instant,
+        timeout: Duration,
+        mut poll: impl FnMut(&Self) -> Result<Option<X>, TransportError>,
+    ) -> Result<X, TransportError> {
         loop {
             if termination_requested() {
                 return Err(TransportError::TerminationRequested);
