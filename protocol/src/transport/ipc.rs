@@ -802,3 +802,32 @@ const _: fn() = || {
     is_zcs::<[HydroForce]>();
     is_zcs::<StepHeader>();
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spin_policy_turns_off_after_a_vain_spin_and_probes_again() {
+        let spin = Duration::from_micros(500);
+        let mut p = SpinPolicy::new();
+        assert!(p.enabled);
+        p.blocked(Duration::from_millis(3), spin); // spun in vain
+        assert!(!p.enabled);
+        // Slow peers keep it off.
+        for _ in 0..1000 {
+            p.blocked(Duration::from_millis(2), spin);
+        }
+        assert!(!p.enabled);
+        // A run of quick sleeping waits (interrupted once) brings it back.
+        for _ in 0..SpinPolicy::PROBE_AFTER - 1 {
+            p.blocked(Duration::from_micros(30), spin);
+        }
+        p.blocked(Duration::from_millis(2), spin);
+        assert!(!p.enabled);
+        for _ in 0..SpinPolicy::PROBE_AFTER {
+            p.blocked(Duration::from_micros(30), spin);
+        }
+        assert!(p.enabled);
+    }
+}
