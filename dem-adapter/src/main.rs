@@ -169,6 +169,17 @@ fn check(scene: &Path, backend: &Option<String>) -> Result<(), AnyError> {
     );
     println!("  skin                 {:e} m", d.neighbor_skin_m);
     println!("  g_eff                {:?} m/s²", d.effective_gravity_m_s2);
+    if let (Some(fluid), Some(dem)) = (&s.fluid, &s.dem) {
+        // A coupled scene: the DEM steps at Δt/N_sub, which must pass Eq. 20 too.
+        let base = scene.parent().unwrap_or(Path::new("."));
+        let model = dem::serve::coupled_model(&s, base, backend_arg(backend)?)?;
+        println!(
+            "  coupled: Δt_D = Δt/N_sub = {:e} s (N_sub = {}), {} fixed particles",
+            fluid.units().dt / dem.substeps as f64,
+            dem.substeps,
+            (0..model.len()).filter(|&k| model.is_fixed(k)).count()
+        );
+    }
     Ok(())
 }
 
@@ -225,10 +236,17 @@ fn deposit_cmd(
         ("settled_time_s".into(), format!("{:.4}", report.time_s)),
         (
             "rest".into(),
-            format!(
-                "kinetic energy per particle / (m_mean g_eff d) = {:.3e} < {:e} at 3 checks {} steps apart",
-                report.kinetic_energy_ratio, dep.rest_kinetic_energy_ratio, dep.check_every_steps
-            ),
+            match (dep.rest_max_displacement_fraction, report.max_displacement_fraction) {
+                (Some(f), Some(disp)) => format!(
+                    "mean disk displacement over the last {} s / d = {disp:.3e} < {f:e} \
+                     (kinetic energy per particle / (m_mean g_eff d) = {:.3e})",
+                    dep.rest_window_s, report.kinetic_energy_ratio
+                ),
+                _ => format!(
+                    "kinetic energy per particle / (m_mean g_eff d) = {:.3e} < {:e} at 3 checks {} steps apart",
+                    report.kinetic_energy_ratio, dep.rest_kinetic_energy_ratio, dep.check_every_steps
+                ),
+            },
         ),
         ("command".into(), format!("dem-adapter deposit {} --out {}", scene.display(), out.display())),
     ];
@@ -375,6 +393,9 @@ fn serve_cmd(scene_path: &Path, run_id: &str, backend: &Option<String>) -> Resul
     use protocol::coupling::{AdapterSide, Timeouts};
     use protocol::transport::ipc::{IpcAdapter, IpcConfig};
     use protocol::transport::RunId;
+    // Open our end first: if the scene is refused below, this process exits and the
+    // service sees a peer that died at once instead of waiting out the handshake timeout.
+    let end = IpcAdapter::open(&RunId::new(run_id)?, &IpcConfig::default())?;
     let scene = Scene::load(scene_path)?;
     let hash = protocol::messages::scene_file_hash(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
@@ -382,7 +403,6 @@ fn serve_cmd(scene_path: &Path, run_id: &str, backend: &Option<String>) -> Resul
     let (Some(fluid), Some(d)) = (&scene.fluid, &scene.dem) else {
         return Err(dem::serve::ServeError::NotCoupled.into());
     };
-    let end = IpcAdapter::open(&RunId::new(run_id)?, &IpcConfig::default())?;
     let mut adapter = AdapterSide::new(end, Timeouts::default());
     let served = dem::serve::serve(model, d.substeps, fluid.units().dt, hash, &mut adapter)?;
     eprintln!(

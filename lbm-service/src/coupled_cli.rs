@@ -120,6 +120,22 @@ pub fn run(
         match args.dem {
             DemMode::Spawn => {
                 let program = adapter_program(args)?;
+                // Let the adapter check the scene first, so a refusal is reported at once
+                // with its reason rather than as a handshake timeout.
+                let mut check = Command::new(&program);
+                check.arg("check").arg(scene_path);
+                if let Some(b) = &args.backend {
+                    check.arg("--backend").arg(b);
+                }
+                let verdict = check.output().map_err(|e| {
+                    format!("cannot start the DEM adapter {}: {e}", program.display())
+                })?;
+                if !verdict.status.success() {
+                    return Err(format!(
+                        "the DEM adapter refused the scene: {}",
+                        String::from_utf8_lossy(&verdict.stderr).trim()
+                    ));
+                }
                 let mut cmd = Command::new(&program);
                 cmd.arg("serve")
                     .arg(scene_path)

@@ -97,8 +97,8 @@ mod tests {
         // Paper Sec. III A: h = 0.16 mm, c = 10 m/s, Δt = 1.6e-5 s; water ν = 1e-6 m²/s.
         let u = LatticeUnits::new(0.16e-3, 10.0, 1e-6, 1000.0);
         assert!((u.dt - 1.6e-5).abs() < 1e-18);
-        // τ = ½ + 3·1e-6·1.6e-5/(0.16e-3)² = 0.51875.
-        assert!((u.tau - 0.51875).abs() < 1e-12);
+        // τ = ½ + 3·1e-6·1.6e-5/(0.16e-3)² = 0.501875.
+        assert!((u.tau - 0.501875).abs() < 1e-12);
     }
 
     #[test]
