@@ -47,6 +47,14 @@ pub enum CoupledError {
     /// The scene lacks a table a coupled run needs.
     #[error("a coupled run needs both [fluid] and [dem] tables")]
     NotCoupled,
+    /// `output.track_particles` names a particle the packing lacks.
+    #[error("scene key `output.track_particles` lists particle {id}, but the run has {count} particles (ids 0..{count})")]
+    UnknownTrackedParticle {
+        /// The listed id.
+        id: usize,
+        /// Particles in the run.
+        count: usize,
+    },
 }
 
 /// Median time per coupling step of each part, in seconds.
@@ -62,6 +70,14 @@ pub struct StepBreakdown {
     pub dem_and_exchange_s: f64,
     /// Whole coupling step.
     pub total_s: f64,
+    /// Throughput of the fluid kernel alone on this lattice, `nodes / fluid_kernel_s`.
+    pub fluid_only_mlups: f64,
+    /// Throughput of the whole coupled step, `nodes / total_s`.
+    pub coupled_mlups: f64,
+    /// `coupled_mlups / fluid_only_mlups`.
+    pub coupled_fraction: f64,
+    /// Share of the step spent waiting for the DEM and the exchange.
+    pub dem_and_exchange_fraction: f64,
 }
 
 /// `summary.json` of a coupled run.
@@ -78,8 +94,28 @@ pub struct CoupledSummary {
     pub step_breakdown: StepBreakdown,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    crate::bench::median(std::mem::take(&mut v))
+fn breakdown(
+    nodes: usize,
+    kernel: Vec<f64>,
+    map: Vec<f64>,
+    cov: Vec<f64>,
+    wait: Vec<f64>,
+    step: Vec<f64>,
+) -> StepBreakdown {
+    use crate::bench::median;
+    let (k, w, t) = (median(kernel), median(wait), median(step));
+    let mlups = |s: f64| nodes as f64 / s / 1e6;
+    StepBreakdown {
+        fluid_kernel_s: k,
+        particle_mapping_s: median(map),
+        covered_cells_and_forces_s: median(cov),
+        dem_and_exchange_s: w,
+        total_s: t,
+        fluid_only_mlups: mlups(k),
+        coupled_mlups: mlups(t),
+        coupled_fraction: k / t,
+        dem_and_exchange_fraction: w / t,
+    }
 }
 
 /// The disks as the fluid sees them (lattice units, hydraulic radius).
@@ -182,6 +218,17 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         std::io::Write::write_all(w, resolved.as_bytes())
     })?;
 
+    if let Some(&id) = scene
+        .output
+        .track_particles
+        .iter()
+        .find(|&&id| id >= particle_count)
+    {
+        return Err(CoupledError::UnknownTrackedParticle {
+            id,
+            count: particle_count,
+        });
+    }
     let peer = svc.handshake(&Expected {
         particle_count,
         scene_hash,
@@ -198,6 +245,14 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,hydro_force_x_n_m,hydro_force_y_n_m,\
          momentum_x_kg_m_s_per_m,momentum_y_kg_m_s_per_m",
     )?;
+    let mut tracks = if scene.output.track_particles.is_empty() {
+        None
+    } else {
+        Some(Appender::create(
+            &out.join("tracks.csv"),
+            "step,time_s,id,x,y,vx,vy,omega,fx,fy,torque",
+        )?)
+    };
     let bar = progress_bar(opts.progress, total);
     let cell_mass = units.rho * units.h * units.h;
     let (mut t_kernel, mut t_map, mut t_cov, mut t_wait, mut t_step) =
@@ -240,6 +295,26 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                 // Fluid after `done` steps and particles after `done` DEM coupling steps.
                 let p = total_momentum(&fluid, &states, &units, particle_density);
                 series.line(&format!("{row},{:e},{:e}", p[0], p[1]))?;
+            }
+            if let Some(tr) = tracks.as_mut() {
+                if done.is_multiple_of(scene.output.track_every()) || done == total {
+                    // Particles after `done` DEM coupling steps, moved by `forces`.
+                    for &id in &scene.output.track_particles {
+                        let (s, f) = (&states[id], &forces[id]);
+                        tr.line(&format!(
+                            "{done},{:e},{id},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+                            done as f64 * units.dt,
+                            s.x,
+                            s.y,
+                            s.vx,
+                            s.vy,
+                            s.omega,
+                            f.fx,
+                            f.fy,
+                            f.torque
+                        ))?;
+                    }
+                }
             }
         }
         step_start = Instant::now();
@@ -309,6 +384,9 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         b.finish_and_clear();
     }
     series.finish()?;
+    if let Some(tr) = tracks {
+        tr.finish()?;
+    }
     if failure.is_none() {
         let phi = map.solid_fraction(n_nodes);
         write_fields(&fluid, &units, Some(&phi), &out.join("fluid_final.vti"))?;
@@ -343,13 +421,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         },
         particles: particle_count,
         dem_backend: peer.backend,
-        step_breakdown: StepBreakdown {
-            fluid_kernel_s: median(t_kernel),
-            particle_mapping_s: median(t_map),
-            covered_cells_and_forces_s: median(t_cov),
-            dem_and_exchange_s: median(t_wait),
-            total_s: median(t_step),
-        },
+        step_breakdown: breakdown(n_nodes, t_kernel, t_map, t_cov, t_wait, t_step),
     };
     let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
     atomic::write(&out.join("summary.json"), |w| {

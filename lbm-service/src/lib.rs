@@ -17,4 +17,5 @@ pub mod psm;
 pub mod run;
 pub mod stability;
 pub mod stream_collide;
+pub mod track;
 pub mod vortex;
