@@ -427,6 +427,18 @@ pub struct OutputSection {
     /// Write PNG pictures of the final state.
     #[serde(default = "default_true")]
     pub png: bool,
+    /// Ids of particles whose state and hydrodynamic force a coupled run writes to
+    /// `tracks.csv` (`step,time_s,id,x,y,vx,vy,omega,fx,fy,torque`, SI) over the run.
+    /// Empty (default): no `tracks.csv`. Ids are checked against the packing at start.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub track_particles: Vec<usize>,
+    /// Steps between `tracks.csv` rows; 0 (default) = `series_every_steps`.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub track_every_steps: u64,
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 fn default_series_every() -> u64 {
@@ -442,6 +454,8 @@ impl Default for OutputSection {
             series_every_steps: default_series_every(),
             vtk_every_steps: 0,
             png: true,
+            track_particles: Vec::new(),
+            track_every_steps: 0,
         }
     }
 }
@@ -457,7 +471,26 @@ impl OutputSection {
                 "set `output.series_every_steps` to e.g. 100",
             ));
         }
+        for (k, id) in self.track_particles.iter().enumerate() {
+            if self.track_particles[..k].contains(id) {
+                return Err(SceneError::invalid(
+                    "output.track_particles",
+                    id,
+                    "lists this particle id twice",
+                    "list each particle id once in `output.track_particles`",
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// Steps between `tracks.csv` rows.
+    pub fn track_every(&self) -> u64 {
+        if self.track_every_steps == 0 {
+            self.series_every_steps
+        } else {
+            self.track_every_steps
+        }
     }
 }
 
