@@ -12,6 +12,15 @@
 //!   `√(2 y_max/|g_eff|)`, the kinetic energy per particle (translation and rotation) must
 //!   be below `rest_kinetic_energy_ratio · m̄ |g_eff| d` at three consecutive checks
 //!   `check_every_steps` apart (a mean velocity of about `√(2·ratio·g d)`).
+//!   With `rest_max_displacement_fraction = f` (the Table I scenes) the criterion is
+//!   instead: over a window of `rest_window_s` that starts after the free-fall time, the
+//!   disk centres have moved by less than `f · d` on average (a mean, not a maximum: the
+//!   law has no rolling resistance, so a lone disk may keep rolling on the free surface). With the paper's contact parameters
+//!   (docs/dem.md, "Units") `K_t Δt_D` exceeds the tangential mass of a contact, so the
+//!   explicit velocity-Verlet step overshoots the viscous branch of Eq. (19) and the
+//!   friction chatters at the Coulomb bound `±μ F_n`: the contacts hold, the bed is frozen,
+//!   but the kinetic energy keeps a noise floor that grows with the normal forces (the bed
+//!   depth), so no kinetic-energy threshold fits every sample.
 
 use protocol::scene::dem::DepositSection;
 
@@ -71,6 +80,9 @@ pub struct DepositReport {
     pub bed_height_m: f64,
     /// Measured solid fraction.
     pub solid_fraction: f64,
+    /// Mean displacement of the disks over the last rest window, over `d` (displacement
+    /// criterion only).
+    pub max_displacement_fraction: Option<f64>,
 }
 
 /// Why a deposition failed.
@@ -81,14 +93,16 @@ pub enum DepositError {
     BlowUp(#[from] BlowUp),
     /// Still moving at the time limit.
     #[error(
-        "the packing is not at rest after {time_s} s (`dem.deposit.max_duration_s`): kinetic \
-         energy ratio {ratio:e} above `dem.deposit.rest_kinetic_energy_ratio` = {threshold:e}; \
-         fix: raise `dem.deposit.max_duration_s` or the ratio"
+        "the packing is not at rest after {time_s} s (`dem.deposit.max_duration_s`): {ratio:e} \
+         above `dem.deposit.{key}` = {threshold:e}; fix: raise `dem.deposit.max_duration_s` \
+         or `dem.deposit.{key}`"
     )]
     NotAtRest {
+        /// The criterion's scene key.
+        key: &'static str,
         /// Time reached.
         time_s: f64,
-        /// Last ratio.
+        /// Last value of the criterion (kinetic-energy ratio or displacement over `d`).
         ratio: f64,
         /// Threshold.
         threshold: f64,
@@ -131,16 +145,45 @@ pub fn settle(
         0.0
     };
     let mut quiet = 0;
+    let mut reference = dem.positions().to_vec();
+    let mut t_ref = dem.time();
+    let mut last_disp: Option<f64> = None;
     loop {
         dem.advance(d.check_every_steps)?;
         let ratio = kinetic_energy_ratio(dem, d.mean_diameter_m);
         progress(dem, ratio);
-        if dem.time() >= t_fall && ratio < d.rest_kinetic_energy_ratio {
-            quiet += 1;
-        } else {
-            quiet = 0;
-        }
-        if quiet >= 3 {
+        let at_rest = match d.rest_max_displacement_fraction {
+            None => {
+                if dem.time() >= t_fall && ratio < d.rest_kinetic_energy_ratio {
+                    quiet += 1;
+                } else {
+                    quiet = 0;
+                }
+                quiet >= 3
+            }
+            Some(f) => {
+                if t_ref < t_fall {
+                    reference.copy_from_slice(dem.positions());
+                    t_ref = dem.time();
+                    false
+                } else if dem.time() - t_ref >= d.rest_window_s {
+                    let sum: f64 = dem
+                        .positions()
+                        .iter()
+                        .zip(&reference)
+                        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())
+                        .sum();
+                    let disp = sum / dem.len().max(1) as f64 / d.mean_diameter_m;
+                    last_disp = Some(disp);
+                    reference.copy_from_slice(dem.positions());
+                    t_ref = dem.time();
+                    disp < f
+                } else {
+                    false
+                }
+            }
+        };
+        if at_rest {
             let m = measure_dem(dem, width, d.mean_diameter_m);
             return Ok(DepositReport {
                 steps: dem.step_count(),
@@ -148,13 +191,23 @@ pub fn settle(
                 kinetic_energy_ratio: ratio,
                 bed_height_m: m.bed_height,
                 solid_fraction: m.solid_fraction,
+                max_displacement_fraction: last_disp,
             });
         }
         if dem.time() > d.max_duration_s {
-            return Err(DepositError::NotAtRest {
-                time_s: dem.time(),
-                ratio,
-                threshold: d.rest_kinetic_energy_ratio,
+            return Err(match d.rest_max_displacement_fraction {
+                None => DepositError::NotAtRest {
+                    key: "rest_kinetic_energy_ratio",
+                    time_s: dem.time(),
+                    ratio,
+                    threshold: d.rest_kinetic_energy_ratio,
+                },
+                Some(f) => DepositError::NotAtRest {
+                    key: "rest_max_displacement_fraction",
+                    time_s: dem.time(),
+                    ratio: last_disp.unwrap_or(f64::INFINITY),
+                    threshold: f,
+                },
             });
         }
     }

@@ -1,20 +1,109 @@
-//! Contact detection by rapier2d-f64: disks are ball colliders, walls segment colliders,
-//! all without rigid bodies (rapier's `CollisionPipeline`, broad phase BVH and narrow
-//! phase; `ActiveCollisionTypes::all()` so that body-less colliders pair up).
+//! Contact detection by rapier2d-f64 / parry2d-f64 (the same version rapier uses).
 //!
-//! Amortized as the integration notes advise: a pass runs the pipeline with the
-//! prediction distance set to the candidate range (the Verlet skin), and every pair with a
-//! manifold point closer than that becomes a candidate. The model calls a pass only when a
-//! disk has moved more than half the skin, and computes the exact overlaps itself at every
-//! step from the candidates. [`RapierDetector::contacts`] reports rapier's own overlaps
-//! and normals (used by the backend-swap tests).
+//! Candidate pairs (the model's hot path, [`ContactDetector::candidates`]) come from
+//! parry2d-f64's BVH (`parry2d_f64::partitioning::Bvh`, the tree under rapier's
+//! `BroadPhaseBvh`), kept between passes: one leaf per disk, its AABB the disk's grown by
+//! half the candidate range on every side, so two disks whose gap is below the range have
+//! intersecting leaves. A pass updates the leaves in place
+//! (`insert_or_update_partially`), refits the tree, and traverses it against itself
+//! (`traverse_bvtt_single_tree`); each reported pair is kept if its gap is below the range.
+//! Disk–wall candidates query the tree with each wall's AABB grown by the range. The tree
+//! is built from scratch (binned) when the number of disks changes and, to keep its quality,
+//! every [`REBUILD_EVERY`] passes.
+//!
+//! [`RapierDetector::contacts`] runs rapier's full `CollisionPipeline` (broad phase BVH +
+//! narrow phase on ball and segment colliders without rigid bodies,
+//! `ActiveCollisionTypes::all()`) on a fresh collider set and reports rapier's own overlaps
+//! and normals; the backend-swap tests compare them with the native geometry.
+//!
+//! Why not the pipeline for the candidates: a pass of `CollisionPipeline` costs mostly its
+//! narrow phase (contact manifolds we do not use, since the model computes the exact
+//! overlaps itself), and in rapier2d-f64 0.36.1 moving the body-less colliders of an
+//! existing set (`set_translation`) made the next pass take 15–22 s for 2 000 disks (81 %
+//! in `NarrowPhase::add_pair`), so it needed a fresh collider set per pass (docs/dem.md).
 
+use parry2d_f64::bounding_volume::Aabb;
+use parry2d_f64::math::Vector as PVector;
+use parry2d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
 use rapier2d_f64::prelude::*;
 
 use super::{Candidates, ContactDetector};
 use crate::walls::Wall;
 
 const WALL_TAG: u128 = 1 << 64;
+
+/// The candidate tree is rebuilt from scratch every this many passes (refits in between).
+pub const REBUILD_EVERY: u64 = 32;
+
+/// parry's BVH over the disks, kept between candidate passes.
+#[derive(Default)]
+struct CandidateTree {
+    bvh: Bvh,
+    workspace: BvhWorkspace,
+    leaves: usize,
+    passes: u64,
+    aabbs: Vec<Aabb>,
+    found: Vec<[u32; 2]>,
+}
+
+impl CandidateTree {
+    /// Every disk pair and disk–wall pair whose gap is below `range`.
+    fn candidates(
+        &mut self,
+        positions: &[[f64; 2]],
+        radii: &[f64],
+        walls: &[Wall],
+        range: f64,
+        out: &mut Candidates,
+    ) {
+        let h = 0.5 * range;
+        self.aabbs.clear();
+        self.aabbs
+            .extend(positions.iter().zip(radii).map(|(p, &r)| {
+                let e = r + h;
+                Aabb::new(
+                    PVector::new(p[0] - e, p[1] - e),
+                    PVector::new(p[0] + e, p[1] + e),
+                )
+            }));
+        if self.leaves != positions.len() || self.passes.is_multiple_of(REBUILD_EVERY) {
+            self.bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &self.aabbs);
+            self.leaves = positions.len();
+        } else {
+            for (k, a) in self.aabbs.iter().enumerate() {
+                self.bvh.insert_or_update_partially(*a, k as u32, 0.0);
+            }
+            self.bvh.refit(&mut self.workspace);
+        }
+        self.passes += 1;
+        let found = &mut self.found;
+        found.clear();
+        self.bvh
+            .traverse_bvtt_single_tree::<false>(&mut self.workspace, &mut |a, b| {
+                found.push([a.min(b), a.max(b)]);
+            });
+        for &[i, j] in found.iter() {
+            let (pi, pj) = (positions[i as usize], positions[j as usize]);
+            let reach = radii[i as usize] + radii[j as usize] + range;
+            let (dx, dy) = (pi[0] - pj[0], pi[1] - pj[1]);
+            if i != j && dx * dx + dy * dy < reach * reach {
+                out.pairs.push([i, j]);
+            }
+        }
+        for (w, wall) in walls.iter().enumerate() {
+            let q = Aabb::new(
+                PVector::new(wall.a[0].min(wall.b[0]) - h, wall.a[1].min(wall.b[1]) - h),
+                PVector::new(wall.a[0].max(wall.b[0]) + h, wall.a[1].max(wall.b[1]) + h),
+            );
+            for i in self.bvh.intersect_aabb(&q) {
+                let k = i as usize;
+                if wall.distance(positions[k]) < radii[k] + range {
+                    out.walls.push([i, w as u32]);
+                }
+            }
+        }
+    }
+}
 
 /// A contact as rapier's narrow phase reports it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,6 +130,7 @@ pub struct RapierDetector {
     pipeline: CollisionPipeline,
     disks: Vec<ColliderHandle>,
     walls: Vec<ColliderHandle>,
+    tree: CandidateTree,
 }
 
 impl Default for RapierDetector {
@@ -54,6 +144,7 @@ impl Default for RapierDetector {
             pipeline: CollisionPipeline::new(),
             disks: Vec::new(),
             walls: Vec::new(),
+            tree: CandidateTree::default(),
         }
     }
 }
@@ -81,8 +172,10 @@ impl RapierDetector {
         // an existing set (`set_translation`) makes the next pass pathologically slow in
         // rapier2d-f64 0.36.1 (measured: 15–22 s for 2 000 disks after a 1e-7 m move,
         // against 11–28 ms for a fresh set; 81 % of it in `NarrowPhase::add_pair`).
-        // Passes are rare (only when a disk has moved half the skin), so this is cheap.
+        // Only [`Self::contacts`] (tests, diagnostics) runs the pipeline.
+        let tree = std::mem::take(&mut self.tree);
         *self = RapierDetector::default();
+        self.tree = tree;
         for (k, (p, &r)) in positions.iter().zip(radii).enumerate() {
             let c = ColliderBuilder::ball(r)
                 .translation(Vector::new(p[0], p[1]))
@@ -185,20 +278,6 @@ impl ContactDetector for RapierDetector {
         out: &mut Candidates,
     ) {
         out.clear();
-        self.sync_and_step(positions, radii, walls, range);
-        for pair in self.narrow.contact_pairs() {
-            let near = pair
-                .manifolds()
-                .iter()
-                .any(|m| m.points.iter().any(|p| p.dist < range));
-            if !near {
-                continue;
-            }
-            match self.decode(pair.collider1, pair.collider2) {
-                Some((i, j, false, _)) => out.pairs.push([i, j]),
-                Some((i, w, true, _)) => out.walls.push([i, w]),
-                None => {}
-            }
-        }
+        self.tree.candidates(positions, radii, walls, range, out);
     }
 }

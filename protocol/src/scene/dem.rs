@@ -183,6 +183,16 @@ pub struct DepositSection {
     /// Steps between two rest checks; default 200.
     #[serde(default = "default_rest_every")]
     pub check_every_steps: u64,
+    /// Displacement rest criterion, replacing the kinetic-energy one when set: at rest
+    /// when the disk centres have moved, on average, by less than this fraction of `d`
+    /// over the last `rest_window_s`. Meant for the paper's stiff friction (`K_t Δt_D` above the pair's
+    /// tangential mass), whose explicit integration chatters at the Coulomb bound: the
+    /// kinetic energy then keeps a noise floor while the bed no longer moves.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rest_max_displacement_fraction: Option<f64>,
+    /// Window of the displacement criterion (s); default 0.05.
+    #[serde(default = "default_rest_window")]
+    pub rest_window_s: f64,
     /// The deposition fails if not at rest after this simulated time; default 20 s.
     #[serde(default = "default_max_duration")]
     pub max_duration_s: f64,
@@ -228,6 +238,9 @@ fn default_rest() -> f64 {
 }
 fn default_rest_every() -> u64 {
     200
+}
+fn default_rest_window() -> f64 {
+    0.05
 }
 fn default_max_duration() -> f64 {
     20.0
@@ -424,6 +437,10 @@ impl DepositSection {
                 "set `dem.deposit.check_every_steps` to e.g. 200",
             ));
         }
+        if let Some(f) = self.rest_max_displacement_fraction {
+            positive("dem.deposit.rest_max_displacement_fraction", f)?;
+        }
+        positive("dem.deposit.rest_window_s", self.rest_window_s)?;
         positive("dem.deposit.max_duration_s", self.max_duration_s)
     }
 }
