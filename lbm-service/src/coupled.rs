@@ -60,17 +60,19 @@ pub enum CoupledError {
 /// Median time per coupling step of each part, in seconds.
 #[derive(Debug, Clone, Serialize)]
 pub struct StepBreakdown {
-    /// Fused stream–collide over the whole lattice.
+    /// Fused stream–collide over the whole lattice, the partially saturated collision of
+    /// the covered cells included.
     pub fluid_kernel_s: f64,
     /// Mapping the disks onto the lattice (solid fractions).
     pub particle_mapping_s: f64,
-    /// Partially saturated collision of the covered cells and the force sums.
-    pub covered_cells_and_forces_s: f64,
+    /// Summing the per-cell forces into one force and torque per particle.
+    pub force_summation_s: f64,
     /// Waiting for the DEM adapter: its sub-steps plus both message transfers.
     pub dem_and_exchange_s: f64,
     /// Whole coupling step.
     pub total_s: f64,
-    /// Throughput of the fluid kernel alone on this lattice, `nodes / fluid_kernel_s`.
+    /// Throughput of the fluid kernel without particles on the same lattice, measured in
+    /// the same run (median of 5 steps on a copy of the final state).
     pub fluid_only_mlups: f64,
     /// Throughput of the whole coupled step, `nodes / total_s`.
     pub coupled_mlups: f64,
@@ -96,9 +98,10 @@ pub struct CoupledSummary {
 
 fn breakdown(
     nodes: usize,
+    fluid_only: f64,
     kernel: Vec<f64>,
     map: Vec<f64>,
-    cov: Vec<f64>,
+    sum: Vec<f64>,
     wait: Vec<f64>,
     step: Vec<f64>,
 ) -> StepBreakdown {
@@ -108,12 +111,12 @@ fn breakdown(
     StepBreakdown {
         fluid_kernel_s: k,
         particle_mapping_s: median(map),
-        covered_cells_and_forces_s: median(cov),
+        force_summation_s: median(sum),
         dem_and_exchange_s: w,
         total_s: t,
-        fluid_only_mlups: mlups(k),
+        fluid_only_mlups: mlups(fluid_only),
         coupled_mlups: mlups(t),
-        coupled_fraction: k / t,
+        coupled_fraction: fluid_only / t,
         dem_and_exchange_fraction: w / t,
     }
 }
@@ -380,6 +383,17 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         }
     }
     let wall = t0.elapsed().as_secs_f64();
+    let fluid_only = {
+        let mut copy = fluid.clone();
+        let times = (0..5)
+            .map(|_| {
+                let t = Instant::now();
+                copy.step();
+                t.elapsed().as_secs_f64()
+            })
+            .collect();
+        crate::bench::median(times)
+    };
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -421,7 +435,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         },
         particles: particle_count,
         dem_backend: peer.backend,
-        step_breakdown: breakdown(n_nodes, t_kernel, t_map, t_cov, t_wait, t_step),
+        step_breakdown: breakdown(n_nodes, fluid_only, t_kernel, t_map, t_cov, t_wait, t_step),
     };
     let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
     atomic::write(&out.join("summary.json"), |w| {

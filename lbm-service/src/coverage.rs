@@ -53,10 +53,13 @@ pub fn disk_rectangle_area(cx: f64, cy: f64, r: f64, x0: f64, x1: f64, y0: f64, 
 }
 
 /// Fraction of the unit cell `[i, i+1] × [j, j+1]` covered by the disk: exactly 1 when
-/// all four corners are inside, exactly 0 when the cell misses the disk's bounding box.
+/// all four corners are inside, exactly 0 when the cell's nearest point is outside.
 pub fn cell_fraction(cx: f64, cy: f64, r: f64, i: f64, j: f64) -> f64 {
     let (dx0, dx1, dy0, dy1) = (i - cx, i + 1.0 - cx, j - cy, j + 1.0 - cy);
-    if dx0 >= r || dx1 <= -r || dy0 >= r || dy1 <= -r {
+    // Nearest point of the cell to the centre outside the disk: nothing covered.
+    let nx = dx0.max(0.0).max(-dx1);
+    let ny = dy0.max(0.0).max(-dy1);
+    if nx * nx + ny * ny >= r * r {
         return 0.0;
     }
     let far_x = dx0.abs().max(dx1.abs());
@@ -65,6 +68,86 @@ pub fn cell_fraction(cx: f64, cy: f64, r: f64, i: f64, j: f64) -> f64 {
         return 1.0;
     }
     disk_rectangle_area(cx, cy, r, i, i + 1.0, j, j + 1.0).min(1.0)
+}
+
+/// Solid fractions of all cells `[i, i+1] × [j, j+1]`, `i0 ≤ i < i1`, `j0 ≤ j < j1`, of one
+/// disk, row-major (`(j − j0)·(i1 − i0) + (i − i0)`). Same values as [`cell_fraction`] (to
+/// round-off), but `Q` is evaluated once per cell corner and its transcendental parts once
+/// per grid line: `g` at each column line `x = i` and at `±x_b` of each row line `y = j`,
+/// so a disk costs `O(i1 − i0 + j1 − j0)` square roots and arcsines instead of a dozen
+/// per cell.
+pub fn disk_cells(cx: f64, cy: f64, r: f64, i0: i64, i1: i64, j0: i64, j1: i64) -> Vec<f64> {
+    let (ni, nj) = ((i1 - i0) as usize, (j1 - j0) as usize);
+    let g_r = g(r, r);
+    // Column lines: a = x − cx clamped, and g(a).
+    let a: Vec<f64> = (i0..=i1).map(|i| (i as f64 - cx).clamp(-r, r)).collect();
+    let ga: Vec<f64> = a.iter().map(|&x| g(x, r)).collect();
+    // Row lines: b = y − cy, x_b and g(x_b).
+    let b: Vec<f64> = (j0..=j1).map(|j| j as f64 - cy).collect();
+    let xb: Vec<f64> = b
+        .iter()
+        .map(|&y| {
+            if y.abs() < r {
+                (r * r - y * y).sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let gxb: Vec<f64> = xb.iter().map(|&x| g(x, r)).collect();
+    let q = |ci: usize, rj: usize| -> f64 {
+        let (a, ga, b) = (a[ci], ga[ci], b[rj]);
+        if b >= r {
+            return 2.0 * (ga + g_r);
+        }
+        if b <= -r {
+            return 0.0;
+        }
+        let (xb, gxb) = (xb[rj], gxb[rj]);
+        let outer = if b > 0.0 { 2.0 } else { 0.0 };
+        let mut area = 0.0;
+        // x in [−r, min(a, −x_b)]: chord 2s (b > 0) or 0; g(−r) = −g(r).
+        let (m1, gm1) = if a < -xb { (a, ga) } else { (-xb, -gxb) };
+        if m1 > -r {
+            area += outer * (gm1 + g_r);
+        }
+        // x in [−x_b, min(a, x_b)]: chord b + s.
+        let (m2, gm2) = if a < xb { (a, ga) } else { (xb, gxb) };
+        if m2 > -xb {
+            area += b * (m2 + xb) + gm2 + gxb;
+        }
+        // x in [x_b, a]: chord 2s (b > 0) or 0.
+        if a > xb {
+            area += outer * (ga - gxb);
+        }
+        area
+    };
+    let mut corner = vec![0.0; (ni + 1) * (nj + 1)];
+    for rj in 0..=nj {
+        for ci in 0..=ni {
+            corner[rj * (ni + 1) + ci] = q(ci, rj);
+        }
+    }
+    let mut eps = vec![0.0; ni * nj];
+    for rj in 0..nj {
+        for ci in 0..ni {
+            let (i, j) = ((i0 + ci as i64) as f64, (j0 + rj as i64) as f64);
+            let (dx0, dx1, dy0, dy1) = (i - cx, i + 1.0 - cx, j - cy, j + 1.0 - cy);
+            let nx = dx0.max(0.0).max(-dx1);
+            let ny = dy0.max(0.0).max(-dy1);
+            let fx = dx0.abs().max(dx1.abs());
+            let fy = dy0.abs().max(dy1.abs());
+            eps[rj * ni + ci] = if nx * nx + ny * ny >= r * r {
+                0.0
+            } else if fx * fx + fy * fy <= r * r {
+                1.0
+            } else {
+                let c = |u: usize, v: usize| corner[(rj + v) * (ni + 1) + ci + u];
+                (c(1, 1) - c(0, 1) - c(1, 0) + c(0, 0)).clamp(0.0, 1.0)
+            };
+        }
+    }
+    eps
 }
 
 #[cfg(test)]
@@ -100,6 +183,18 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn per_line_evaluation_matches_the_per_cell_formula(cx in 3.0f64..5.0, cy in 3.0f64..5.0, r in 0.3f64..3.0) {
+            let e = disk_cells(cx, cy, r, 0, 8, 0, 8);
+            for j in 0..8 {
+                for i in 0..8 {
+                    let a = e[j * 8 + i];
+                    let b = cell_fraction(cx, cy, r, i as f64, j as f64);
+                    prop_assert!((a - b).abs() < 1e-12, "cell ({i}, {j}): {a} vs {b}");
+                }
+            }
+        }
+
         #[test]
         fn matches_fine_sampling(cx in -1.5f64..2.5, cy in -1.5f64..2.5, r in 0.2f64..3.0) {
             let n = 400;

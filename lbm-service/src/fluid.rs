@@ -8,7 +8,7 @@ use crate::collision::Collide;
 use crate::collision::{Bgk, Mrt};
 use crate::lattice::{equilibrium, CX, CY, Q};
 use crate::psm::{self, Disk, ParticleMap};
-use crate::stream_collide::{self, Geometry};
+use crate::stream_collide::{self, Geometry, Particles};
 use std::time::{Duration, Instant};
 
 /// The collision operator chosen by a scene.
@@ -46,6 +46,8 @@ pub struct Fluid {
     /// Post-collision populations of the current step, layout `[y][i][x]`.
     pub f: Vec<f64>,
     scratch: Vec<f64>,
+    /// Per-cover force buffer of the coupled step, reused between steps.
+    cover_forces: Vec<[f64; 3]>,
 }
 
 /// Density and velocity of one node.
@@ -81,6 +83,7 @@ impl Fluid {
             force,
             f,
             scratch,
+            cover_forces: Vec::new(),
         }
     }
 
@@ -121,16 +124,15 @@ impl Fluid {
     }
 
     /// Advances one step with particles: the covered cells collide by the partially
-    /// saturated method and `out` (zeroed here, one `[fx, fy, torque]` per disk) receives the
-    /// hydrodynamic force and torque on each disk in lattice units.
-    /// Returns the time spent in the fused kernel and in the covered cells.
+    /// saturated method and `out` (one `[fx, fy, torque]` per disk) receives the
+    /// hydrodynamic force and torque on each disk in lattice units. Returns the time spent
+    /// in the fused kernel (covered cells included) and in summing the forces.
     pub fn step_with_particles(
         &mut self,
         map: &ParticleMap,
         disks: &[Disk],
         out: &mut [[f64; 3]],
     ) -> (Duration, Duration) {
-        out.iter_mut().for_each(|o| *o = [0.0; 3]);
         match self.op {
             Operator::Bgk(op) => self.coupled_step(op, map, disks, out),
             Operator::Mrt(op) => self.coupled_step(op, map, disks, out),
@@ -146,21 +148,26 @@ impl Fluid {
     ) -> (Duration, Duration) {
         let t0 = Instant::now();
         let [fx, fy] = self.force;
-        stream_collide::step(&self.geo, op, fx, fy, &self.f, &mut self.scratch);
-        let t1 = Instant::now();
         let tau = self.tau();
-        psm::collide_covered(
-            &self.geo,
-            op,
-            tau,
-            self.force,
-            &self.f,
-            &mut self.scratch,
+        self.cover_forces.resize(map.covers.len(), [0.0; 3]);
+        let particles = Particles {
             map,
             disks,
-            out,
+            tau,
+            cover_forces: &mut self.cover_forces,
+        };
+        stream_collide::step_with(
+            &self.geo,
+            op,
+            fx,
+            fy,
+            &self.f,
+            &mut self.scratch,
+            Some(particles),
         );
         std::mem::swap(&mut self.f, &mut self.scratch);
+        let t1 = Instant::now();
+        psm::sum_forces(map, &self.cover_forces, out);
         (t1 - t0, t1.elapsed())
     }
 

@@ -8,9 +8,10 @@
 //! `Ω_i^s = f_{−i} − f_i + f_i^eq(ρ, u_s) − f_{−i}^eq(ρ, u)`, `u_s = V + ω × (x − X)` the
 //! local solid velocity and `u` the fluid velocity. The force on the particle is the
 //! momentum the solid term takes from the fluid, `F = −Σ_cells B Σ_i Ω_i^s c_i`, and the
-//! torque `T = Σ_cells (x − X) × F_cell`. Only covered cells are visited: the fused kernel
-//! updates every node as fluid, then the covered ones are recomputed from the same
-//! pre-collision populations, so the cost is proportional to the covered cells.
+//! torque `T = Σ_cells (x − X) × F_cell`. Only covered cells pay: inside the fused kernel's
+//! row pass, after a row has been updated as fluid, its covered cells are recomputed from
+//! the same pre-collision populations, so the extra cost is proportional to the covered
+//! cells and the populations are not read twice from memory.
 //!
 //! ε is the exact area fraction of the cell inside the disk (`coverage`), or, as the
 //! cruder alternative for the work–precision study, 1 or 0 as the cell centre lies inside
@@ -21,9 +22,9 @@ use protocol::scene::coupling::SolidFraction;
 use rayon::prelude::*;
 
 use crate::collision::Collide;
-use crate::coverage::cell_fraction;
+use crate::coverage::disk_cells;
 use crate::lattice::{equilibrium, CX, CY, OPP, Q};
-use crate::stream_collide::{gather, Geometry};
+use crate::stream_collide::Geometry;
 
 /// A particle as the fluid sees it, lattice units (lengths in h from the lower-left corner
 /// of the domain, velocities in c).
@@ -59,13 +60,16 @@ pub struct Cover {
     pub ry: f64,
 }
 
-/// The cells covered by particles, grouped by node in increasing node order.
+/// The cells covered by particles, in increasing node order (row-major), so that the
+/// covers of one lattice row are one contiguous range.
 #[derive(Debug, Clone, Default)]
 pub struct ParticleMap {
     /// All pairs, sorted by node then particle.
     pub covers: Vec<Cover>,
     /// `[start, end)` ranges of `covers` sharing a node.
     pub groups: Vec<(usize, usize)>,
+    /// `row_start[y]..row_start[y + 1]` are the covers of row `y` (`ny + 1` entries).
+    pub row_start: Vec<usize>,
 }
 
 /// Noble–Torczynski weight `B(ε, τ)`.
@@ -92,6 +96,13 @@ impl ParticleMap {
                     (d.y - d.radius).floor() as isize,
                     (d.y + d.radius).ceil() as isize,
                 );
+                let exact = match method {
+                    SolidFraction::Exact => disk_cells(
+                        d.x, d.y, d.radius, i0 as i64, i1 as i64, j0 as i64, j1 as i64,
+                    ),
+                    SolidFraction::CellCentre => Vec::new(),
+                };
+                let width = (i1 - i0) as usize;
                 for j in j0..j1 {
                     let jw = if geo.periodic_y() {
                         j.rem_euclid(ny)
@@ -117,7 +128,7 @@ impl ParticleMap {
                         let (rx, ry) = (i as f64 + 0.5 - d.x, j as f64 + 0.5 - d.y);
                         let eps = match method {
                             SolidFraction::Exact => {
-                                cell_fraction(d.x, d.y, d.radius, i as f64, j as f64)
+                                exact[(j - j0) as usize * width + (i - i0) as usize]
                             }
                             SolidFraction::CellCentre => (rx.hypot(ry) <= d.radius) as u8 as f64,
                         };
@@ -135,8 +146,41 @@ impl ParticleMap {
                 v
             })
             .collect();
-        let mut covers: Vec<Cover> = per_disk.into_iter().flatten().collect();
-        covers.sort_by_key(|c| (c.node, c.particle));
+        // Counting sort by row, then a small sort within each row (in parallel).
+        let width = geo.nx;
+        let mut row_start = vec![0usize; geo.ny + 1];
+        for c in per_disk.iter().flatten() {
+            row_start[c.node / width + 1] += 1;
+        }
+        for y in 0..geo.ny {
+            row_start[y + 1] += row_start[y];
+        }
+        let mut fill = row_start.clone();
+        let total = row_start[geo.ny];
+        let mut covers = vec![
+            Cover {
+                node: 0,
+                particle: 0,
+                eps: 0.0,
+                rx: 0.0,
+                ry: 0.0
+            };
+            total
+        ];
+        for c in per_disk.into_iter().flatten() {
+            let y = c.node / width;
+            covers[fill[y]] = c;
+            fill[y] += 1;
+        }
+        let mut rows = Vec::with_capacity(geo.ny);
+        let mut rest = &mut covers[..];
+        for y in 0..geo.ny {
+            let (head, tail) = rest.split_at_mut(row_start[y + 1] - row_start[y]);
+            rows.push(head);
+            rest = tail;
+        }
+        rows.par_iter_mut()
+            .for_each(|r| r.sort_unstable_by_key(|c| (c.node, c.particle)));
         let mut groups = Vec::new();
         let mut start = 0;
         for k in 1..=covers.len() {
@@ -152,7 +196,11 @@ impl ParticleMap {
                 start = k;
             }
         }
-        ParticleMap { covers, groups }
+        ParticleMap {
+            covers,
+            groups,
+            row_start,
+        }
     }
 
     /// Total solid fraction per node (row-major), for output.
@@ -165,79 +213,55 @@ impl ParticleMap {
     }
 }
 
-/// Result of one covered cell: its post-collision populations and the force on each of
-/// its particles.
-struct CellUpdate {
-    node: usize,
-    f: [f64; Q],
-    /// `(particle, fx, fy, rx, ry)` per cover of the cell.
-    forces: Vec<(usize, f64, f64, f64, f64)>,
-}
-
-/// Recomputes the covered cells into `dst` from the pre-collision state pulled from `src`
-/// and adds the hydrodynamic force and torque on each particle to `out` (`[fx, fy, T]`,
-/// lattice units). Deterministic: forces are summed in node order.
-#[allow(clippy::too_many_arguments)]
-pub fn collide_covered<C: Collide>(
-    geo: &Geometry,
+/// The partially saturated collision of one covered cell.
+///
+/// `f` holds the pre-collision (streamed) populations and receives the post-collision
+/// ones; `covers` are the cell's (cell, particle) pairs and `forces[k]` receives the force
+/// `[fx, fy]` on the particle of `covers[k]` and its torque about the particle centre.
+#[inline]
+pub fn collide_cell<C: Collide>(
     op: C,
     tau: f64,
     force: [f64; 2],
-    src: &[f64],
-    dst: &mut [f64],
-    map: &ParticleMap,
+    f: &mut [f64; Q],
+    covers: &[Cover],
     disks: &[Disk],
-    out: &mut [[f64; 3]],
+    forces: &mut [[f64; 3]],
 ) {
-    let nx = geo.nx;
-    let updates: Vec<CellUpdate> = map
-        .groups
-        .par_iter()
-        .filter_map(|&(a, b)| {
-            let node = map.covers[a].node;
-            let f = gather(geo, src, node % nx, node / nx)?;
-            let mut fluid = f;
-            let (ux, uy) = op.collide(&mut fluid, force[0], force[1]);
-            let rho: f64 = f.iter().sum();
-            let feq_f = equilibrium(rho, ux, uy);
-            let mut total_b = 0.0;
-            let mut solid = [0.0; Q];
-            let mut forces = Vec::with_capacity(b - a);
-            for c in &map.covers[a..b] {
-                let d = &disks[c.particle];
-                let bw = weight(c.eps, tau);
-                total_b += bw;
-                let (usx, usy) = (d.vx - d.omega * c.ry, d.vy + d.omega * c.rx);
-                let feq_s = equilibrium(rho, usx, usy);
-                let (mut px, mut py) = (0.0, 0.0);
-                for i in 0..Q {
-                    let omega_s = bw * (f[OPP[i]] - f[i] + feq_s[i] - feq_f[OPP[i]]);
-                    solid[i] += omega_s;
-                    px += omega_s * CX[i] as f64;
-                    py += omega_s * CY[i] as f64;
-                }
-                forces.push((c.particle, -px, -py, c.rx, c.ry));
-            }
-            let mut post = [0.0; Q];
-            for i in 0..Q {
-                post[i] = f[i] + (1.0 - total_b) * (fluid[i] - f[i]) + solid[i];
-            }
-            Some(CellUpdate {
-                node,
-                f: post,
-                forces,
-            })
-        })
-        .collect();
-    for u in updates {
-        let (x, y) = (u.node % nx, u.node / nx);
+    let pre = *f;
+    let (ux, uy) = op.collide(f, force[0], force[1]);
+    let rho: f64 = pre.iter().sum();
+    let feq_f = equilibrium(rho, ux, uy);
+    let mut total_b = 0.0;
+    let mut solid = [0.0; Q];
+    for (c, out) in covers.iter().zip(forces.iter_mut()) {
+        let d = &disks[c.particle];
+        let bw = weight(c.eps, tau);
+        total_b += bw;
+        let (usx, usy) = (d.vx - d.omega * c.ry, d.vy + d.omega * c.rx);
+        let feq_s = equilibrium(rho, usx, usy);
+        let (mut px, mut py) = (0.0, 0.0);
         for i in 0..Q {
-            dst[geo.idx(x, y, i)] = u.f[i];
+            let omega_s = bw * (pre[OPP[i]] - pre[i] + feq_s[i] - feq_f[OPP[i]]);
+            solid[i] += omega_s;
+            px += omega_s * CX[i] as f64;
+            py += omega_s * CY[i] as f64;
         }
-        for (p, fx, fy, rx, ry) in u.forces {
-            out[p][0] += fx;
-            out[p][1] += fy;
-            out[p][2] += rx * fy - ry * fx;
-        }
+        *out = [-px, -py, c.rx * -py - c.ry * -px];
+    }
+    for i in 0..Q {
+        f[i] = pre[i] + (1.0 - total_b) * (f[i] - pre[i]) + solid[i];
+    }
+}
+
+/// Sums the per-cover forces into one `[fx, fy, torque]` per particle, in cover order
+/// (deterministic for a given map).
+pub fn sum_forces(map: &ParticleMap, cover_forces: &[[f64; 3]], out: &mut [[f64; 3]]) {
+    out.iter_mut().for_each(|o| *o = [0.0; 3]);
+    for (c, f) in map.covers.iter().zip(cover_forces) {
+        let o = &mut out[c.particle];
+        o[0] += f[0];
+        o[1] += f[1];
+        o[2] += f[2];
     }
 }

@@ -18,6 +18,7 @@ use rayon::prelude::*;
 use crate::boundary::{bounce_back, zou_he, Edge};
 use crate::collision::Collide;
 use crate::lattice::{CX, CY, OPP, Q};
+use crate::psm::{self, Disk, ParticleMap};
 
 /// Static description of the lattice the kernel needs: size, solid nodes, side conditions.
 #[derive(Debug, Clone)]
@@ -90,20 +91,116 @@ impl Geometry {
     }
 }
 
+/// Particles seen by one step: the map of covered cells, the disks, the relaxation time of
+/// the Noble–Torczynski weight, and one `[fx, fy, torque]` slot per cover to fill.
+pub struct Particles<'a> {
+    /// Covered cells.
+    pub map: &'a ParticleMap,
+    /// The disks (lattice units).
+    pub disks: &'a [Disk],
+    /// Relaxation time τ.
+    pub tau: f64,
+    /// Receives the force and torque of each cover of `map`.
+    pub cover_forces: &'a mut [[f64; 3]],
+}
+
 /// One step: `dst ← collide(stream(src))` with force density `(fx, fy)` on every node.
 pub fn step<C: Collide>(geo: &Geometry, op: C, fx: f64, fy: f64, src: &[f64], dst: &mut [f64]) {
+    step_with(geo, op, fx, fy, src, dst, None);
+}
+
+/// One step with particles: covered cells collide by the partially saturated method
+/// (`psm`), inside the same row pass.
+pub fn step_with<C: Collide>(
+    geo: &Geometry,
+    op: C,
+    fx: f64,
+    fy: f64,
+    src: &[f64],
+    dst: &mut [f64],
+    particles: Option<Particles>,
+) {
     let nx = geo.nx;
-    dst.par_chunks_mut(Q * nx).enumerate().for_each(|(y, row)| {
-        if geo.plain_row[y] && nx > 2 {
-            fast_row(geo, op, fx, fy, src, row, y);
-            general_node(geo, op, fx, fy, src, row, 0, y);
-            general_node(geo, op, fx, fy, src, row, nx - 1, y);
-        } else {
-            for x in 0..nx {
-                general_node(geo, op, fx, fy, src, row, x, y);
+    // One slice of cover forces per row (the covers are sorted row-major).
+    let (map, disks, tau, mut rows) = match particles {
+        Some(p) => {
+            let mut rest = p.cover_forces;
+            let mut rows = Vec::with_capacity(geo.ny);
+            for y in 0..geo.ny {
+                let n = p.map.row_start[y + 1] - p.map.row_start[y];
+                let (head, tail) = rest.split_at_mut(n);
+                rows.push(head);
+                rest = tail;
+            }
+            (Some(p.map), p.disks, p.tau, rows)
+        }
+        None => (
+            None,
+            &[][..],
+            0.0,
+            (0..geo.ny).map(|_| &mut [][..]).collect(),
+        ),
+    };
+    dst.par_chunks_mut(Q * nx)
+        .zip(rows.par_iter_mut())
+        .enumerate()
+        .for_each(|(y, (row, forces))| {
+            if geo.plain_row[y] && nx > 2 {
+                fast_row(geo, op, fx, fy, src, row, y);
+                general_node(geo, op, fx, fy, src, row, 0, y);
+                general_node(geo, op, fx, fy, src, row, nx - 1, y);
+            } else {
+                for x in 0..nx {
+                    general_node(geo, op, fx, fy, src, row, x, y);
+                }
+            }
+            if let Some(map) = map {
+                covered_cells(geo, op, [fx, fy], tau, src, row, y, map, disks, forces);
+            }
+        });
+}
+
+/// Recomputes the covered cells of row `y` by the partially saturated collision.
+#[allow(clippy::too_many_arguments)]
+fn covered_cells<C: Collide>(
+    geo: &Geometry,
+    op: C,
+    force: [f64; 2],
+    tau: f64,
+    src: &[f64],
+    row: &mut [f64],
+    y: usize,
+    map: &ParticleMap,
+    disks: &[Disk],
+    forces: &mut [[f64; 3]],
+) {
+    let nx = geo.nx;
+    let (first, last) = (map.row_start[y], map.row_start[y + 1]);
+    let covers = &map.covers[first..last];
+    let mut a = 0;
+    while a < covers.len() {
+        let node = covers[a].node;
+        let mut b = a + 1;
+        while b < covers.len() && covers[b].node == node {
+            b += 1;
+        }
+        let x = node - y * nx;
+        if let Some(mut f) = gather(geo, src, x, y) {
+            psm::collide_cell(
+                op,
+                tau,
+                force,
+                &mut f,
+                &covers[a..b],
+                disks,
+                &mut forces[a..b],
+            );
+            for (i, v) in f.iter().enumerate() {
+                row[i * nx + x] = *v;
             }
         }
-    });
+        a = b;
+    }
 }
 
 /// Interior columns `1..nx−1` of a plain row.

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use chimney_tests::{binary, column, read_csv, run_within, unique, write_packing, Proc, Scratch};
 use protocol::transport::{ipc::leftover_services, RunId};
 
+#[allow(clippy::too_many_arguments)]
 /// A coupled scene: `nodes`² periodic (or walled) box of h = 1 mm, c = 1 m/s, ν = 1e-4
 /// (τ = 0.8), the given disks.
 fn scene(
