@@ -92,11 +92,10 @@ fn s1_deposition_is_reproducible_bit_for_bit() {
     }
 }
 
-/// The targets: H_0 within 5 % and Φ_0 within 0.02 of Table I. Not met yet for
-/// Φ_0 (our beds are 0.02–0.04 denser, see docs/dem.md): run with
-/// `cargo test -p dem-adapter --release --test packings -- --ignored`.
+/// The targets: H_0 within 5 % and Φ_0 within 0.02 of Table I, on the committed
+/// packings (whose headers the test above re-measures). Regenerate them with the command in
+/// docs/dem.md after any change to the contact law or the deposition.
 #[test]
-#[ignore]
 fn table_i_within_paper_tolerances() {
     let mut misses = Vec::new();
     for (k, &(_, h0, phi0)) in TABLE_I.iter().enumerate() {

@@ -3,7 +3,9 @@
 //! All values are SI and, the model being two-dimensional, **per unit depth**: a disk of
 //! radius `R` and density `ρ_s` has the mass `m = ρ_s π R²` (kg/m), forces are N/m, and the
 //! normal stiffness `k_n` is N/m per metre of depth (N/m²). The paper (Ngoma et al. 2018,
-//! Sec. III A) quotes `k_n = 10⁵ N m⁻¹`; our scenes use the same number per unit depth.
+//! Sec. III A) quotes `k_n = 10⁵ N m⁻¹` and `K_t = k_n N_sub Δt`; these fit its time step
+//! (λ ≈ 0.1) only for a disk of thickness `d`, so the Table I scenes use them divided by
+//! `d = 2 mm`: `k_n = 5·10⁷ N/m²`, `K_t = 1600 N·s/m²` (docs/dem.md, "Units").
 //!
 //! ```toml
 //! [dem]
