@@ -403,11 +403,18 @@ fn serve_cmd(scene_path: &Path, run_id: &str, backend: &Option<String>) -> Resul
     let (Some(fluid), Some(d)) = (&scene.fluid, &scene.dem) else {
         return Err(dem::serve::ServeError::NotCoupled.into());
     };
-    let mut adapter = AdapterSide::new(end, Timeouts::default());
+    let timeouts = Timeouts {
+        step: scene.coupling_or_default().peer_timeout(),
+        ..Timeouts::default()
+    };
+    let mut adapter = AdapterSide::new(end, timeouts);
     let served = dem::serve::serve(model, d.substeps, fluid.units().dt, hash, &mut adapter)?;
     eprintln!(
-        "dem-adapter: served {} coupling steps ({})",
-        served.steps, served.reason
+        "dem-adapter: served {} coupling steps ({}); {} sub-steps took {:.1} µs per coupling step (median)",
+        served.steps,
+        served.reason,
+        d.substeps,
+        served.substeps_median_s * 1e6
     );
     Ok(())
 }

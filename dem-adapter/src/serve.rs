@@ -82,6 +82,16 @@ pub struct Served {
     pub reason: String,
     /// `true` when SIGINT/SIGTERM ended the run.
     pub interrupted: bool,
+    /// Median wall time of the `N_sub` sub-steps of one coupling step (s).
+    pub substeps_median_s: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 /// Builds the DEM of a coupled scene, with `Δt_D = Δt / N_sub` and the fixed particles.
@@ -155,6 +165,7 @@ pub fn serve<T: Transport<Role = AdapterRole>>(
     let mut forces = vec![HydroForce::default(); n];
     let mut ext = vec![[0.0; 3]; n];
     let mut step = 0u64;
+    let mut times = Vec::new();
     loop {
         let time = step as f64 * dt_lbm;
         fill_states(&dem, &mut states);
@@ -170,6 +181,7 @@ pub fn serve<T: Transport<Role = AdapterRole>>(
                     steps: step,
                     reason: stop.reason,
                     interrupted,
+                    substeps_median_s: median(times),
                 });
             }
             Err(StepError::Transport(TransportError::TerminationRequested)) => {
@@ -178,6 +190,7 @@ pub fn serve<T: Transport<Role = AdapterRole>>(
                     steps: step,
                     reason: "interrupted".into(),
                     interrupted: true,
+                    substeps_median_s: median(times),
                 });
             }
             Err(e) => return Err(e.into()),
@@ -189,7 +202,10 @@ pub fn serve<T: Transport<Role = AdapterRole>>(
             adapter.stop(step, time, true, &e.to_string())?;
             return Err(e.into());
         }
-        if let Err(b) = dem.advance(substeps as u64) {
+        let t = std::time::Instant::now();
+        let advanced = dem.advance(substeps as u64);
+        times.push(t.elapsed().as_secs_f64());
+        if let Err(b) = advanced {
             adapter.stop(step, time, true, &b.to_string())?;
             return Err(b.into());
         }

@@ -376,8 +376,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                 &records(&states, &forces),
             )?;
         }
-        svc.send_forces(info.step, info.time, &forces)?;
         wait_start = Instant::now();
+        svc.send_forces(info.step, info.time, &forces)?;
         if let Some(b) = &bar {
             b.set_position(done);
         }

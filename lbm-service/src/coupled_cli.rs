@@ -157,7 +157,11 @@ pub fn run(
                 None
             }
         };
-    let mut svc = ServiceSide::new(end, Timeouts::default());
+    let timeouts = Timeouts {
+        step: scene.coupling_or_default().peer_timeout(),
+        ..Timeouts::default()
+    };
+    let mut svc = ServiceSide::new(end, timeouts);
     let opts = RunOptions {
         out,
         progress: !quiet,

@@ -30,6 +30,15 @@ pub struct CouplingSection {
     /// Ids of particles held in place by the DEM (their force is still measured).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub fixed_particles: Vec<usize>,
+    /// How long either side waits for the other's next step message before it declares the
+    /// peer hung (a dead peer is detected within 0.2 s regardless). Default 1.5 s; raise it
+    /// for lattices whose step takes longer than about a second on a loaded machine.
+    #[serde(default = "default_timeout")]
+    pub peer_timeout_s: f64,
+}
+
+fn default_timeout() -> f64 {
+    1.5
 }
 
 fn default_k() -> f64 {
@@ -42,6 +51,7 @@ impl Default for CouplingSection {
             hydraulic_radius_factor: default_k(),
             solid_fraction: SolidFraction::Exact,
             fixed_particles: Vec::new(),
+            peer_timeout_s: default_timeout(),
         }
     }
 }
@@ -58,6 +68,19 @@ impl CouplingSection {
                 "set `coupling.hydraulic_radius_factor` to e.g. 0.8 (the paper's value) or 1",
             ));
         }
+        if !(self.peer_timeout_s.is_finite() && self.peer_timeout_s >= 0.1) {
+            return Err(SceneError::invalid(
+                "coupling.peer_timeout_s",
+                self.peer_timeout_s,
+                "must be at least 0.1 s",
+                "set `coupling.peer_timeout_s` to a few times the longest step, e.g. 1.5",
+            ));
+        }
         Ok(())
+    }
+
+    /// The step timeout as a duration.
+    pub fn peer_timeout(&self) -> std::time::Duration {
+        std::time::Duration::from_secs_f64(self.peer_timeout_s)
     }
 }
