@@ -415,23 +415,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     }
     let summary = CoupledSummary {
         fluid: Summary {
-            title: scene.title.clone(),
-            status,
-            steps: done,
-            simulated_time_s: done as f64 * units.dt,
-            wall_time_s: wall,
-            mlups: n_nodes as f64 * done as f64 / wall.max(1e-12) / 1e6,
-            final_residual: None,
-            h_m: units.h,
-            dt_s: units.dt,
-            tau: units.tau,
-            nodes: [fl.nodes_x, fl.nodes_y],
-            threads: rayon::current_num_threads(),
-            lid_speed_si: None,
-            length_si: None,
-            vortex_center_m: None,
-            vortex_psi_m2_s: None,
             error: failure.as_ref().map(|e| e.to_string()),
+            ..Summary::of_run(scene, status, done, wall).ok_or(CoupledError::NotCoupled)?
         },
         particles: particle_count,
         dem_backend: peer.backend,

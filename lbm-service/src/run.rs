@@ -89,6 +89,35 @@ pub struct Summary {
     pub error: Option<String>,
 }
 
+impl Summary {
+    /// The summary of `steps` steps of the fluid of `scene` that took `wall` seconds; the
+    /// cavity, residual and error fields start empty.
+    pub fn of_run(scene: &Scene, status: Status, steps: u64, wall: f64) -> Option<Self> {
+        let fl = scene.fluid.as_ref()?;
+        let units = fl.units();
+        let nodes = (fl.nodes_x * fl.nodes_y) as f64;
+        Some(Summary {
+            title: scene.title.clone(),
+            status,
+            steps,
+            simulated_time_s: steps as f64 * units.dt,
+            wall_time_s: wall,
+            mlups: nodes * steps as f64 / wall.max(1e-12) / 1e6,
+            final_residual: None,
+            h_m: units.h,
+            dt_s: units.dt,
+            tau: units.tau,
+            nodes: [fl.nodes_x, fl.nodes_y],
+            threads: rayon::current_num_threads(),
+            lid_speed_si: None,
+            length_si: None,
+            vortex_center_m: None,
+            vortex_psi_m2_s: None,
+            error: None,
+        })
+    }
+}
+
 /// Options of a run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
@@ -333,23 +362,13 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
     let vortex =
         (cav.is_some() && failure.is_none()).then(|| crate::vortex::primary_vortex(&fluid));
     let summary = Summary {
-        title: scene.title.clone(),
-        status,
-        steps: step,
-        simulated_time_s: step as f64 * units.dt,
-        wall_time_s: wall,
-        mlups: n_nodes as f64 * step as f64 / wall.max(1e-12) / 1e6,
         final_residual: last_residual,
-        h_m: units.h,
-        dt_s: units.dt,
-        tau: units.tau,
-        nodes: [fl.nodes_x, fl.nodes_y],
-        threads: rayon::current_num_threads(),
         lid_speed_si: cav.map(|c| c.0),
         length_si: cav.map(|c| c.1),
         vortex_center_m: vortex.map(|v| [v.x * units.h, v.y * units.h]),
         vortex_psi_m2_s: vortex.map(|v| units.velocity_to_si(v.psi) * units.h),
         error: failure.as_ref().map(|d| d.to_string()),
+        ..Summary::of_run(scene, status, step, wall).ok_or(RunError::NoFluid)?
     };
     let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
     atomic::write(&out.join("summary.json"), |w| {
