@@ -20,7 +20,8 @@ use crate::output::atomic::{self, Appender, WriteError};
 use crate::output::vtp::{self, DiskRecord};
 use crate::psm::{Disk, ParticleMap};
 use crate::run::{
-    progress_bar, write_fields, write_picture, write_probes, RunOptions, Status, Summary,
+    progress_bar, start_output, write_fields, write_picture, write_probes, RunOptions, Status,
+    Summary,
 };
 
 /// Why a coupled run failed.
@@ -212,14 +213,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let coupling = scene.coupling_or_default();
     let units = fl.units();
     let out = &opts.out;
-    std::fs::create_dir_all(out).map_err(|source| WriteError {
-        path: out.clone(),
-        source,
-    })?;
-    let resolved = toml::to_string_pretty(scene).unwrap_or_default();
-    atomic::write(&out.join("scene.toml"), |w| {
-        std::io::Write::write_all(w, resolved.as_bytes())
-    })?;
+    start_output(scene, out)?;
 
     if let Some(&id) = scene
         .output

@@ -264,19 +264,24 @@ pub(crate) fn write_probes(
     Ok(())
 }
 
-/// Runs the fluid of `scene` and writes its outputs into `opts.out`.
-pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> {
-    let fl = scene.fluid.as_ref().ok_or(RunError::NoFluid)?;
-    let units = fl.units();
-    let out = &opts.out;
+/// Creates the run directory `out` and writes the resolved scene into it.
+pub fn start_output(scene: &Scene, out: &Path) -> Result<(), WriteError> {
     std::fs::create_dir_all(out).map_err(|source| WriteError {
-        path: out.clone(),
+        path: out.to_path_buf(),
         source,
     })?;
     let resolved = toml::to_string_pretty(scene).unwrap_or_default();
     atomic::write(&out.join("scene.toml"), |w| {
         std::io::Write::write_all(w, resolved.as_bytes())
-    })?;
+    })
+}
+
+/// Runs the fluid of `scene` and writes its outputs into `opts.out`.
+pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> {
+    let fl = scene.fluid.as_ref().ok_or(RunError::NoFluid)?;
+    let units = fl.units();
+    let out = &opts.out;
+    start_output(scene, out)?;
 
     let mut fluid = Fluid::from_scene(fl);
     let total = scene.run.total_steps(units.dt);
