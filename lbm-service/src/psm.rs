@@ -229,15 +229,21 @@ pub fn collide_cell<C: Collide>(
     forces: &mut [[f64; 3]],
 ) {
     let pre = *f;
-    let (ux, uy) = op.collide(f, force[0], force[1]);
+    let total_b: f64 = covers.iter().map(|c| weight(c.eps, tau)).sum();
+    // A fully covered cell (B = 1, the majority inside a disk) has no fluid collision
+    // term: only the fluid velocity of the solid term is needed.
+    let (ux, uy) = if total_b == 1.0 {
+        let (rho, jx, jy) = crate::lattice::moments(&pre);
+        ((jx + 0.5 * force[0]) / rho, (jy + 0.5 * force[1]) / rho)
+    } else {
+        op.collide(f, force[0], force[1])
+    };
     let rho: f64 = pre.iter().sum();
     let feq_f = equilibrium(rho, ux, uy);
-    let mut total_b = 0.0;
     let mut solid = [0.0; Q];
     for (c, out) in covers.iter().zip(forces.iter_mut()) {
         let d = &disks[c.particle];
         let bw = weight(c.eps, tau);
-        total_b += bw;
         let (usx, usy) = (d.vx - d.omega * c.ry, d.vy + d.omega * c.rx);
         let feq_s = equilibrium(rho, usx, usy);
         let (mut px, mut py) = (0.0, 0.0);
@@ -249,8 +255,14 @@ pub fn collide_cell<C: Collide>(
         }
         *out = [-px, -py, c.rx * -py - c.ry * -px];
     }
-    for i in 0..Q {
-        f[i] = pre[i] + (1.0 - total_b) * (f[i] - pre[i]) + solid[i];
+    if total_b == 1.0 {
+        for i in 0..Q {
+            f[i] = pre[i] + solid[i];
+        }
+    } else {
+        for i in 0..Q {
+            f[i] = pre[i] + (1.0 - total_b) * (f[i] - pre[i]) + solid[i];
+        }
     }
 }
 
