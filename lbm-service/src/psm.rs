@@ -66,8 +66,6 @@ pub struct Cover {
 pub struct ParticleMap {
     /// All pairs, sorted by node then particle.
     pub covers: Vec<Cover>,
-    /// `[start, end)` ranges of `covers` sharing a node.
-    pub groups: Vec<(usize, usize)>,
     /// `row_start[y]..row_start[y + 1]` are the covers of row `y` (`ny + 1` entries).
     pub row_start: Vec<usize>,
 }
@@ -179,28 +177,17 @@ impl ParticleMap {
             rows.push(head);
             rest = tail;
         }
-        rows.par_iter_mut()
-            .for_each(|r| r.sort_unstable_by_key(|c| (c.node, c.particle)));
-        let mut groups = Vec::new();
-        let mut start = 0;
-        for k in 1..=covers.len() {
-            if k == covers.len() || covers[k].node != covers[start].node {
-                // Several disks overlapping one cell: scale their fractions to sum ≤ 1.
-                let total: f64 = covers[start..k].iter().map(|c| c.eps).sum();
+        rows.par_iter_mut().for_each(|r| {
+            r.sort_unstable_by_key(|c| (c.node, c.particle));
+            // Several disks overlapping one cell: scale their fractions to sum ≤ 1.
+            for cell in r.chunk_by_mut(|a, b| a.node == b.node) {
+                let total: f64 = cell.iter().map(|c| c.eps).sum();
                 if total > 1.0 {
-                    for c in &mut covers[start..k] {
-                        c.eps /= total;
-                    }
+                    cell.iter_mut().for_each(|c| c.eps /= total);
                 }
-                groups.push((start, k));
-                start = k;
             }
-        }
-        ParticleMap {
-            covers,
-            groups,
-            row_start,
-        }
+        });
+        ParticleMap { covers, row_start }
     }
 
     /// Total solid fraction per node (row-major), for output.

@@ -142,15 +142,9 @@ fn fixed_disk_in_channel_balances_body_force() {
         radius: 6.0,
     }];
     let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact);
-    let input: f64 = map
-        .groups
-        .iter()
-        .map(|&(a, b)| {
-            let bsum: f64 = map.covers[a..b].iter().map(|c| weight(c.eps, tau)).sum();
-            (1.0 - bsum) * g
-        })
-        .sum::<f64>()
-        + (nx * ny - map.groups.len()) as f64 * g;
+    // One disk, so one cover per covered cell: (1 − B) g there, g elsewhere.
+    let covered: f64 = map.covers.iter().map(|c| weight(c.eps, tau)).sum();
+    let input = g * ((nx * ny) as f64 - covered);
     let mut out = [[0.0; 3]];
     for _ in 0..40_000 {
         fluid.step_with_particles(&map, &disks, &mut out);
