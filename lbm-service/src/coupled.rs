@@ -81,6 +81,9 @@ pub struct StepBreakdown {
     pub coupled_fraction: f64,
     /// Share of the step spent waiting for the DEM and the exchange.
     pub dem_and_exchange_fraction: f64,
+    /// Mean share of the particles whose footprint (solid fractions) was recomputed in a
+    /// step; the others moved less than `coupling.remap_tolerance_cells`.
+    pub footprints_recomputed: f64,
 }
 
 /// `summary.json` of a coupled run.
@@ -97,28 +100,37 @@ pub struct CoupledSummary {
     pub step_breakdown: StepBreakdown,
 }
 
-fn breakdown(
-    nodes: usize,
-    fluid_only: f64,
+/// Per-step samples of the parts of a coupling step, seconds.
+#[derive(Debug, Default)]
+struct Samples {
     kernel: Vec<f64>,
     map: Vec<f64>,
     sum: Vec<f64>,
     wait: Vec<f64>,
     step: Vec<f64>,
-) -> StepBreakdown {
-    use crate::bench::median;
-    let (k, w, t) = (median(kernel), median(wait), median(step));
-    let mlups = |s: f64| nodes as f64 / s / 1e6;
-    StepBreakdown {
-        fluid_kernel_s: k,
-        particle_mapping_s: median(map),
-        force_summation_s: median(sum),
-        dem_and_exchange_s: w,
-        total_s: t,
-        fluid_only_mlups: mlups(fluid_only),
-        coupled_mlups: mlups(t),
-        coupled_fraction: fluid_only / t,
-        dem_and_exchange_fraction: w / t,
+    /// Footprints recomputed, per step.
+    remapped: Vec<usize>,
+}
+
+impl Samples {
+    fn breakdown(self, nodes: usize, particles: usize, fluid_only: f64) -> StepBreakdown {
+        use crate::bench::median;
+        let steps = self.remapped.len().max(1);
+        let remapped = self.remapped.iter().sum::<usize>() as f64 / steps as f64;
+        let (k, w, t) = (median(self.kernel), median(self.wait), median(self.step));
+        let mlups = |s: f64| nodes as f64 / s / 1e6;
+        StepBreakdown {
+            fluid_kernel_s: k,
+            particle_mapping_s: median(self.map),
+            force_summation_s: median(self.sum),
+            dem_and_exchange_s: w,
+            total_s: t,
+            fluid_only_mlups: mlups(fluid_only),
+            coupled_mlups: mlups(t),
+            coupled_fraction: fluid_only / t,
+            dem_and_exchange_fraction: w / t,
+            footprints_recomputed: remapped / particles.max(1) as f64,
+        }
     }
 }
 
@@ -252,8 +264,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     };
     let bar = progress_bar(opts.progress, total);
     let cell_mass = units.rho * units.h * units.h;
-    let (mut t_kernel, mut t_map, mut t_cov, mut t_wait, mut t_step) =
-        (vec![], vec![], vec![], vec![], vec![]);
+    let mut samples = Samples::default();
     let t0 = Instant::now();
     let mut status = Status::Completed;
     let mut failure: Option<CoupledError> = None;
@@ -286,8 +297,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
             }
         };
         if done > 0 {
-            t_wait.push(wait_start.elapsed().as_secs_f64());
-            t_step.push(step_start.elapsed().as_secs_f64());
+            samples.wait.push(wait_start.elapsed().as_secs_f64());
+            samples.step.push(step_start.elapsed().as_secs_f64());
             if let Some(row) = pending_row.take() {
                 // Fluid after `done` steps and particles after `done` DEM coupling steps.
                 let p = total_momentum(&fluid, &states, &units, particle_density);
@@ -321,11 +332,17 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         }
         disks_of(&states, &units, &coupling, &mut disks);
         let t = Instant::now();
-        map = ParticleMap::new(&fluid.geo, &disks, coupling.solid_fraction);
-        t_map.push(t.elapsed().as_secs_f64());
+        map.update(
+            &fluid.geo,
+            &disks,
+            coupling.solid_fraction,
+            coupling.remap_tolerance_cells,
+        );
+        samples.remapped.push(map.remapped);
+        samples.map.push(t.elapsed().as_secs_f64());
         let times = fluid.step_with_particles(&map, &disks, &mut lattice_forces);
-        t_kernel.push(times.0.as_secs_f64());
-        t_cov.push(times.1.as_secs_f64());
+        samples.kernel.push(times.0.as_secs_f64());
+        samples.sum.push(times.1.as_secs_f64());
         for (f, l) in forces.iter_mut().zip(&lattice_forces) {
             *f = HydroForce {
                 fx: units.force_to_si(l[0]),
@@ -358,7 +375,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
             }
         }
         if scene.output.vtk_every_steps > 0 && done.is_multiple_of(scene.output.vtk_every_steps) {
-            let phi = map.solid_fraction(n_nodes);
+            let phi = map.solid_fraction(fl.nodes_x, n_nodes);
             write_fields(
                 &fluid,
                 &units,
@@ -396,7 +413,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         tr.finish()?;
     }
     if failure.is_none() {
-        let phi = map.solid_fraction(n_nodes);
+        let phi = map.solid_fraction(fl.nodes_x, n_nodes);
         write_fields(&fluid, &units, Some(&phi), &out.join("fluid_final.vti"))?;
         vtp::write(&out.join("particles_final.vtp"), &records(&states, &forces))?;
         write_particles_csv(&out.join("particles_final.csv"), &states, &forces)?;
@@ -414,7 +431,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         },
         particles: particle_count,
         dem_backend: peer.backend,
-        step_breakdown: breakdown(n_nodes, fluid_only, t_kernel, t_map, t_cov, t_wait, t_step),
+        step_breakdown: samples.breakdown(n_nodes, particle_count, fluid_only),
     };
     let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
     atomic::write(&out.join("summary.json"), |w| {

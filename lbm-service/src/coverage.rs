@@ -122,12 +122,15 @@ pub fn disk_cells(cx: f64, cy: f64, r: f64, i0: i64, i1: i64, j0: i64, j1: i64) 
         }
         area
     };
-    let mut corner = vec![0.0; (ni + 1) * (nj + 1)];
-    for rj in 0..=nj {
-        for ci in 0..=ni {
-            corner[rj * (ni + 1) + ci] = q(ci, rj);
+    // Corners are evaluated on demand (NaN: not yet), only for cells the boundary crosses.
+    let mut corner = vec![f64::NAN; (ni + 1) * (nj + 1)];
+    let mut at = |ci: usize, rj: usize| {
+        let c = &mut corner[rj * (ni + 1) + ci];
+        if c.is_nan() {
+            *c = q(ci, rj);
         }
-    }
+        *c
+    };
     let mut eps = vec![0.0; ni * nj];
     for rj in 0..nj {
         for ci in 0..ni {
@@ -142,8 +145,7 @@ pub fn disk_cells(cx: f64, cy: f64, r: f64, i0: i64, i1: i64, j0: i64, j1: i64) 
             } else if fx * fx + fy * fy <= r * r {
                 1.0
             } else {
-                let c = |u: usize, v: usize| corner[(rj + v) * (ni + 1) + ci + u];
-                (c(1, 1) - c(0, 1) - c(1, 0) + c(0, 0)).clamp(0.0, 1.0)
+                (at(ci + 1, rj + 1) - at(ci, rj + 1) - at(ci + 1, rj) + at(ci, rj)).clamp(0.0, 1.0)
             };
         }
     }

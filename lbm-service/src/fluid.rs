@@ -46,7 +46,8 @@ pub struct Fluid {
     /// Post-collision populations of the current step, layout `[y][i][x]`.
     pub f: Vec<f64>,
     scratch: Vec<f64>,
-    /// Per-cover force buffer of the coupled step, reused between steps.
+    /// Per-span and per-cover force buffers of the coupled step, reused between steps.
+    span_forces: Vec<[f64; 3]>,
     cover_forces: Vec<[f64; 3]>,
 }
 
@@ -83,6 +84,7 @@ impl Fluid {
             force,
             f,
             scratch,
+            span_forces: Vec::new(),
             cover_forces: Vec::new(),
         }
     }
@@ -149,11 +151,16 @@ impl Fluid {
         let t0 = Instant::now();
         let [fx, fy] = self.force;
         let tau = self.tau();
-        self.cover_forces.resize(map.covers.len(), [0.0; 3]);
+        let (spans, covers) = (map.span_start(), map.cover_start());
+        self.span_forces
+            .resize(spans.last().copied().unwrap_or(0), [0.0; 3]);
+        self.cover_forces
+            .resize(covers.last().copied().unwrap_or(0), [0.0; 3]);
         let particles = Particles {
             map,
             disks,
             tau,
+            span_forces: &mut self.span_forces,
             cover_forces: &mut self.cover_forces,
         };
         stream_collide::step_with(
@@ -167,7 +174,7 @@ impl Fluid {
         );
         std::mem::swap(&mut self.f, &mut self.scratch);
         let t1 = Instant::now();
-        psm::sum_forces(map, &self.cover_forces, out);
+        psm::sum_forces(map, &self.span_forces, &self.cover_forces, out);
         (t1 - t0, t1.elapsed())
     }
 

@@ -92,7 +92,8 @@ impl Geometry {
 }
 
 /// Particles seen by one step: the map of covered cells, the disks, the relaxation time of
-/// the Noble–Torczynski weight, and one `[fx, fy, torque]` slot per cover to fill.
+/// the Noble–Torczynski weight, and one `[fx, fy, torque]` slot per span and per cover to
+/// fill.
 pub struct Particles<'a> {
     /// Covered cells.
     pub map: &'a ParticleMap,
@@ -100,6 +101,8 @@ pub struct Particles<'a> {
     pub disks: &'a [Disk],
     /// Relaxation time τ.
     pub tau: f64,
+    /// Receives the force and torque of each span of `map`.
+    pub span_forces: &'a mut [[f64; 3]],
     /// Receives the force and torque of each cover of `map`.
     pub cover_forces: &'a mut [[f64; 3]],
 }
@@ -107,6 +110,17 @@ pub struct Particles<'a> {
 /// One step: `dst ← collide(stream(src))` with force density `(fx, fy)` on every node.
 pub fn step<C: Collide>(geo: &Geometry, op: C, fx: f64, fy: f64, src: &[f64], dst: &mut [f64]) {
     step_with(geo, op, fx, fy, src, dst, None);
+}
+
+/// Splits `slots` into one slice per row, `start[y]..start[y + 1]`.
+fn per_row<'a, T>(mut slots: &'a mut [T], start: &[usize]) -> Vec<&'a mut [T]> {
+    let mut rows = Vec::with_capacity(start.len().saturating_sub(1));
+    for w in start.windows(2) {
+        let (head, tail) = slots.split_at_mut(w[1] - w[0]);
+        rows.push(head);
+        slots = tail;
+    }
+    rows
 }
 
 /// One step with particles: covered cells collide by the partially saturated method
@@ -121,32 +135,56 @@ pub fn step_with<C: Collide>(
     particles: Option<Particles>,
 ) {
     let nx = geo.nx;
-    // One slice of cover forces per row (the covers are sorted row-major).
+    // One slice of span and cover forces per row (both are sorted row-major).
     let (map, disks, tau, mut rows) = match particles {
         Some(p) => {
-            let mut rest = p.cover_forces;
-            let mut rows = Vec::with_capacity(geo.ny);
-            for y in 0..geo.ny {
-                let n = p.map.row_start[y + 1] - p.map.row_start[y];
-                let (head, tail) = rest.split_at_mut(n);
-                rows.push(head);
-                rest = tail;
-            }
-            (Some(p.map), p.disks, p.tau, rows)
+            let spans = per_row(p.span_forces, p.map.span_start());
+            let covers = per_row(p.cover_forces, p.map.cover_start());
+            (
+                Some(p.map),
+                p.disks,
+                p.tau,
+                spans.into_iter().zip(covers).collect(),
+            )
         }
         None => (
             None,
             &[][..],
             0.0,
-            (0..geo.ny).map(|_| &mut [][..]).collect(),
+            (0..geo.ny)
+                .map(|_| (&mut [][..], &mut [][..]))
+                .collect::<Vec<_>>(),
         ),
     };
     dst.par_chunks_mut(Q * nx)
         .zip(rows.par_iter_mut())
         .enumerate()
-        .for_each(|(y, (row, forces))| {
+        .for_each(|(y, (row, (span_forces, cover_forces)))| {
             if geo.plain_row[y] && nx > 2 {
-                fast_row(geo, op, fx, fy, src, row, y);
+                // Fluid runs between the spans, each span by the solid collision.
+                let mut x = 1;
+                if let Some(map) = map {
+                    psm::prefetch_eps(map, map.spans(y + 1));
+                    let spans = map.spans(y);
+                    for c in psm::clusters(spans) {
+                        let cols = psm::collide_spans(
+                            op,
+                            [fx, fy],
+                            tau,
+                            geo,
+                            src,
+                            row,
+                            y,
+                            map,
+                            &spans[c.clone()],
+                            disks,
+                            &mut span_forces[c],
+                        );
+                        fast_cols(geo, op, fx, fy, src, row, y, x, cols.start);
+                        x = cols.end;
+                    }
+                }
+                fast_cols(geo, op, fx, fy, src, row, y, x, nx - 1);
                 general_node(geo, op, fx, fy, src, row, 0, y);
                 general_node(geo, op, fx, fy, src, row, nx - 1, y);
             } else {
@@ -155,7 +193,18 @@ pub fn step_with<C: Collide>(
                 }
             }
             if let Some(map) = map {
-                covered_cells(geo, op, [fx, fy], tau, src, row, y, map, disks, forces);
+                covered_cells(
+                    geo,
+                    op,
+                    [fx, fy],
+                    tau,
+                    src,
+                    row,
+                    y,
+                    map,
+                    disks,
+                    cover_forces,
+                );
             }
         });
 }
@@ -175,8 +224,7 @@ fn covered_cells<C: Collide>(
     forces: &mut [[f64; 3]],
 ) {
     let nx = geo.nx;
-    let (first, last) = (map.row_start[y], map.row_start[y + 1]);
-    let covers = &map.covers[first..last];
+    let covers = map.covers(y);
     let mut a = 0;
     while a < covers.len() {
         let node = covers[a].node;
@@ -203,9 +251,10 @@ fn covered_cells<C: Collide>(
     }
 }
 
-/// Interior columns `1..nx−1` of a plain row.
+/// Interior columns `a..b` (`1 ≤ a ≤ b ≤ nx − 1`) of a plain row, as fluid.
+#[allow(clippy::too_many_arguments)]
 #[inline]
-fn fast_row<C: Collide>(
+fn fast_cols<C: Collide>(
     geo: &Geometry,
     op: C,
     fx: f64,
@@ -213,15 +262,20 @@ fn fast_row<C: Collide>(
     src: &[f64],
     row: &mut [f64],
     y: usize,
+    a: usize,
+    b: usize,
 ) {
     let nx = geo.nx;
-    let n = nx - 2;
+    if b <= a {
+        return;
+    }
+    let n = b - a;
     let s = |i: usize| {
         let sy = (y as isize - CY[i] as isize) as usize;
-        let start = (geo.idx(1, sy, i) as isize - CX[i] as isize) as usize;
+        let start = (geo.idx(a, sy, i) as isize - CX[i] as isize) as usize;
         &src[start..start + n]
     };
-    let mut d = row.chunks_exact_mut(nx).map(|r| &mut r[1..nx - 1]);
+    let mut d = row.chunks_exact_mut(nx).map(|r| &mut r[a..b]);
     let mut next = || d.next().expect("a row has nine population arrays");
     let (d0, d1, d2, d3, d4, d5, d6, d7, d8) = (
         next(),

@@ -143,7 +143,7 @@ fn fixed_disk_in_channel_balances_body_force() {
     }];
     let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact);
     // One disk, so one cover per covered cell: (1 − B) g there, g elsewhere.
-    let covered: f64 = map.covers.iter().map(|c| weight(c.eps, tau)).sum();
+    let covered: f64 = map.cells(nx).map(|(_, _, eps)| weight(eps, tau)).sum();
     let input = g * ((nx * ny) as f64 - covered);
     let mut out = [[0.0; 3]];
     for _ in 0..40_000 {

@@ -35,10 +35,21 @@ pub struct CouplingSection {
     /// for lattices whose step takes longer than about a second on a loaded machine.
     #[serde(default = "default_timeout")]
     pub peer_timeout_s: f64,
+    /// How far (in lattice spacings h) a disk may move before the solid fractions of the
+    /// cells it covers are recomputed. A fraction changes by at most `√2 δ` when its disk
+    /// moves by δ, so this bounds the solid-fraction error of a kept footprint; 0 recomputes
+    /// on any motion. Default 1e-2: the drag of a slowly moving disk then changes by less
+    /// than 2e-4 of itself step by step and 2e-6 on average (docs/validation.md).
+    #[serde(default = "default_remap_tolerance")]
+    pub remap_tolerance_cells: f64,
 }
 
 fn default_timeout() -> f64 {
     1.5
+}
+
+fn default_remap_tolerance() -> f64 {
+    1e-2
 }
 
 fn default_k() -> f64 {
@@ -52,6 +63,7 @@ impl Default for CouplingSection {
             solid_fraction: SolidFraction::Exact,
             fixed_particles: Vec::new(),
             peer_timeout_s: default_timeout(),
+            remap_tolerance_cells: default_remap_tolerance(),
         }
     }
 }
@@ -74,6 +86,16 @@ impl CouplingSection {
                 self.peer_timeout_s,
                 "must be at least 0.1 s",
                 "set `coupling.peer_timeout_s` to a few times the longest step, e.g. 1.5",
+            ));
+        }
+        let tol = self.remap_tolerance_cells;
+        if !(tol.is_finite() && (0.0..=0.1).contains(&tol)) {
+            return Err(SceneError::invalid(
+                "coupling.remap_tolerance_cells",
+                tol,
+                "must lie in [0, 0.1] lattice spacings: a larger tolerance lets the solid \
+                 fractions lag the disks by more than a tenth of a cell",
+                "set `coupling.remap_tolerance_cells` to 1e-2 (default) or 0 to recompute on any motion",
             ));
         }
         Ok(())

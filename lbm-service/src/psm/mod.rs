@@ -1,0 +1,126 @@
+//! Fluid–particle coupling by the partially saturated (immersed moving boundary) method of
+//! Noble & Torczynski (1998), Int. J. Mod. Phys. C 9:1189, doi:10.1142/S0129183198001084,
+//! with MRT or BGK as the fluid operator (paper Sec. II C).
+//!
+//! A cell covered to the fraction ε by the disk of hydraulic radius `R_h = k R` collides as
+//! `f_i* = f_i + (1 − ΣB) Ω_i^fluid + Σ_s B_s Ω_i^s`, with the weight
+//! `B = ε (τ − ½) / ((1 − ε) + (τ − ½))` and the solid collision (superposition form)
+//! `Ω_i^s = f_{−i} − f_i + f_i^eq(ρ, u_s) − f_{−i}^eq(ρ, u)`, `u_s = V + ω × (x − X)` the
+//! local solid velocity and `u` the fluid velocity. The force on the particle is the
+//! momentum the solid term takes from the fluid, `F = −Σ_cells B Σ_i Ω_i^s c_i`, and the
+//! torque `T = Σ_cells (x − X) × F_cell`. Only covered cells pay, inside the fused kernel's
+//! row pass: a row's runs of cells covered by one disk (`map::Span`, the common case) are
+//! collided by `span` in place of the fluid update, and the remaining covered cells (edges,
+//! several disks) are recomputed by [`collide_cell`] from the same pre-collision
+//! populations after the row has been updated as fluid; the populations are not read twice
+//! from memory.
+//!
+//! ε is the exact area fraction of the cell inside the disk (`coverage`), or, as the
+//! cruder alternative for the work–precision study, 1 or 0 as the cell centre lies inside
+//! or outside. Several disks may
+//! cover a cell; their ε are scaled down together if they sum above 1.
+
+mod map;
+mod span;
+
+pub use map::{Cover, ParticleMap, RowMap, Span};
+pub use span::{clusters, collide_spans, prefetch_eps};
+
+use crate::collision::Collide;
+use crate::lattice::{equilibrium, CX, CY, OPP, Q};
+
+/// A particle as the fluid sees it, lattice units (lengths in h from the lower-left corner
+/// of the domain, velocities in c).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Disk {
+    /// Centre x.
+    pub x: f64,
+    /// Centre y.
+    pub y: f64,
+    /// Velocity x.
+    pub vx: f64,
+    /// Velocity y.
+    pub vy: f64,
+    /// Angular velocity (rad per time step), counter-clockwise.
+    pub omega: f64,
+    /// Hydraulic radius `R_h`.
+    pub radius: f64,
+}
+
+/// Noble–Torczynski weight `B(ε, τ)`.
+#[inline]
+pub fn weight(eps: f64, tau: f64) -> f64 {
+    eps * (tau - 0.5) / ((1.0 - eps) + (tau - 0.5))
+}
+
+/// The partially saturated collision of one covered cell.
+///
+/// `f` holds the pre-collision (streamed) populations and receives the post-collision
+/// ones; `covers` are the cell's (cell, particle) pairs and `forces[k]` receives the force
+/// `[fx, fy]` on the particle of `covers[k]` and its torque about the particle centre.
+#[inline]
+pub fn collide_cell<C: Collide>(
+    op: C,
+    tau: f64,
+    force: [f64; 2],
+    f: &mut [f64; Q],
+    covers: &[Cover],
+    disks: &[Disk],
+    forces: &mut [[f64; 3]],
+) {
+    let pre = *f;
+    let total_b: f64 = covers.iter().map(|c| weight(c.eps, tau)).sum();
+    // A fully covered cell (B = 1, the majority inside a disk) has no fluid collision
+    // term: only the fluid velocity of the solid term is needed.
+    let (ux, uy) = if total_b == 1.0 {
+        let (rho, jx, jy) = crate::lattice::moments(&pre);
+        ((jx + 0.5 * force[0]) / rho, (jy + 0.5 * force[1]) / rho)
+    } else {
+        op.collide(f, force[0], force[1])
+    };
+    let rho: f64 = pre.iter().sum();
+    let feq_f = equilibrium(rho, ux, uy);
+    let mut solid = [0.0; Q];
+    for (c, out) in covers.iter().zip(forces.iter_mut()) {
+        let d = &disks[c.particle];
+        let bw = weight(c.eps, tau);
+        let (usx, usy) = (d.vx - d.omega * c.ry, d.vy + d.omega * c.rx);
+        let feq_s = equilibrium(rho, usx, usy);
+        let (mut px, mut py) = (0.0, 0.0);
+        for i in 0..Q {
+            let omega_s = bw * (pre[OPP[i]] - pre[i] + feq_s[i] - feq_f[OPP[i]]);
+            solid[i] += omega_s;
+            px += omega_s * CX[i] as f64;
+            py += omega_s * CY[i] as f64;
+        }
+        *out = [-px, -py, c.rx * -py - c.ry * -px];
+    }
+    if total_b == 1.0 {
+        for i in 0..Q {
+            f[i] = pre[i] + solid[i];
+        }
+    } else {
+        for i in 0..Q {
+            f[i] = pre[i] + (1.0 - total_b) * (f[i] - pre[i]) + solid[i];
+        }
+    }
+}
+
+/// Sums the per-span and per-cover forces into one `[fx, fy, torque]` per particle, spans
+/// first, each in map order (deterministic for a given map).
+pub fn sum_forces(
+    map: &ParticleMap,
+    span_forces: &[[f64; 3]],
+    cover_forces: &[[f64; 3]],
+    out: &mut [[f64; 3]],
+) {
+    out.iter_mut().for_each(|o| *o = [0.0; 3]);
+    let spans = map.all_spans().map(|s| s.particle);
+    let covers = map.all_covers().map(|c| c.particle);
+    for (p, f) in spans.zip(span_forces).chain(covers.zip(cover_forces)) {
+        let o = &mut out[p];
+        o[0] += f[0];
+        o[1] += f[1];
+        o[2] += f[2];
+    }
+}
