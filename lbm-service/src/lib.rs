@@ -10,6 +10,7 @@ pub mod coverage;
 pub mod fluid;
 pub mod guard;
 pub mod lattice;
+pub mod momentum_balance;
 pub mod output;
 pub mod periodic_array;
 pub mod probe;

@@ -5,7 +5,8 @@ mod common;
 
 use lbm::boundary::Edge;
 use lbm::fluid::Fluid;
-use lbm::psm::{weight, Disk, ParticleMap};
+use lbm::momentum_balance::{body_force_input, wall_force};
+use lbm::psm::{Disk, ParticleMap};
 use lbm::stability::operator;
 use lbm::stream_collide::Geometry;
 use protocol::scene::coupling::SolidFraction;
@@ -98,25 +99,11 @@ fn periodic_box_conserves_total_momentum() {
     assert!(drift < 1e-10, "drift {drift}");
 }
 
-/// Momentum given to the walls in one step by half-way bounce-back: each population that
-/// leaves the fluid through a wall returns reversed, so the wall receives `2 c_i f*_i`.
-fn wall_force_x(fluid: &Fluid) -> f64 {
-    let (nx, ny) = (fluid.geo.nx, fluid.geo.ny);
-    let mut fx = 0.0;
-    for x in 0..nx {
-        for (y, out) in [(0, [4usize, 7, 8]), (ny - 1, [2, 5, 6])] {
-            for i in out {
-                fx += 2.0 * lbm::lattice::CX[i] as f64 * fluid.f[fluid.geo.idx(x, y, i)];
-            }
-        }
-    }
-    fx
-}
-
 /// A fixed disk in a force-driven channel (periodic in x, walls at y = 0 and H): at steady
 /// state the momentum the body force puts into the fluid per step, `Σ_cells (1 − B) g`,
 /// equals the drag on the disk plus the wall shear, both measured independently (the disk
-/// force from the coupling, the wall force from the populations crossing the walls), within
+/// force from the coupling, the wall force from the populations crossing the walls,
+/// `momentum_balance::wall_force`), within
 /// 0.5 % (issue bound; the residual imbalance is the unsteadiness left after settling).
 #[test]
 fn fixed_disk_in_channel_balances_body_force() {
@@ -142,15 +129,13 @@ fn fixed_disk_in_channel_balances_body_force() {
         radius: 6.0,
     }];
     let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact);
-    // One disk, so one cover per covered cell: (1 − B) g there, g elsewhere.
-    let covered: f64 = map.covers.iter().map(|c| weight(c.eps, tau)).sum();
-    let input = g * ((nx * ny) as f64 - covered);
+    let input = body_force_input(&fluid.geo, fluid.force, &map, tau)[0];
     let mut out = [[0.0; 3]];
     for _ in 0..40_000 {
         fluid.step_with_particles(&map, &disks, &mut out);
     }
     let drag = out[0][0];
-    let wall = wall_force_x(&fluid);
+    let wall = wall_force(&fluid.geo, &fluid.f)[0];
     let imbalance = (input - drag - wall) / input;
     println!("body force {input:.6e}, drag {drag:.6e}, wall {wall:.6e}, imbalance {imbalance:.2e}");
     assert!(

@@ -1,0 +1,209 @@
+//! The two outside terms of the fluid's momentum balance that are not particle forces: what
+//! the body force puts in and what the bounce-back walls take out, per step, lattice units
+//! (a force per unit depth; `LatticeUnits::force_to_si` gives N/m). At steady state with
+//! no open boundaries, body-force input = Σ hydrodynamic forces on the particles + wall
+//! force.
+
+use crate::boundary::{bounce_back, Edge};
+use crate::lattice::{CX, CY, OPP, Q};
+use crate::psm::{weight, ParticleMap};
+use crate::stream_collide::Geometry;
+
+/// Momentum the body force `g` puts into the fluid in one step:
+/// `Σ_fluid nodes (1 − Σ_s B_s) g = g (N_fluid − Σ_covers B(ε, τ))`, the Noble–Torczynski
+/// weights `B` of the covers in `map` (the covered part of a cell collides without the
+/// fluid operator that carries the force). Static solid nodes take no force.
+pub fn body_force_input(geo: &Geometry, g: [f64; 2], map: &ParticleMap, tau: f64) -> [f64; 2] {
+    let fluid_nodes = geo.solid.iter().filter(|&&s| !s).count() as f64;
+    let covered: f64 = map.covers.iter().map(|c| weight(c.eps, tau)).sum();
+    g.map(|gi| gi * (fluid_nodes - covered))
+}
+
+/// Momentum the fluid gives to the bounce-back walls in one streaming step, taken from the
+/// post-collision populations `f` (layout of `Fluid::f`).
+///
+/// Every population `f*_o` that leaves a fluid node through a `Wall` or `Moving` side, or
+/// towards a static solid node, comes back as `f_i = f*_o + 6 w_i ρ_w (c_i·u_w)`
+/// (`i = −o`, `u_w = 0` for static walls and solid nodes, half-way bounce-back), so the
+/// wall receives `c_o (f*_o + f_i) = 2 c_o f*_o − 6 w_o c_o (c_o·u_w)`. Links whose
+/// returning population a Zou–He side replaces, and periodic links, carry nothing to a
+/// wall. A link crossing two sides takes the rule of the top or bottom side, as in
+/// `stream_collide::gather`.
+pub fn wall_force(geo: &Geometry, f: &[f64]) -> [f64; 2] {
+    let (nx, ny) = (geo.nx as isize, geo.ny as isize);
+    let mut force = [0.0; 2];
+    for y in 0..geo.ny {
+        // Interior columns of plain rows have no link to a side or a solid node.
+        let plain = geo.plain_row[y];
+        for x in (0..geo.nx).filter(|&x| !plain || x == 0 || x + 1 == geo.nx) {
+            if geo.solid[y * geo.nx + x] {
+                continue;
+            }
+            for i in 1..Q {
+                // `i` arrives from `s = x − c_i`, where the outgoing `o = −i` went.
+                let (mut sx, mut sy) = (x as isize - CX[i] as isize, y as isize - CY[i] as isize);
+                if geo.periodic_x() {
+                    sx = sx.rem_euclid(nx);
+                }
+                if geo.periodic_y() {
+                    sy = sy.rem_euclid(ny);
+                }
+                let (out_x, out_y) = (sx < 0 || sx >= nx, sy < 0 || sy >= ny);
+                let (ux, uy) = if out_x || out_y {
+                    let edge = if out_y {
+                        if sy < 0 {
+                            geo.bottom[x]
+                        } else {
+                            geo.top[x]
+                        }
+                    } else if sx < 0 {
+                        geo.left[y]
+                    } else {
+                        geo.right[y]
+                    };
+                    match edge {
+                        Edge::Wall => (0.0, 0.0),
+                        Edge::Moving { ux, uy } => (ux, uy),
+                        _ => continue,
+                    }
+                } else if geo.solid[sy as usize * geo.nx + sx as usize] {
+                    (0.0, 0.0)
+                } else {
+                    continue;
+                };
+                if zou_he_replaces(geo, x, y, i) {
+                    continue;
+                }
+                let o = OPP[i];
+                let leaving = f[geo.idx(x, y, o)];
+                let back = bounce_back::moving_wall(i, leaving, ux, uy);
+                force[0] += CX[o] as f64 * (leaving + back);
+                force[1] += CY[o] as f64 * (leaving + back);
+            }
+        }
+    }
+    force
+}
+
+/// Whether a Zou–He side at node `(x, y)` overwrites the arriving population `i`.
+fn zou_he_replaces(geo: &Geometry, x: usize, y: usize, i: usize) -> bool {
+    [
+        (x == 0, geo.left[y], CX[i] > 0),
+        (x + 1 == geo.nx, geo.right[y], CX[i] < 0),
+        (y == 0, geo.bottom[x], CY[i] > 0),
+        (y + 1 == geo.ny, geo.top[x], CY[i] < 0),
+    ]
+    .iter()
+    .any(|&(on_side, edge, inward)| on_side && inward && edge.is_zou_he())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::equilibrium;
+
+    fn fill(geo: &Geometry, rho: f64, ux: f64, uy: f64) -> Vec<f64> {
+        let mut f = vec![0.0; geo.nx * geo.ny * Q];
+        let e = equilibrium(rho, ux, uy);
+        for y in 0..geo.ny {
+            for x in 0..geo.nx {
+                for i in 0..Q {
+                    f[geo.idx(x, y, i)] = e[i];
+                }
+            }
+        }
+        f
+    }
+
+    /// Fluid at rest in a closed box: each wall receives the pressure `ρ c_s²` per unit
+    /// length (`Σ_{c·n<0} 2 c f = 2 ρ (w_n + 2 w_d) = ρ/3` per node) and the four cancel.
+    /// With the top side open (Zou–He pressure) the bottom's push is left over; a row of
+    /// static solid nodes under the open side takes the top's share back.
+    #[test]
+    fn fluid_at_rest_pushes_each_wall_with_its_pressure() {
+        let (nx, ny) = (6, 5);
+        let w = Edge::Wall;
+        let geo = Geometry::new(
+            nx,
+            ny,
+            vec![false; nx * ny],
+            vec![w; ny],
+            vec![w; ny],
+            vec![w; nx],
+            vec![w; nx],
+        );
+        let f = fill(&geo, 1.2, 0.0, 0.0);
+        let [fx, fy] = wall_force(&geo, &f);
+        assert!(fx.abs() < 1e-14 && fy.abs() < 1e-14, "{fx} {fy}");
+        // Top side open (Zou–He pressure): the bottom wall's push is left over.
+        let p = Edge::Pressure { rho: 1.2 };
+        let open = Geometry::new(
+            nx,
+            ny,
+            vec![false; nx * ny],
+            vec![w; ny],
+            vec![w; ny],
+            vec![w; nx],
+            vec![p; nx],
+        );
+        let [fx, fy] = wall_force(&open, &f);
+        assert!(fx.abs() < 1e-14, "{fx}");
+        assert!((fy - -1.2 / 3.0 * nx as f64).abs() < 1e-13, "{fy}");
+        // A solid top row instead of the open side: it takes the top wall's push back.
+        let mut solid = vec![false; nx * ny];
+        solid[(ny - 1) * nx..].iter_mut().for_each(|s| *s = true);
+        let capped = Geometry::new(
+            nx,
+            ny,
+            solid,
+            vec![w; ny],
+            vec![w; ny],
+            vec![w; nx],
+            vec![p; nx],
+        );
+        let [fx, fy] = wall_force(&capped, &f);
+        assert!(fx.abs() < 1e-14 && fy.abs() < 1e-14, "{fx} {fy}");
+    }
+
+    /// A lid moving at `u` over fluid at rest takes `−u/3` per node along x (the fluid is
+    /// dragged forward, the lid held back), as `bounce_back::moving_wall` adds `u/3`.
+    #[test]
+    fn moving_lid_over_fluid_at_rest() {
+        let (nx, ny) = (4, 4);
+        let p = Edge::Periodic;
+        let u = 0.05;
+        let geo = Geometry::new(
+            nx,
+            ny,
+            vec![false; nx * ny],
+            vec![p; ny],
+            vec![p; ny],
+            vec![Edge::Wall; nx],
+            vec![Edge::Moving { ux: u, uy: 0.0 }; nx],
+        );
+        let f = fill(&geo, 1.0, 0.0, 0.0);
+        let [fx, fy] = wall_force(&geo, &f);
+        assert!((fx - -u / 3.0 * nx as f64).abs() < 1e-15, "{fx}");
+        assert!(fy.abs() < 1e-14, "{fy}");
+    }
+
+    #[test]
+    fn body_force_input_counts_fluid_nodes_less_the_covered_weight() {
+        let (nx, ny) = (5, 4);
+        let p = Edge::Periodic;
+        let mut solid = vec![false; nx * ny];
+        solid[7] = true;
+        let geo = Geometry::new(
+            nx,
+            ny,
+            solid,
+            vec![p; ny],
+            vec![p; ny],
+            vec![p; nx],
+            vec![p; nx],
+        );
+        let map = ParticleMap::default();
+        let [gx, gy] = body_force_input(&geo, [2.0, -1.0], &map, 0.8);
+        assert_eq!((gx, gy), (38.0, -19.0));
+    }
+}
