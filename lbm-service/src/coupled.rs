@@ -16,6 +16,7 @@ use serde::Serialize;
 
 use crate::fluid::Fluid;
 use crate::guard::{self, Divergence};
+use crate::momentum_balance::{body_force_input, wall_force};
 use crate::output::atomic::{self, Appender, WriteError};
 use crate::output::vtp::{self, DiskRecord};
 use crate::psm::{Disk, ParticleMap};
@@ -240,7 +241,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let mut series = Appender::create(
         &out.join("series.csv"),
         "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,hydro_force_x_n_m,hydro_force_y_n_m,\
-         momentum_x_kg_m_s_per_m,momentum_y_kg_m_s_per_m",
+         momentum_x_kg_m_s_per_m,momentum_y_kg_m_s_per_m,body_force_x_n_m,body_force_y_n_m,\
+         wall_force_x_n_m,wall_force_y_n_m",
     )?;
     let mut tracks = if scene.output.track_particles.is_empty() {
         None
@@ -262,6 +264,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let mut wait_start = Instant::now();
     let mut step_start = Instant::now();
     let mut pending_row: Option<String> = None;
+    // The columns of the pending row after the momentum.
+    let mut pending_balance = String::new();
     let particle_density = scene.dem.as_ref().map(|d| d.density_kg_m3).unwrap_or(0.0);
     loop {
         let info = match svc.recv_states(&mut states) {
@@ -291,7 +295,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
             if let Some(row) = pending_row.take() {
                 // Fluid after `done` steps and particles after `done` DEM coupling steps.
                 let p = total_momentum(&fluid, &states, &units, particle_density);
-                series.line(&format!("{row},{:e},{:e}", p[0], p[1]))?;
+                series.line(&format!("{row},{:e},{:e},{pending_balance}", p[0], p[1]))?;
             }
             if let Some(tr) = tracks.as_mut() {
                 if done.is_multiple_of(scene.output.track_every()) || done == total {
@@ -348,6 +352,11 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                         units.velocity_to_si(scan.max_speed),
                         scan.max_speed * 3f64.sqrt(),
                     ));
+                    // Body-force input and wall force of the step (`momentum_balance`), N/m.
+                    let g = body_force_input(&fluid.geo, fluid.force, &map, fluid.tau());
+                    let w = wall_force(&fluid.geo, &fluid.f);
+                    let [gx, gy, wx, wy] = [g[0], g[1], w[0], w[1]].map(|v| units.force_to_si(v));
+                    pending_balance = format!("{gx:.9e},{gy:.9e},{wx:.9e},{wy:.9e}");
                 }
                 Ok(_) => {}
                 Err(d) => {
