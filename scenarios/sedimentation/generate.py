@@ -128,6 +128,7 @@ height_m = {l!r}
 
 [coupling]
 hydraulic_radius_factor = 1.0
+peer_timeout_s = 10.0    # a 640 000-node step can stall for seconds on a shared machine
 
 [output]
 series_every_steps = {series_every}

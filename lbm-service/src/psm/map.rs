@@ -135,6 +135,8 @@ pub struct RowMap {
     pub covers: Vec<Cover>,
     /// (particle, footprint row) of every disk meeting the row.
     disks: Vec<(usize, usize)>,
+    /// Per run while building: whether it goes to the general path.
+    general: Vec<bool>,
 }
 
 /// The covered cells of one step: spans and general-path covers, row by row.
@@ -322,7 +324,9 @@ impl RowMap {
         let plain = geo.plain_row[y] && nx > 2;
         // Clusters of mutually overlapping runs: sorted by start, a run belongs to the
         // current cluster while it starts before the cluster's furthest end.
-        let mut general = vec![!plain; spans.len()];
+        let general = &mut self.general;
+        general.clear();
+        general.resize(spans.len(), !plain);
         let (mut cluster, mut end) = (0, 0);
         for k in 0..spans.len() {
             let s = spans[k];

@@ -115,12 +115,23 @@ pub fn sum_forces(
     out: &mut [[f64; 3]],
 ) {
     out.iter_mut().for_each(|o| *o = [0.0; 3]);
-    let spans = map.all_spans().map(|s| s.particle);
-    let covers = map.all_covers().map(|c| c.particle);
-    for (p, f) in spans.zip(span_forces).chain(covers.zip(cover_forces)) {
+    let mut add = |p: usize, f: &[f64; 3]| {
         let o = &mut out[p];
         o[0] += f[0];
         o[1] += f[1];
         o[2] += f[2];
+    };
+    let rows = map.span_start().len().saturating_sub(1);
+    for y in 0..rows {
+        let forces = &span_forces[map.span_start()[y]..map.span_start()[y + 1]];
+        for (s, f) in map.spans(y).iter().zip(forces) {
+            add(s.particle, f);
+        }
+    }
+    for y in 0..rows {
+        let forces = &cover_forces[map.cover_start()[y]..map.cover_start()[y + 1]];
+        for (c, f) in map.covers(y).iter().zip(forces) {
+            add(c.particle, f);
+        }
     }
 }
