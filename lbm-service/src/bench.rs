@@ -125,15 +125,7 @@ pub fn bench_fluid(nx: usize, ny: usize, mrt: bool, walls: Walls) -> Fluid {
         Walls::Cavity => cavity(nx, ny, op, 0.05),
         Walls::Periodic => {
             let p = Edge::Periodic;
-            let geo = Geometry::new(
-                nx,
-                ny,
-                vec![false; nx * ny],
-                vec![p; ny],
-                vec![p; ny],
-                vec![p; nx],
-                vec![p; nx],
-            );
+            let geo = Geometry::open(nx, ny, p, p);
             Fluid::new(geo, op, [0.0, 0.0], [0.01, 0.0])
         }
     }

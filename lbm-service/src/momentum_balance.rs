@@ -5,9 +5,9 @@
 //! force.
 
 use crate::boundary::{bounce_back, Edge};
-use crate::lattice::{CX, CY, OPP, Q};
+use crate::lattice::{CX, CY, OPP};
 use crate::psm::{weight, ParticleMap};
-use crate::stream_collide::Geometry;
+use crate::stream_collide::{Geometry, Link};
 
 /// Momentum the body force `g` puts into the fluid in one step:
 /// `Σ_fluid nodes (1 − Σ_s B_s) g = g (N_fluid − Σ_covered cells B(ε, τ))`, the Noble–Torczynski
@@ -30,7 +30,6 @@ pub fn body_force_input(geo: &Geometry, g: [f64; 2], map: &ParticleMap, tau: f64
 /// wall. A link crossing two sides takes the rule of the top or bottom side, as in
 /// `stream_collide::gather`.
 pub fn wall_force(geo: &Geometry, f: &[f64]) -> [f64; 2] {
-    let (nx, ny) = (geo.nx as isize, geo.ny as isize);
     let mut force = [0.0; 2];
     for y in 0..geo.ny {
         // Interior columns of plain rows have no link to a side or a solid node.
@@ -39,42 +38,16 @@ pub fn wall_force(geo: &Geometry, f: &[f64]) -> [f64; 2] {
             if geo.solid[y * geo.nx + x] {
                 continue;
             }
-            for i in 1..Q {
-                // `i` arrives from `s = x − c_i`, where the outgoing `o = −i` went.
-                let (mut sx, mut sy) = (x as isize - CX[i] as isize, y as isize - CY[i] as isize);
-                if geo.periodic_x() {
-                    sx = sx.rem_euclid(nx);
-                }
-                if geo.periodic_y() {
-                    sy = sy.rem_euclid(ny);
-                }
-                let (out_x, out_y) = (sx < 0 || sx >= nx, sy < 0 || sy >= ny);
-                let (ux, uy) = if out_x || out_y {
-                    let edge = if out_y {
-                        if sy < 0 {
-                            geo.bottom[x]
-                        } else {
-                            geo.top[x]
-                        }
-                    } else if sx < 0 {
-                        geo.left[y]
-                    } else {
-                        geo.right[y]
-                    };
-                    match edge {
-                        Edge::Wall => (0.0, 0.0),
-                        Edge::Moving { ux, uy } => (ux, uy),
-                        _ => continue,
-                    }
-                } else if geo.solid[sy as usize * geo.nx + sx as usize] {
-                    (0.0, 0.0)
-                } else {
-                    continue;
+            for (i, &o) in OPP.iter().enumerate().skip(1) {
+                // `i` arrives from `x − c_i`, where the outgoing `o = −i` went.
+                let (ux, uy) = match geo.link(x, y, i) {
+                    Link::Solid | Link::Side(Edge::Wall) => (0.0, 0.0),
+                    Link::Side(Edge::Moving { ux, uy }) => (ux, uy),
+                    Link::Node(..) | Link::Side(_) => continue,
                 };
                 if zou_he_replaces(geo, x, y, i) {
                     continue;
                 }
-                let o = OPP[i];
                 let leaving = f[geo.idx(x, y, o)];
                 let back = bounce_back::moving_wall(i, leaving, ux, uy);
                 force[0] += CX[o] as f64 * (leaving + back);
@@ -100,7 +73,7 @@ fn zou_he_replaces(geo: &Geometry, x: usize, y: usize, i: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lattice::equilibrium;
+    use crate::lattice::{equilibrium, Q};
 
     fn fill(geo: &Geometry, rho: f64, ux: f64, uy: f64) -> Vec<f64> {
         let mut f = vec![0.0; geo.nx * geo.ny * Q];
@@ -123,15 +96,7 @@ mod tests {
     fn fluid_at_rest_pushes_each_wall_with_its_pressure() {
         let (nx, ny) = (6, 5);
         let w = Edge::Wall;
-        let geo = Geometry::new(
-            nx,
-            ny,
-            vec![false; nx * ny],
-            vec![w; ny],
-            vec![w; ny],
-            vec![w; nx],
-            vec![w; nx],
-        );
+        let geo = Geometry::open(nx, ny, w, w);
         let f = fill(&geo, 1.2, 0.0, 0.0);
         let [fx, fy] = wall_force(&geo, &f);
         assert!(fx.abs() < 1e-14 && fy.abs() < 1e-14, "{fx} {fy}");

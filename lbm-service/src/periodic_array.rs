@@ -48,15 +48,7 @@ pub fn run(r_over_h: f64, c: f64, k: f64, method: SolidFraction, tau: f64, tol: 
         .sqrt()
         .round() as usize;
     let p = Edge::Periodic;
-    let geo = Geometry::new(
-        l,
-        l,
-        vec![false; l * l],
-        vec![p; l],
-        vec![p; l],
-        vec![p; l],
-        vec![p; l],
-    );
+    let geo = Geometry::open(l, l, p, p);
     let g = 1e-6 / (l as f64 / 50.0).powi(2);
     let mut fluid = Fluid::new(geo, operator(true, tau), [g, 0.0], [0.0, 0.0]);
     let centre = l as f64 / 2.0;

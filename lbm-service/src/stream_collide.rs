@@ -74,6 +74,44 @@ impl Geometry {
         }
     }
 
+    /// A lattice of `nx × ny` nodes without solid nodes, whose left and right sides take
+    /// `sides` and bottom and top sides `ends`.
+    pub fn open(nx: usize, ny: usize, sides: Edge, ends: Edge) -> Self {
+        let solid = vec![false; nx * ny];
+        let (left, right) = (vec![sides; ny], vec![sides; ny]);
+        Geometry::new(nx, ny, solid, left, right, vec![ends; nx], vec![ends; nx])
+    }
+
+    /// Where the population arriving at fluid node `(x, y)` along `c_i` comes from: the
+    /// node `x − c_i` (wrapped across periodic sides), a static solid node there, or the
+    /// side the link crosses (a link crossing two sides takes the rule of the top or
+    /// bottom side).
+    #[inline]
+    pub fn link(&self, x: usize, y: usize, i: usize) -> Link {
+        let (nx, ny) = (self.nx as isize, self.ny as isize);
+        let mut sx = x as isize - CX[i] as isize;
+        let mut sy = y as isize - CY[i] as isize;
+        if self.periodic_x() {
+            sx = sx.rem_euclid(nx);
+        }
+        if self.periodic_y() {
+            sy = sy.rem_euclid(ny);
+        }
+        if sy < 0 {
+            Link::Side(self.bottom[x])
+        } else if sy >= ny {
+            Link::Side(self.top[x])
+        } else if sx < 0 {
+            Link::Side(self.left[y])
+        } else if sx >= nx {
+            Link::Side(self.right[y])
+        } else if self.solid[sy as usize * self.nx + sx as usize] {
+            Link::Solid
+        } else {
+            Link::Node(sx as usize, sy as usize)
+        }
+    }
+
     /// Whether x wraps around.
     pub fn periodic_x(&self) -> bool {
         self.left[0] == Edge::Periodic
@@ -89,6 +127,17 @@ impl Geometry {
     pub fn idx(&self, x: usize, y: usize, i: usize) -> usize {
         (y * Q + i) * self.nx + x
     }
+}
+
+/// Origin of a population arriving at a node; see [`Geometry::link`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Link {
+    /// Streamed from this fluid node.
+    Node(usize, usize),
+    /// Bounced back from a static solid node.
+    Solid,
+    /// The link crosses a side with this condition.
+    Side(Edge),
 }
 
 /// Particles seen by one step: the map of covered cells, the disks, the relaxation time of
@@ -382,45 +431,18 @@ fn lanes<C: Collide>(
 /// links that leave the domain or end in a solid node. Returns `None` for solid nodes.
 #[inline]
 pub fn gather(geo: &Geometry, src: &[f64], x: usize, y: usize) -> Option<[f64; Q]> {
-    let (nx, ny) = (geo.nx as isize, geo.ny as isize);
     if geo.solid[y * geo.nx + x] {
         return None;
     }
     let mut f = [0.0; Q];
-    for i in 0..Q {
-        let mut sx = x as isize - CX[i] as isize;
-        let mut sy = y as isize - CY[i] as isize;
-        if geo.periodic_x() {
-            sx = sx.rem_euclid(nx);
-        }
-        if geo.periodic_y() {
-            sy = sy.rem_euclid(ny);
-        }
-        let out_x = sx < 0 || sx >= nx;
-        let out_y = sy < 0 || sy >= ny;
+    for (i, fi) in f.iter_mut().enumerate() {
         let reflected = src[geo.idx(x, y, OPP[i])];
-        f[i] = if out_x || out_y {
-            // A link crossing two sides takes the rule of the top or bottom side.
-            let edge = if out_y {
-                if sy < 0 {
-                    geo.bottom[x]
-                } else {
-                    geo.top[x]
-                }
-            } else if sx < 0 {
-                geo.left[y]
-            } else {
-                geo.right[y]
-            };
-            match edge {
-                Edge::Moving { ux, uy } => bounce_back::moving_wall(i, reflected, ux, uy),
-                // Zou–He unknowns get a bounce-back value first and are replaced below.
-                _ => reflected,
-            }
-        } else if geo.solid[sy as usize * geo.nx + sx as usize] {
-            reflected
-        } else {
-            src[geo.idx(sx as usize, sy as usize, i)]
+        *fi = match geo.link(x, y, i) {
+            Link::Node(sx, sy) => src[geo.idx(sx, sy, i)],
+            Link::Solid => reflected,
+            Link::Side(Edge::Moving { ux, uy }) => bounce_back::moving_wall(i, reflected, ux, uy),
+            // Zou–He unknowns get a bounce-back value first and are replaced below.
+            Link::Side(_) => reflected,
         };
     }
     let (last_x, last_y) = (geo.nx - 1, geo.ny - 1);

@@ -13,15 +13,7 @@ use protocol::scene::coupling::SolidFraction;
 
 fn periodic_box(n: usize, mrt: bool, tau: f64, force: [f64; 2]) -> Fluid {
     let p = Edge::Periodic;
-    let geo = Geometry::new(
-        n,
-        n,
-        vec![false; n * n],
-        vec![p; n],
-        vec![p; n],
-        vec![p; n],
-        vec![p; n],
-    );
+    let geo = Geometry::open(n, n, p, p);
     Fluid::new(geo, operator(mrt, tau), force, [0.0, 0.0])
 }
 
@@ -109,15 +101,7 @@ fn periodic_box_conserves_total_momentum() {
 fn fixed_disk_in_channel_balances_body_force() {
     let (nx, ny) = (80, 41);
     let g = 2e-6;
-    let geo = Geometry::new(
-        nx,
-        ny,
-        vec![false; nx * ny],
-        vec![Edge::Periodic; ny],
-        vec![Edge::Periodic; ny],
-        vec![Edge::Wall; nx],
-        vec![Edge::Wall; nx],
-    );
+    let geo = Geometry::open(nx, ny, Edge::Periodic, Edge::Wall);
     let tau = 0.8;
     let mut fluid = Fluid::new(geo, operator(true, tau), [g, 0.0], [0.0, 0.0]);
     let disks = [Disk {

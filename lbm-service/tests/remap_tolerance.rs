@@ -16,15 +16,7 @@ use protocol::scene::coupling::SolidFraction;
 /// recomputations.
 fn dragged_disk(tolerance: f64, steps: usize) -> (Vec<f64>, usize) {
     let (nx, ny) = (96, 41);
-    let geo = Geometry::new(
-        nx,
-        ny,
-        vec![false; nx * ny],
-        vec![Edge::Periodic; ny],
-        vec![Edge::Periodic; ny],
-        vec![Edge::Wall; nx],
-        vec![Edge::Wall; nx],
-    );
+    let geo = Geometry::open(nx, ny, Edge::Periodic, Edge::Wall);
     let mut fluid = Fluid::new(geo, operator(true, 0.8), [0.0, 0.0], [0.0, 0.0]);
     let mut disk = [Disk {
         x: 40.3,

@@ -381,15 +381,7 @@ mod tests {
     use crate::boundary::Edge;
 
     fn channel(nx: usize, ny: usize) -> Geometry {
-        Geometry::new(
-            nx,
-            ny,
-            vec![false; nx * ny],
-            vec![Edge::Periodic; ny],
-            vec![Edge::Periodic; ny],
-            vec![Edge::Wall; nx],
-            vec![Edge::Wall; nx],
-        )
+        Geometry::open(nx, ny, Edge::Periodic, Edge::Wall)
     }
 
     fn disk(x: f64, y: f64, radius: f64) -> Disk {

@@ -24,10 +24,12 @@ use crate::collision::Collide;
 use crate::lattice::{CX, CY, OPP, Q, W};
 use crate::stream_collide::Geometry;
 
-/// Spans closer than this many fluid cells are collided as one run, the gap as fluid:
-/// an eight-wide vector loop over a single disk's few cells would spend most of its time in
-/// the scalar remainder.
-pub const MAX_GAP: usize = 8;
+/// Spans closer than this many fluid cells are collided as one run, the gap cells with
+/// B = 0: a vector loop over a single disk's few cells spends most of its time in the
+/// scalar remainder and the per-call set-up. On the S10 benchmark the kernel time falls by
+/// about a third from 0 to 16 and is flat within the noise from 16 up to whole rows; 32
+/// keeps rows of sparse particles from paying the solid term on long fluid stretches.
+pub const MAX_GAP: usize = 32;
 
 /// Consecutive runs of `spans` (sorted by x) whose gaps are at most [`MAX_GAP`] cells.
 pub fn clusters(spans: &[Span]) -> impl Iterator<Item = Range<usize>> + '_ {
@@ -240,15 +242,7 @@ mod tests {
     #[test]
     fn spans_match_the_general_path() {
         let (nx, ny) = (48, 30);
-        let geo = Geometry::new(
-            nx,
-            ny,
-            vec![false; nx * ny],
-            vec![Edge::Periodic; ny],
-            vec![Edge::Periodic; ny],
-            vec![Edge::Wall; nx],
-            vec![Edge::Wall; nx],
-        );
+        let geo = Geometry::open(nx, ny, Edge::Periodic, Edge::Wall);
         let mut src = vec![0.0; nx * ny * Q];
         for y in 0..ny {
             for x in 0..nx {
