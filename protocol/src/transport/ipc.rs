@@ -424,14 +424,15 @@ impl<R: IpcRole> Ipc<R> {
     /// Opens this side's end of run `run_id`: creates a node and every service and port of
     /// the side (see the module docs). Does not wait for the peer.
     pub fn open(run_id: &RunId, config: &IpcConfig) -> Result<Self, OpenError> {
+        // iceoryx2 installs its signal handler on first use: do it before the node exists,
+        // so that SIGINT from here on sets the flag instead of killing the process while it
+        // writes its node's files or later mid-exchange.
+        let _ = termination_requested();
         let node = NodeBuilder::new()
             .config(&Config::default())
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
             .map_err(|e| OpenError::Node(format!("{e:?}")))?;
-        // iceoryx2 installs its signal handler on first use: do it now, so that SIGINT from
-        // here on sets the flag instead of killing the process mid-exchange.
-        let _ = termination_requested();
 
         let hs_out_svc = fixed_service::<R::HandshakeOut>(&node, run_id, R::HANDSHAKE_OUT)?;
         let hs_in_svc = fixed_service::<R::HandshakeIn>(&node, run_id, R::HANDSHAKE_IN)?;
