@@ -65,6 +65,7 @@ use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use iceoryx2::identifiers::UniqueNodeId;
 use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -75,7 +76,7 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 use iceoryx2_bb_posix::process::Process;
 use iceoryx2_bb_posix::signal::SignalHandler;
 
-use super::{copy_payload, AdapterRole, Role, RunId, ServiceRole, Transport, TransportError};
+use super::{copy_payload, AdapterRole, Role, RunId, ServiceRole, Side, Transport, TransportError};
 use crate::messages::{HandshakeReply, Hello, HydroForce, ParticleState, StepHeader};
 
 /// Tuning of an [`Ipc`] end; [`IpcConfig::default`] is what the binaries use.
@@ -197,6 +198,22 @@ pub fn service_names(run_id: &RunId) -> [String; 8] {
     .map(|s| format!("chimney/{run_id}/{s}"))
 }
 
+/// The iceoryx2 node name of `side`'s end of run `run_id`: `chimney/{run_id}/service` or
+/// `chimney/{run_id}/adapter`. It is written into the node's details, so a node (alive,
+/// dead, or a bare directory left by a process killed while creating it) can be told to
+/// belong to the run.
+pub fn node_name(run_id: &RunId, side: Side) -> String {
+    let side = match side {
+        Side::Service => "service",
+        Side::Adapter => "adapter",
+    };
+    format!("chimney/{run_id}/{side}")
+}
+
+fn node_names(run_id: &RunId) -> [String; 2] {
+    [Side::Service, Side::Adapter].map(|side| node_name(run_id, side))
+}
+
 /// The LBM service's end of a run.
 pub type IpcService = Ipc<ServiceRole>;
 /// The DEM adapter's end of a run.
@@ -231,7 +248,7 @@ pub struct Ipc<R: IpcRole> {
     _wake_in_svc: event::PortFactory<ipc::Service>,
     spin: SpinPolicy,
     /// The peer's node id and process id once seen; empty before.
-    peer_nodes: Vec<(iceoryx2::identifiers::UniqueNodeId, Option<i32>)>,
+    peer_nodes: Vec<(UniqueNodeId, Option<i32>)>,
     config: IpcConfig,
     run_id: RunId,
     node: Node<ipc::Service>,
@@ -420,6 +437,166 @@ pub fn leftover_services(run_id: &RunId) -> Result<Vec<String>, TransportError> 
     Ok(left)
 }
 
+/// How a node entry found by [`leftover_nodes`] stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NodeEntryState {
+    /// iceoryx2 lists the node and its process holds it.
+    Alive,
+    /// iceoryx2 lists the node as dead: its process ended without removing it and nobody has
+    /// removed its resources yet.
+    Dead,
+    /// A node directory that iceoryx2 does not list, since it has no (complete) monitor
+    /// token: its process was killed while creating the node, or a cleanup removed the token
+    /// but not the directory. iceoryx2 never removes such a directory itself.
+    Unlisted,
+}
+
+/// A node entry of a run, as found by [`leftover_nodes`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NodeEntry {
+    /// The node's name (see [`node_name`]).
+    pub name: String,
+    /// The iceoryx2 node id, also the name of the node's directory.
+    pub id: u128,
+    /// The process that created the node, as its details say.
+    pub pid: Option<i32>,
+    /// How it stands.
+    pub state: NodeEntryState,
+}
+
+/// Lists the iceoryx2 nodes of `run_id` that still exist, alive or dead, found by their
+/// names ([`node_name`]): those [`Node::list`] reports, and node directories it does not
+/// report (left by a process killed while creating its node). Empty once both ends have
+/// exited and every dead one was cleaned. Used to check that a run left nothing behind.
+///
+/// A dead node whose details file is already gone (a cleanup that stopped half-way) can no
+/// longer be told apart by name and is not listed.
+pub fn leftover_nodes(run_id: &RunId) -> Result<Vec<NodeEntry>, TransportError> {
+    let config = Config::default();
+    let names = node_names(run_id);
+    let ours = |name: &str| names.iter().any(|n| n == name);
+    let mut left = Vec::new();
+    let mut listed = Vec::new();
+    Node::<ipc::Service>::list(&config, |state| {
+        let id = state.node_id().value();
+        listed.push(id);
+        let (details, state) = match &state {
+            NodeState::Alive(v) => (v.details(), NodeEntryState::Alive),
+            NodeState::Dead(v) => (v.details(), NodeEntryState::Dead),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {
+                return CallbackProgression::Continue
+            }
+        };
+        if let Some(d) = details.as_ref().filter(|d| ours(d.name().as_str())) {
+            left.push(NodeEntry {
+                name: d.name().as_str().to_string(),
+                id,
+                pid: Some(d.process_id().value()),
+                state,
+            });
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| ipc_err("list the nodes", e))?;
+    for dir in node_dirs(&config) {
+        if listed.contains(&dir.id) {
+            continue;
+        }
+        if let Some(name) = dir.name.filter(|n| ours(n)) {
+            left.push(NodeEntry {
+                name,
+                id: dir.id,
+                pid: dir.pid,
+                state: NodeEntryState::Unlisted,
+            });
+        }
+    }
+    Ok(left)
+}
+
+/// Whether anything of node `id` (a [`NodeEntry::id`]) is left on this machine: its
+/// directory or its monitor token files. Unlike [`leftover_nodes`] this also sees a dead node
+/// whose details are already gone.
+pub fn node_entry_exists(id: u128) -> bool {
+    let config = Config::default();
+    node_root(&config).join(id.to_string()).exists() || !token_files(&config, id).is_empty()
+}
+
+/// The monitor token files of node `id`, beside the node directories:
+/// `<prefix><id><monitor suffix>`, and the same with `_owner_lock` or `_context` appended.
+fn token_files(config: &Config, id: u128) -> Vec<std::path::PathBuf> {
+    let token = format!(
+        "{}{id}{}",
+        config.global.prefix.as_str(),
+        config.global.node.monitor_suffix.as_str()
+    );
+    let Ok(entries) = std::fs::read_dir(node_root(config)) else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter(|e| {
+            e.file_name().to_str().is_some_and(|n| {
+                n.strip_prefix(&token)
+                    .is_some_and(|rest| matches!(rest, "" | "_owner_lock" | "_context"))
+            })
+        })
+        .map(|e| e.path())
+        .collect()
+}
+
+/// A directory under iceoryx2's node directory (`/tmp/iceoryx2/nodes/<node id>/` by
+/// default), read from the file system: iceoryx2 keeps a node's details file and its
+/// service and port tags there, and its monitor token beside it.
+#[derive(Debug)]
+struct NodeDir {
+    id: u128,
+    /// Name and process from the details file; `None` when that is missing, empty or
+    /// incomplete (its process was killed before or while writing it).
+    name: Option<String>,
+    pid: Option<i32>,
+}
+
+/// The top-level keys of a node's details file (TOML written by iceoryx2).
+#[derive(serde::Deserialize)]
+struct DetailsFile {
+    process: i32,
+    name: String,
+}
+
+fn node_root(config: &Config) -> std::path::PathBuf {
+    std::path::PathBuf::from(config.global.node_dir().as_str())
+}
+
+/// Every node directory, whatever state it is in.
+fn node_dirs(config: &Config) -> Vec<NodeDir> {
+    let details = format!(
+        "{}node{}",
+        config.global.prefix.as_str(),
+        config.global.node.static_config_suffix.as_str()
+    );
+    let Ok(entries) = std::fs::read_dir(node_root(config)) else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter_map(|e| {
+            let id: u128 = e.file_name().to_str()?.parse().ok()?;
+            if !e.file_type().ok()?.is_dir() {
+                return None;
+            }
+            let parsed = std::fs::read_to_string(e.path().join(&details))
+                .ok()
+                .and_then(|text| toml::from_str::<DetailsFile>(&text).ok());
+            Some(NodeDir {
+                id,
+                name: parsed.as_ref().map(|d| d.name.clone()),
+                pid: parsed.map(|d| d.process),
+            })
+        })
+        .collect()
+}
+
 impl<R: IpcRole> Ipc<R> {
     /// Opens this side's end of run `run_id`: creates a node and every service and port of
     /// the side (see the module docs). Does not wait for the peer.
@@ -428,7 +605,11 @@ impl<R: IpcRole> Ipc<R> {
         // so that SIGINT from here on sets the flag instead of killing the process while it
         // writes its node's files or later mid-exchange.
         let _ = termination_requested();
+        let name = node_name(run_id, R::SIDE);
+        let node_name = NodeName::new(&name)
+            .map_err(|e| OpenError::Node(format!("invalid node name {name:?}: {e:?}")))?;
         let node = NodeBuilder::new()
+            .name(&node_name)
             .config(&Config::default())
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
@@ -558,7 +739,7 @@ impl<R: IpcRole> Ipc<R> {
         Ok(())
     }
 
-    fn is_peer(&self, id: &iceoryx2::identifiers::UniqueNodeId) -> bool {
+    fn is_peer(&self, id: &UniqueNodeId) -> bool {
         self.peer_nodes.iter().any(|(p, _)| p == id)
     }
 
