@@ -52,6 +52,20 @@
 //! Ends are not `Send` (iceoryx2 `ipc::Service` ports are not): open each end in the
 //! thread that uses it.
 //!
+//! # Cleanup
+//!
+//! Each end's node is named after the run ([`node_name`]: `chimney/{run_id}/service` or
+//! `chimney/{run_id}/adapter`). iceoryx2 removes a dead node's resources (its entries in
+//! the services, its ports' segments, its directory under `/tmp/iceoryx2/nodes/`) whenever
+//! a node is created or dropped, and an end does so for a dead peer as soon as it sees it.
+//! That misses what a process killed while opening its end leaves, and most of an open
+//! (about 0.1 s) is iceoryx2 writing and syncing the node's files: iceoryx2's listings skip
+//! a file still being written (mode 0600), so a dead node with a half-written tag never has
+//! its directory removed, and a node killed before its monitor token exists is not listed
+//! at all. An end therefore makes such files of a dead node complete before cleaning it,
+//! and when it closes it also removes the run's node directories iceoryx2 does not list
+//! whose process has ended. [`leftover_nodes`] lists what is left of a run.
+//!
 //! # Termination
 //!
 //! Opening an end installs iceoryx2's handler for SIGINT and SIGTERM: from then on these
@@ -66,7 +80,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use iceoryx2::identifiers::UniqueNodeId;
-use iceoryx2::node::{NodeState, NodeView};
+use iceoryx2::node::{DeadNodeView, NodeState, NodeView};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -551,6 +565,7 @@ fn token_files(config: &Config, id: u128) -> Vec<std::path::PathBuf> {
 #[derive(Debug)]
 struct NodeDir {
     id: u128,
+    path: std::path::PathBuf,
     /// Name and process from the details file; `None` when that is missing, empty or
     /// incomplete (its process was killed before or while writing it).
     name: Option<String>,
@@ -585,16 +600,101 @@ fn node_dirs(config: &Config) -> Vec<NodeDir> {
             if !e.file_type().ok()?.is_dir() {
                 return None;
             }
-            let parsed = std::fs::read_to_string(e.path().join(&details))
+            let path = e.path();
+            let parsed = std::fs::read_to_string(path.join(&details))
                 .ok()
                 .and_then(|text| toml::from_str::<DetailsFile>(&text).ok());
             Some(NodeDir {
                 id,
+                path,
                 name: parsed.as_ref().map(|d| d.name.clone()),
                 pid: parsed.map(|d| d.process),
             })
         })
         .collect()
+}
+
+/// The mode iceoryx2 gives each file of a node's directory (details, service tags, port
+/// tags) while it writes and syncs it, before making it read-only; its listings skip such a
+/// file as "still being created" (`static_storage::file` in iceoryx2-cal 0.10).
+const HALF_WRITTEN_MODE: u32 = 0o600;
+
+/// Makes the files that a dead node's process left half-written (it was killed while
+/// writing them, typically while opening its end) read-only like finished ones, so that
+/// iceoryx2's cleanup sees them. Otherwise it skips them, so it neither removes them nor
+/// what a port tag stands for, and then fails to remove the node's directory, every time.
+/// Returns how many there were.
+fn complete_half_written(dir: &std::path::Path) -> usize {
+    use std::os::unix::fs::PermissionsExt;
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .flatten()
+        .filter(|e| {
+            e.metadata()
+                .is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o777 == HALF_WRITTEN_MODE)
+                && std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o400))
+                    .is_ok()
+        })
+        .count()
+}
+
+/// Removes a dead node's resources with iceoryx2's cleanup, after completing what its
+/// process left half-written. Best effort: another process may be cleaning it already.
+fn remove_dead_node(config: &Config, node: DeadNodeView<ipc::Service>) {
+    // The process is gone (its monitor lock is released), so nothing writes there any more.
+    complete_half_written(&node_root(config).join(node.id().value().to_string()));
+    // Fails when another process cleans it or has done so, or for reasons beyond repair
+    // here (permissions, another iceoryx2 version); the next cleanup tries again.
+    let _ = node.try_remove_stale_resources();
+}
+
+/// Removes what is left of the other nodes of run `run_id` once their processes are gone,
+/// including what iceoryx2 does not remove by itself:
+///
+/// * dead nodes it lists that are named for the run, are one of `peers`, or have no details
+///   left (a cleanup that stopped half-way removed them): [`remove_dead_node`];
+/// * node directories it does not list ([`NodeEntryState::Unlisted`]) whose details name
+///   the run and whose process has ended: the directory and any monitor token files.
+///
+/// `own` (this end's node) and nodes of processes still running are never touched; neither
+/// is a directory without readable details, since it cannot be told apart.
+fn remove_stale_nodes(config: &Config, run_id: &RunId, own: &UniqueNodeId, peers: &[UniqueNodeId]) {
+    let names = node_names(run_id);
+    let ours = |name: &str| names.iter().any(|n| n == name);
+    let mut dead = Vec::new();
+    let mut listed = Vec::new();
+    let _ = Node::<ipc::Service>::list(config, |state| {
+        listed.push(state.node_id().value());
+        if let NodeState::Dead(v) = state {
+            let named_ours = v.details().as_ref().is_none_or(|d| ours(d.name().as_str()));
+            if named_ours || peers.contains(v.id()) {
+                dead.push(v);
+            }
+        }
+        CallbackProgression::Continue
+    });
+    for v in dead {
+        remove_dead_node(config, v);
+    }
+    let own_pid = std::process::id() as i32;
+    for dir in node_dirs(config) {
+        if listed.contains(&dir.id) || dir.id == own.value() {
+            continue;
+        }
+        let (Some(name), Some(pid)) = (&dir.name, dir.pid) else {
+            continue;
+        };
+        if !ours(name) || pid == own_pid || process_running(pid) {
+            continue;
+        }
+        let _ = std::fs::remove_dir_all(&dir.path);
+        // A token whose creation was cut short, which iceoryx2 does not list either.
+        for f in token_files(config, dir.id) {
+            let _ = std::fs::remove_file(f);
+        }
+    }
 }
 
 impl<R: IpcRole> Ipc<R> {
@@ -777,8 +877,7 @@ impl<R: IpcRole> Ipc<R> {
         })
         .map_err(|e| ipc_err("list the nodes of a service", e))?;
         for v in dead {
-            // Best effort: another process may be cleaning it already.
-            let _ = v.try_remove_stale_resources();
+            remove_dead_node(self.node.config(), v);
         }
         Ok(if died {
             Peer::Died
@@ -878,6 +977,17 @@ impl<R: IpcRole> Ipc<R> {
             .notify()
             .map(|_| ())
             .map_err(|e| ipc_err("notify the peer", e))
+    }
+}
+
+impl<R: IpcRole> Drop for Ipc<R> {
+    /// Before this end's ports, services and node go (in that order, see the fields): removes
+    /// what the run's other nodes left if their processes died (`remove_stale_nodes`), so
+    /// that a peer killed at any point, even while it opened its end, leaves nothing behind
+    /// once this end is closed.
+    fn drop(&mut self) {
+        let peers: Vec<_> = self.peer_nodes.iter().map(|(id, _)| *id).collect();
+        remove_stale_nodes(self.node.config(), &self.run_id, self.node.id(), &peers);
     }
 }
 
