@@ -2,9 +2,9 @@
 //! with `CHIMNEY_PEER` set to play the other side (see [`peer_process`]).
 //!
 //! Covered: a 5000-particle round trip bit for bit; a peer killed with SIGKILL on either
-//! side reported within 2 s as `PeerDied` naming it, with no service left behind and the
-//! same run id usable straight after; a hung peer reported by the timeout; a stop or a
-//! refusal sent just before the sender exits still arrives; SIGTERM turns into a stop.
+//! side reported within 2 s as `PeerDied` naming it, with no service or node left behind
+//! and the same run id usable straight after; a hung peer reported by the timeout; a stop
+//! or a refusal sent just before the sender exits still arrives; SIGTERM turns into a stop.
 
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::thread;
@@ -14,7 +14,9 @@ use protocol::coupling::{
     AdapterSide, Expected, HandshakeError, Incoming, ServiceSide, StepError, Timeouts,
 };
 use protocol::messages::{Hello, HydroForce, ParticleState};
-use protocol::transport::ipc::{leftover_services, IpcAdapter, IpcConfig, IpcService};
+use protocol::transport::ipc::{
+    leftover_nodes, leftover_services, IpcAdapter, IpcConfig, IpcService,
+};
 use protocol::transport::{RunId, Side, TransportError};
 
 const HASH: u64 = 0x5ce7_e000_0000_0001;
@@ -145,6 +147,7 @@ fn round_trip_5000_particles_between_processes() {
     assert!(peer.wait().success(), "adapter exits 0 after a normal stop");
     drop(svc);
     assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
+    assert_eq!(leftover_nodes(&run).expect("list nodes"), Vec::new());
 }
 
 /// Handshake and one step with an adapter that then hangs; returns the service side
@@ -183,6 +186,7 @@ fn killed_adapter_is_detected_within_2s_and_run_id_reusable() {
     eprintln!("killed adapter reported after {took:?}");
     drop(svc);
     assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
+    assert_eq!(leftover_nodes(&run).expect("list nodes"), Vec::new());
 
     // A fresh run with the same run id works straight away.
     let mut svc = service(&run, timeouts());
@@ -220,6 +224,7 @@ fn killed_service_is_detected_within_2s() {
     eprintln!("killed service reported after {took:?}");
     drop(ad);
     assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
+    assert_eq!(leftover_nodes(&run).expect("list nodes"), Vec::new());
 }
 
 #[test]

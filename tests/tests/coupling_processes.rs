@@ -1,13 +1,18 @@
 //! Two real processes, `lbm-service` and `dem-adapter`, coupled over iceoryx2: momentum
-//! balance, backend swap, faults, handshake refusal, Ctrl-C. Every test uses its own run
-//! id and scratch directory and ends every process it starts (`Proc` kills on drop).
+//! balance, backend swap, faults (a kill mid-exchange or while a side opens its end),
+//! handshake refusal, Ctrl-C; none may leave a service or node of its run behind. Every
+//! test uses its own run id and scratch directory and ends every process it starts
+//! (`Proc` kills on drop).
 
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
 use chimney_tests::{binary, column, read_csv, run_within, unique, write_packing, Proc, Scratch};
-use protocol::transport::{ipc::leftover_services, RunId};
+use protocol::transport::ipc::{
+    leftover_nodes, leftover_services, node_entry_exists, node_name, NodeEntryState,
+};
+use protocol::transport::{RunId, Side};
 
 #[allow(clippy::too_many_arguments)]
 /// A coupled scene: `nodes`² periodic (or walled) box of h = 1 mm, c = 1 m/s, ν = 1e-4
@@ -197,9 +202,19 @@ fn connect_pair(dir: &Scratch, steps: u64) -> (Proc, Proc, RunId, std::path::Pat
     (svc, dem, RunId::new(&id).expect("run id"), out)
 }
 
+/// Asserts that no iceoryx2 service and no node (alive, dead or a bare directory) of run
+/// `id` is left.
+fn assert_nothing_left(id: &RunId, when: &str) {
+    let left = leftover_services(id).expect("list services");
+    assert!(left.is_empty(), "stale services {when}: {left:?}");
+    let nodes = leftover_nodes(id).expect("list nodes");
+    assert!(nodes.is_empty(), "stale nodes {when}: {nodes:?}");
+}
+
 /// Kills one side with SIGKILL while the exchange runs and checks that the other stops
-/// within 2 s, non-zero, naming the dead side, and that no shared-memory service of the
-/// run is left (a fresh run with the same run id then works).
+/// within 2 s, non-zero, naming the dead side, and that no shared-memory service and no
+/// node of the run is left (a fresh run with the same run id then works, and leaves
+/// nothing either).
 fn kill_one_side(kill_service: bool) {
     let dir = Scratch::new("fault");
     let (mut svc, mut dem, id, out) = connect_pair(&dir, 10_000_000);
@@ -231,8 +246,7 @@ fn kill_one_side(kill_service: bool) {
         "message does not name the {dead_name}: {text}"
     );
     let _ = victim.wait_for(Duration::from_secs(5));
-    let left = leftover_services(&id).expect("list services");
-    assert!(left.is_empty(), "stale services: {left:?}");
+    assert_nothing_left(&id, "after the kill");
     // A new run straight after, same run id, works.
     let s = scene(
         &dir,
@@ -261,6 +275,7 @@ fn kill_one_side(kill_service: bool) {
         .wait_for(Duration::from_secs(10))
         .expect("second adapter finishes");
     assert!(st.success(), "{txt}");
+    assert_nothing_left(&id, "after a normal run");
 }
 
 #[test]
@@ -271,6 +286,122 @@ fn killed_dem_adapter_is_reported_by_the_service() {
 #[test]
 fn killed_service_is_reported_by_the_dem_adapter() {
     kill_one_side(true);
+}
+
+/// When [`kill_while_opening`] kills its victim.
+#[derive(Clone, Copy, Debug)]
+enum OpenStage {
+    /// As soon as its node directory shows up: while iceoryx2 writes its details file.
+    NodeDetails,
+    /// As soon as iceoryx2 lists its node as alive: while it opens the run's services
+    /// (writing a tag per service in the node's directory).
+    Services,
+}
+
+/// Kills one side with SIGKILL while it opens its end, then stops the other side (which
+/// had opened its end first) with SIGINT: no node and no service of the run is left, and
+/// nothing of the victim's node.
+///
+/// Most of an open (about 0.1 s) goes into iceoryx2 writing the node's files (details,
+/// monitor token, a tag per service and port, each synced to disk), and a process killed
+/// while writing one leaves a file iceoryx2's own cleanup skips.
+fn kill_while_opening(victim_side: Side, stage: OpenStage) {
+    let dir = Scratch::new("opening");
+    let s = scene(
+        &dir,
+        "short",
+        20,
+        "",
+        true,
+        0.0,
+        &[[0.032, 0.032, 0.004]],
+        10,
+    );
+    let id = unique("opening");
+    let run = RunId::new(&id).expect("run id");
+    let mut svc = service(&s, &dir.join("out"));
+    svc.args(["--dem", "connect", "--run-id", &id]);
+    let mut dem = Command::new(binary("dem-adapter"));
+    dem.arg("serve").arg(&s).args(["--run-id", &id]);
+    let (survivor_cmd, victim_cmd) = match victim_side {
+        Side::Adapter => (&mut svc, &mut dem),
+        Side::Service => (&mut dem, &mut svc),
+    };
+    let mut survivor = Proc::spawn(survivor_cmd);
+    // The survivor's end (node and services) exists before the victim starts.
+    let survivor_name = node_name(&run, victim_side.peer());
+    let t = Instant::now();
+    while !(leftover_services(&run).expect("list services").len() == 8
+        && leftover_nodes(&run)
+            .expect("list nodes")
+            .iter()
+            .any(|n| n.name == survivor_name && n.state == NodeEntryState::Alive))
+    {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "{survivor_name} did not open its end"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let victim_name = node_name(&run, victim_side);
+    let mut victim = Proc::spawn(victim_cmd);
+    let t = Instant::now();
+    // No sleep: the kill has to land while the node is being created.
+    let victim_node = loop {
+        let seen = leftover_nodes(&run)
+            .expect("list nodes")
+            .into_iter()
+            .find(|n| {
+                n.name == victim_name
+                    && match stage {
+                        OpenStage::NodeDetails => true,
+                        OpenStage::Services => n.state == NodeEntryState::Alive,
+                    }
+            });
+        if let Some(n) = seen {
+            break n;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "{victim_name} did not create its node"
+        );
+    };
+    victim.kill();
+    let _ = victim.wait_for(Duration::from_secs(5));
+    // The survivor either reported a dead peer already or still waits for one.
+    let _ = Command::new("kill")
+        .args(["-INT", &survivor.pid().to_string()])
+        .status();
+    let (_, text) = survivor
+        .wait_for(Duration::from_secs(10))
+        .unwrap_or_else(|| panic!("{survivor_name} still running 10 s after SIGINT"));
+    println!("{survivor_name} after {victim_name} was killed ({stage:?}): {text}");
+    assert_nothing_left(&run, &format!("after a kill while opening ({stage:?})"));
+    assert!(
+        !node_entry_exists(victim_node.id),
+        "the killed {victim_name}'s node {} is still there ({stage:?})",
+        victim_node.id
+    );
+}
+
+#[test]
+fn dem_adapter_killed_while_creating_its_node_leaves_nothing() {
+    kill_while_opening(Side::Adapter, OpenStage::NodeDetails);
+}
+
+#[test]
+fn dem_adapter_killed_while_opening_services_leaves_nothing() {
+    kill_while_opening(Side::Adapter, OpenStage::Services);
+}
+
+#[test]
+fn service_killed_while_creating_its_node_leaves_nothing() {
+    kill_while_opening(Side::Service, OpenStage::NodeDetails);
+}
+
+#[test]
+fn service_killed_while_opening_services_leaves_nothing() {
+    kill_while_opening(Side::Service, OpenStage::Services);
 }
 
 /// An adapter that loads another scene is refused at the handshake, with the reason, and
@@ -296,12 +427,12 @@ fn mismatched_scene_is_refused_at_the_handshake() {
 }
 
 /// SIGINT to the service stops both sides cleanly: the service exits, the adapter exits
-/// with success, and the outputs so far are complete files (`summary.json` says
-/// `interrupted`).
+/// with success, the outputs so far are complete files (`summary.json` says
+/// `interrupted`), and no service or node of the run is left.
 #[test]
 fn ctrl_c_stops_both_and_keeps_outputs() {
     let dir = Scratch::new("sigint");
-    let (mut svc, mut dem, _id, out) = connect_pair(&dir, 10_000_000);
+    let (mut svc, mut dem, id, out) = connect_pair(&dir, 10_000_000);
     let t = Instant::now();
     while !out.join("series.csv.partial").exists() && t.elapsed() < Duration::from_secs(30) {
         std::thread::sleep(Duration::from_millis(20));
@@ -323,4 +454,5 @@ fn ctrl_c_stops_both_and_keeps_outputs() {
         std::fs::read_to_string(out.join("summary.json")).unwrap_or_else(|e| panic!("{e}: {text}"));
     assert!(summary.contains("\"status\": \"interrupted\""), "{summary}");
     assert!(out.join("series.csv").is_file() && out.join("fluid_final.vti").is_file());
+    assert_nothing_left(&id, "after Ctrl-C");
 }
