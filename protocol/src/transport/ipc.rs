@@ -52,6 +52,20 @@
 //! Ends are not `Send` (iceoryx2 `ipc::Service` ports are not): open each end in the
 //! thread that uses it.
 //!
+//! # Cleanup
+//!
+//! Each end's node is named after the run ([`node_name`]: `chimney/{run_id}/service` or
+//! `chimney/{run_id}/adapter`). iceoryx2 removes a dead node's resources (its entries in
+//! the services, its ports' segments, its directory under `/tmp/iceoryx2/nodes/`) whenever
+//! a node is created or dropped, and an end does so for a dead peer as soon as it sees it.
+//! That misses what a process killed while opening its end leaves, and most of an open
+//! (about 0.1 s) is iceoryx2 writing and syncing the node's files: iceoryx2's listings skip
+//! a file still being written (mode 0600), so a dead node with a half-written tag never has
+//! its directory removed, and a node killed before its monitor token exists is not listed
+//! at all. An end therefore makes such files of a dead node complete before cleaning it,
+//! and when it closes it also removes the run's node directories iceoryx2 does not list
+//! whose process has ended. [`leftover_nodes`] lists what is left of a run.
+//!
 //! # Termination
 //!
 //! Opening an end installs iceoryx2's handler for SIGINT and SIGTERM: from then on these
@@ -65,7 +79,8 @@ use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use iceoryx2::node::{NodeState, NodeView};
+use iceoryx2::identifiers::UniqueNodeId;
+use iceoryx2::node::{DeadNodeView, NodeState, NodeView};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -75,7 +90,7 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 use iceoryx2_bb_posix::process::Process;
 use iceoryx2_bb_posix::signal::SignalHandler;
 
-use super::{copy_payload, AdapterRole, Role, RunId, ServiceRole, Transport, TransportError};
+use super::{copy_payload, AdapterRole, Role, RunId, ServiceRole, Side, Transport, TransportError};
 use crate::messages::{HandshakeReply, Hello, HydroForce, ParticleState, StepHeader};
 
 /// Tuning of an [`Ipc`] end; [`IpcConfig::default`] is what the binaries use.
@@ -197,6 +212,22 @@ pub fn service_names(run_id: &RunId) -> [String; 8] {
     .map(|s| format!("chimney/{run_id}/{s}"))
 }
 
+/// The iceoryx2 node name of `side`'s end of run `run_id`: `chimney/{run_id}/service` or
+/// `chimney/{run_id}/adapter`. It is written into the node's details, so a node (alive,
+/// dead, or a bare directory left by a process killed while creating it) can be told to
+/// belong to the run.
+pub fn node_name(run_id: &RunId, side: Side) -> String {
+    let side = match side {
+        Side::Service => "service",
+        Side::Adapter => "adapter",
+    };
+    format!("chimney/{run_id}/{side}")
+}
+
+fn node_names(run_id: &RunId) -> [String; 2] {
+    [Side::Service, Side::Adapter].map(|side| node_name(run_id, side))
+}
+
 /// The LBM service's end of a run.
 pub type IpcService = Ipc<ServiceRole>;
 /// The DEM adapter's end of a run.
@@ -231,7 +262,7 @@ pub struct Ipc<R: IpcRole> {
     _wake_in_svc: event::PortFactory<ipc::Service>,
     spin: SpinPolicy,
     /// The peer's node id and process id once seen; empty before.
-    peer_nodes: Vec<(iceoryx2::identifiers::UniqueNodeId, Option<i32>)>,
+    peer_nodes: Vec<(UniqueNodeId, Option<i32>)>,
     config: IpcConfig,
     run_id: RunId,
     node: Node<ipc::Service>,
@@ -420,18 +451,269 @@ pub fn leftover_services(run_id: &RunId) -> Result<Vec<String>, TransportError> 
     Ok(left)
 }
 
+/// How a node entry found by [`leftover_nodes`] stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NodeEntryState {
+    /// iceoryx2 lists the node and its process holds it.
+    Alive,
+    /// iceoryx2 lists the node as dead: its process ended without removing it and nobody has
+    /// removed its resources yet.
+    Dead,
+    /// A node directory that iceoryx2 does not list, since it has no (complete) monitor
+    /// token: its process was killed while creating the node, or a cleanup removed the token
+    /// but not the directory. iceoryx2 never removes such a directory itself.
+    Unlisted,
+}
+
+/// A node entry of a run, as found by [`leftover_nodes`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NodeEntry {
+    /// The node's name (see [`node_name`]).
+    pub name: String,
+    /// The iceoryx2 node id, also the name of the node's directory.
+    pub id: u128,
+    /// The process that created the node, as its details say.
+    pub pid: Option<i32>,
+    /// How it stands.
+    pub state: NodeEntryState,
+}
+
+/// Lists the iceoryx2 nodes of `run_id` that still exist, alive or dead, found by their
+/// names ([`node_name`]): those [`Node::list`] reports, and node directories it does not
+/// report (left by a process killed while creating its node). Empty once both ends have
+/// exited and every dead one was cleaned. Used to check that a run left nothing behind.
+///
+/// A dead node whose details file is already gone (a cleanup that stopped half-way) can no
+/// longer be told apart by name and is not listed.
+pub fn leftover_nodes(run_id: &RunId) -> Result<Vec<NodeEntry>, TransportError> {
+    let config = Config::default();
+    let names = node_names(run_id);
+    let ours = |name: &str| names.iter().any(|n| n == name);
+    let mut left = Vec::new();
+    let mut listed = Vec::new();
+    Node::<ipc::Service>::list(&config, |state| {
+        let id = state.node_id().value();
+        listed.push(id);
+        let (details, state) = match &state {
+            NodeState::Alive(v) => (v.details(), NodeEntryState::Alive),
+            NodeState::Dead(v) => (v.details(), NodeEntryState::Dead),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {
+                return CallbackProgression::Continue
+            }
+        };
+        if let Some(d) = details.as_ref().filter(|d| ours(d.name().as_str())) {
+            left.push(NodeEntry {
+                name: d.name().as_str().to_string(),
+                id,
+                pid: Some(d.process_id().value()),
+                state,
+            });
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| ipc_err("list the nodes", e))?;
+    for dir in node_dirs(&config) {
+        if listed.contains(&dir.id) {
+            continue;
+        }
+        if let Some(name) = dir.name.filter(|n| ours(n)) {
+            left.push(NodeEntry {
+                name,
+                id: dir.id,
+                pid: dir.pid,
+                state: NodeEntryState::Unlisted,
+            });
+        }
+    }
+    Ok(left)
+}
+
+/// Whether anything of node `id` (a [`NodeEntry::id`]) is left on this machine: its
+/// directory or its monitor token files. Unlike [`leftover_nodes`] this also sees a dead node
+/// whose details are already gone.
+pub fn node_entry_exists(id: u128) -> bool {
+    let config = Config::default();
+    node_root(&config).join(id.to_string()).exists() || !token_files(&config, id).is_empty()
+}
+
+/// The monitor token files of node `id`, beside the node directories:
+/// `<prefix><id><monitor suffix>`, and the same with `_owner_lock` or `_context` appended.
+fn token_files(config: &Config, id: u128) -> Vec<std::path::PathBuf> {
+    let token = format!(
+        "{}{id}{}",
+        config.global.prefix.as_str(),
+        config.global.node.monitor_suffix.as_str()
+    );
+    let Ok(entries) = std::fs::read_dir(node_root(config)) else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter(|e| {
+            e.file_name().to_str().is_some_and(|n| {
+                n.strip_prefix(&token)
+                    .is_some_and(|rest| matches!(rest, "" | "_owner_lock" | "_context"))
+            })
+        })
+        .map(|e| e.path())
+        .collect()
+}
+
+/// A directory under iceoryx2's node directory (`/tmp/iceoryx2/nodes/<node id>/` by
+/// default), read from the file system: iceoryx2 keeps a node's details file and its
+/// service and port tags there, and its monitor token beside it.
+#[derive(Debug)]
+struct NodeDir {
+    id: u128,
+    path: std::path::PathBuf,
+    /// Name and process from the details file; `None` when that is missing, empty or
+    /// incomplete (its process was killed before or while writing it).
+    name: Option<String>,
+    pid: Option<i32>,
+}
+
+/// The top-level keys of a node's details file (TOML written by iceoryx2).
+#[derive(serde::Deserialize)]
+struct DetailsFile {
+    process: i32,
+    name: String,
+}
+
+fn node_root(config: &Config) -> std::path::PathBuf {
+    std::path::PathBuf::from(config.global.node_dir().as_str())
+}
+
+/// Every node directory, whatever state it is in.
+fn node_dirs(config: &Config) -> Vec<NodeDir> {
+    let details = format!(
+        "{}node{}",
+        config.global.prefix.as_str(),
+        config.global.node.static_config_suffix.as_str()
+    );
+    let Ok(entries) = std::fs::read_dir(node_root(config)) else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter_map(|e| {
+            let id: u128 = e.file_name().to_str()?.parse().ok()?;
+            if !e.file_type().ok()?.is_dir() {
+                return None;
+            }
+            let path = e.path();
+            let parsed = std::fs::read_to_string(path.join(&details))
+                .ok()
+                .and_then(|text| toml::from_str::<DetailsFile>(&text).ok());
+            Some(NodeDir {
+                id,
+                path,
+                name: parsed.as_ref().map(|d| d.name.clone()),
+                pid: parsed.map(|d| d.process),
+            })
+        })
+        .collect()
+}
+
+/// The mode iceoryx2 gives each file of a node's directory (details, service tags, port
+/// tags) while it writes and syncs it, before making it read-only; its listings skip such a
+/// file as "still being created" (`static_storage::file` in iceoryx2-cal 0.10).
+const HALF_WRITTEN_MODE: u32 = 0o600;
+
+/// Makes the files that a dead node's process left half-written (it was killed while
+/// writing them, typically while opening its end) read-only like finished ones, so that
+/// iceoryx2's cleanup sees them. Otherwise it skips them, so it neither removes them nor
+/// what a port tag stands for, and then fails to remove the node's directory, every time.
+/// Returns how many there were.
+fn complete_half_written(dir: &std::path::Path) -> usize {
+    use std::os::unix::fs::PermissionsExt;
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .flatten()
+        .filter(|e| {
+            e.metadata()
+                .is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o777 == HALF_WRITTEN_MODE)
+                && std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o400))
+                    .is_ok()
+        })
+        .count()
+}
+
+/// Removes a dead node's resources with iceoryx2's cleanup, after completing what its
+/// process left half-written. Best effort: another process may be cleaning it already.
+fn remove_dead_node(config: &Config, node: DeadNodeView<ipc::Service>) {
+    // The process is gone (its monitor lock is released), so nothing writes there any more.
+    complete_half_written(&node_root(config).join(node.id().value().to_string()));
+    // Fails when another process cleans it or has done so, or for reasons beyond repair
+    // here (permissions, another iceoryx2 version); the next cleanup tries again.
+    let _ = node.try_remove_stale_resources();
+}
+
+/// Removes what is left of the other nodes of run `run_id` once their processes are gone,
+/// including what iceoryx2 does not remove by itself:
+///
+/// * dead nodes it lists that are named for the run, are one of `peers`, or have no details
+///   left (a cleanup that stopped half-way removed them): [`remove_dead_node`];
+/// * node directories it does not list ([`NodeEntryState::Unlisted`]) whose details name
+///   the run and whose process has ended: the directory and any monitor token files.
+///
+/// `own` (this end's node) and nodes of processes still running are never touched; neither
+/// is a directory without readable details, since it cannot be told apart.
+fn remove_stale_nodes(config: &Config, run_id: &RunId, own: &UniqueNodeId, peers: &[UniqueNodeId]) {
+    let names = node_names(run_id);
+    let ours = |name: &str| names.iter().any(|n| n == name);
+    let mut dead = Vec::new();
+    let mut listed = Vec::new();
+    let _ = Node::<ipc::Service>::list(config, |state| {
+        listed.push(state.node_id().value());
+        if let NodeState::Dead(v) = state {
+            let named_ours = v.details().as_ref().is_none_or(|d| ours(d.name().as_str()));
+            if named_ours || peers.contains(v.id()) {
+                dead.push(v);
+            }
+        }
+        CallbackProgression::Continue
+    });
+    for v in dead {
+        remove_dead_node(config, v);
+    }
+    let own_pid = std::process::id() as i32;
+    for dir in node_dirs(config) {
+        if listed.contains(&dir.id) || dir.id == own.value() {
+            continue;
+        }
+        let (Some(name), Some(pid)) = (&dir.name, dir.pid) else {
+            continue;
+        };
+        if !ours(name) || pid == own_pid || process_running(pid) {
+            continue;
+        }
+        let _ = std::fs::remove_dir_all(&dir.path);
+        // A token whose creation was cut short, which iceoryx2 does not list either.
+        for f in token_files(config, dir.id) {
+            let _ = std::fs::remove_file(f);
+        }
+    }
+}
+
 impl<R: IpcRole> Ipc<R> {
     /// Opens this side's end of run `run_id`: creates a node and every service and port of
     /// the side (see the module docs). Does not wait for the peer.
     pub fn open(run_id: &RunId, config: &IpcConfig) -> Result<Self, OpenError> {
+        // iceoryx2 installs its signal handler on first use: do it before the node exists,
+        // so that SIGINT from here on sets the flag instead of killing the process while it
+        // writes its node's files or later mid-exchange.
+        let _ = termination_requested();
+        let name = node_name(run_id, R::SIDE);
+        let node_name = NodeName::new(&name)
+            .map_err(|e| OpenError::Node(format!("invalid node name {name:?}: {e:?}")))?;
         let node = NodeBuilder::new()
+            .name(&node_name)
             .config(&Config::default())
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
             .map_err(|e| OpenError::Node(format!("{e:?}")))?;
-        // iceoryx2 installs its signal handler on first use: do it now, so that SIGINT from
-        // here on sets the flag instead of killing the process mid-exchange.
-        let _ = termination_requested();
 
         let hs_out_svc = fixed_service::<R::HandshakeOut>(&node, run_id, R::HANDSHAKE_OUT)?;
         let hs_in_svc = fixed_service::<R::HandshakeIn>(&node, run_id, R::HANDSHAKE_IN)?;
@@ -557,7 +839,7 @@ impl<R: IpcRole> Ipc<R> {
         Ok(())
     }
 
-    fn is_peer(&self, id: &iceoryx2::identifiers::UniqueNodeId) -> bool {
+    fn is_peer(&self, id: &UniqueNodeId) -> bool {
         self.peer_nodes.iter().any(|(p, _)| p == id)
     }
 
@@ -595,8 +877,7 @@ impl<R: IpcRole> Ipc<R> {
         })
         .map_err(|e| ipc_err("list the nodes of a service", e))?;
         for v in dead {
-            // Best effort: another process may be cleaning it already.
-            let _ = v.try_remove_stale_resources();
+            remove_dead_node(self.node.config(), v);
         }
         Ok(if died {
             Peer::Died
@@ -696,6 +977,17 @@ impl<R: IpcRole> Ipc<R> {
             .notify()
             .map(|_| ())
             .map_err(|e| ipc_err("notify the peer", e))
+    }
+}
+
+impl<R: IpcRole> Drop for Ipc<R> {
+    /// Before this end's ports, services and node go (in that order, see the fields): removes
+    /// what the run's other nodes left if their processes died (`remove_stale_nodes`), so
+    /// that a peer killed at any point, even while it opened its end, leaves nothing behind
+    /// once this end is closed.
+    fn drop(&mut self) {
+        let peers: Vec<_> = self.peer_nodes.iter().map(|(id, _)| *id).collect();
+        remove_stale_nodes(self.node.config(), &self.run_id, self.node.id(), &peers);
     }
 }
 
