@@ -106,3 +106,26 @@ impl CouplingSection {
         std::time::Duration::from_secs_f64(self.peer_timeout_s)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with_tolerance(tol: f64) -> Result<(), SceneError> {
+        CouplingSection {
+            remap_tolerance_cells: tol,
+            ..CouplingSection::default()
+        }
+        .validate()
+    }
+
+    #[test]
+    fn remap_tolerance_outside_zero_to_a_tenth_is_refused_by_name() {
+        assert!(with_tolerance(0.0).is_ok());
+        assert!(with_tolerance(1e-2).is_ok());
+        for bad in [-1e-3, 0.5, f64::NAN, f64::INFINITY] {
+            let msg = with_tolerance(bad).expect_err("refused").to_string();
+            assert!(msg.contains("coupling.remap_tolerance_cells"), "{msg}");
+        }
+    }
+}
