@@ -23,6 +23,9 @@ windows exceed half the fall (Re >= 40 at h = d/10, where tau >= 0.55 caps c), w
 2 d / U_est and the ringing is not averaged out.
 
     python3 scenarios/sedimentation/generate.py      # rewrites re*.toml and the packings
+
+Resolutions: h = d/10 (`re*_h10`, every Re), h = d/20 (`re*_h20`, Re <= 5, the middle point
+of the drag-against-resolution study) and the paper's h = d/40 (`re*`).
 """
 import math
 import os
@@ -154,4 +157,7 @@ if __name__ == "__main__":
     scene("quick_re0_5", 0.5, 10, 24, "REDUCED (default test): h = d/10, L/d = 24.")
     for re in RE:
         scene(f"re{tag(re)}_h10", re, 10, 50, "Reduced resolution h = d/10.")
+        if re <= 5:
+            # The middle resolution of the work-precision study (R/h = 5, 10, 20).
+            scene(f"re{tag(re)}_h20", re, 20, 50, "Intermediate resolution h = d/20.")
         scene(f"re{tag(re)}", re, 40, 50, "The paper's resolution h = d/40.")

@@ -9,7 +9,8 @@
 //!   creeping-flow drag of a cylinder midway between two walls at d/W = 0.125.
 //! * `table_*` (`#[ignore]`d): one scene of the Re ≈ 0.5 … 100 table each, printing C_D,
 //!   Re, the references and the wall time: `cargo test --release -p chimney-tests --test
-//!   sedimentation -- --ignored --nocapture --test-threads 1 table_h10`.
+//!   sedimentation -- --ignored --nocapture --test-threads 1 table_h10` (`table_h20`,
+//!   `table_h40` for h = d/20 and the paper's d/40).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -352,6 +353,10 @@ table_tests! {
     table_h10_re20 => "re20_h10",
     table_h10_re40 => "re40_h10",
     table_h10_re100 => "re100_h10",
+    table_h20_re0_5 => "re0_5_h20",
+    table_h20_re1 => "re1_h20",
+    table_h20_re2 => "re2_h20",
+    table_h20_re5 => "re5_h20",
     table_h40_re0_5 => "re0_5",
     table_h40_re1 => "re1",
     table_h40_re2 => "re2",
