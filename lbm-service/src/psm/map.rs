@@ -133,8 +133,6 @@ pub struct RowMap {
     pub spans: Vec<Span>,
     /// General-path pairs, sorted by node then particle.
     pub covers: Vec<Cover>,
-    /// (particle, footprint row) of every disk meeting the row.
-    disks: Vec<(usize, usize)>,
     /// Per run while building: whether it goes to the general path.
     general: Vec<bool>,
 }
@@ -189,9 +187,10 @@ impl ParticleMap {
             })
             .sum();
         self.rows.resize_with(geo.ny, RowMap::default);
-        self.rows.iter_mut().for_each(|r| r.disks.clear());
-        let ny = geo.ny as i64;
-        for (p, fp) in self.footprints.iter().enumerate() {
+        self.rows.iter_mut().for_each(|r| r.spans.clear());
+        // Serially, in disk order (each footprint read once, front to back): every run.
+        let (nx, ny) = (geo.nx as i64, geo.ny as i64);
+        for (p, (fp, d)) in self.footprints.iter().zip(disks).enumerate() {
             for (r, &(lo, hi)) in fp.rows.iter().enumerate() {
                 let j = fp.j0 + r as i64;
                 let jw = if geo.periodic_y() {
@@ -199,8 +198,25 @@ impl ParticleMap {
                 } else {
                     j
                 };
-                if lo < hi && (0..ny).contains(&jw) {
-                    self.rows[jw as usize].disks.push((p, r));
+                if lo == hi || !(0..ny).contains(&jw) {
+                    continue;
+                }
+                let (mut a, mut b) = (fp.i0 + lo as i64, fp.i0 + hi as i64);
+                if !geo.periodic_x() {
+                    (a, b) = (a.max(0), b.min(nx));
+                }
+                // Cut at the periodic seams into pieces that each lie in one image.
+                while a < b {
+                    let end = b.min((a.div_euclid(nx) + 1) * nx);
+                    self.rows[jw as usize].spans.push(Span {
+                        x: a.rem_euclid(nx) as usize,
+                        len: (end - a) as usize,
+                        particle: p,
+                        offset: r * fp.width + (a - fp.i0) as usize,
+                        rx0: a as f64 + 0.5 - d.x,
+                        ry: j as f64 + 0.5 - d.y,
+                    });
+                    a = end;
                 }
             }
         }
@@ -208,7 +224,7 @@ impl ParticleMap {
         self.rows
             .par_iter_mut()
             .enumerate()
-            .for_each(|(y, row)| row.build(geo, y, footprints, disks));
+            .for_each(|(y, row)| row.build(geo, y, footprints));
         offsets(
             self.rows.iter().map(|r| r.spans.len()),
             &mut self.span_start,
@@ -289,36 +305,11 @@ fn offsets(counts: impl Iterator<Item = usize>, out: &mut Vec<usize>) {
 }
 
 impl RowMap {
-    /// Builds the row's runs from the disks meeting it: keeps as spans the runs of
-    /// interior cells of a plain row that overlap no other run, and turns every other run
-    /// into per-cell covers.
-    fn build(&mut self, geo: &Geometry, y: usize, footprints: &[Footprint], disks: &[Disk]) {
+    /// Sorts the row's runs and keeps as spans those of interior cells of a plain row that
+    /// overlap no other run; every other run becomes per-cell covers.
+    fn build(&mut self, geo: &Geometry, y: usize, footprints: &[Footprint]) {
         let nx = geo.nx;
-        let nxi = nx as i64;
-        self.spans.clear();
         self.covers.clear();
-        for &(p, r) in &self.disks {
-            let (fp, d) = (&footprints[p], &disks[p]);
-            let (lo, hi) = fp.rows[r];
-            let j = fp.j0 + r as i64;
-            let (mut a, mut b) = (fp.i0 + lo as i64, fp.i0 + hi as i64);
-            if !geo.periodic_x() {
-                (a, b) = (a.max(0), b.min(nxi));
-            }
-            // Cut at the periodic seams into pieces that each lie in one image.
-            while a < b {
-                let end = b.min((a.div_euclid(nxi) + 1) * nxi);
-                self.spans.push(Span {
-                    x: a.rem_euclid(nxi) as usize,
-                    len: (end - a) as usize,
-                    particle: p,
-                    offset: r * fp.width + (a - fp.i0) as usize,
-                    rx0: a as f64 + 0.5 - d.x,
-                    ry: j as f64 + 0.5 - d.y,
-                });
-                a = end;
-            }
-        }
         let spans = &mut self.spans;
         spans.sort_unstable_by_key(|s| (s.x, s.particle));
         let plain = geo.plain_row[y] && nx > 2;
