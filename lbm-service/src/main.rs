@@ -154,7 +154,7 @@ fn run(
         let line = pool(threads)?
             .install(|| coupled_cli::run(&scene, path, out.clone(), quiet, &coupled))?;
         eprintln!("{line}");
-        eprintln!("results in {}: velocity.png (fluid and particles), fluid_*.vti, particles_*.vtp, series.csv, summary.json", out.display());
+        print_results(&scene, &out, true);
         return Ok(());
     }
     if scene.fluid.is_none() {
@@ -174,15 +174,39 @@ fn run(
         "{:?} after {} steps ({:.3e} s simulated) in {:.1} s, {:.1} MLUPS",
         summary.status, summary.steps, summary.simulated_time_s, summary.wall_time_s, summary.mlups
     );
-    eprintln!("results in {}:", out.display());
-    eprintln!("  velocity.png      picture of the velocity magnitude");
-    eprintln!("  fluid_final.vti   density and velocity for ParaView");
-    eprintln!("  series.csv        mass, max velocity and residual over time");
-    if !scene.probe.is_empty() {
-        eprintln!("  probes/*.csv      line probes");
-    }
-    eprintln!("  summary.json      steps, wall time, MLUPS, residual");
+    print_results(&scene, &out, false);
     Ok(())
+}
+
+/// Lists the files a completed run of `scene` wrote into `out`.
+fn print_results(scene: &Scene, out: &Path, coupled: bool) {
+    let o = &scene.output;
+    eprintln!("results in {}:", out.display());
+    if o.png {
+        let what = if coupled { " with the particles" } else { "" };
+        eprintln!("  velocity.png           picture of the velocity magnitude{what}");
+    }
+    eprintln!("  fluid_final.vti        density and velocity for ParaView");
+    if coupled {
+        eprintln!("  particles_final.vtp    particles for ParaView (and particles_final.csv)");
+    }
+    if o.vtk_every_steps > 0 {
+        let p = if coupled { " and particles_*.vtp" } else { "" };
+        eprintln!("  fluid_*.vti{p}    every {} steps", o.vtk_every_steps);
+    }
+    let series = if coupled {
+        "mass, max velocity, forces and momentum over time"
+    } else {
+        "mass, max velocity and residual over time"
+    };
+    eprintln!("  series.csv             {series}");
+    if coupled && !o.track_particles.is_empty() {
+        eprintln!("  tracks.csv             tracked particles over time");
+    }
+    if !scene.probe.is_empty() {
+        eprintln!("  probes/*.csv           line probes");
+    }
+    eprintln!("  summary.json           steps, wall time, MLUPS and more");
 }
 
 fn main() -> ExitCode {
