@@ -11,7 +11,10 @@
 //! eighteen equal-length row slices passed as separate arguments, so the compiler knows
 //! they do not alias and vectorises the loop. Edge columns, edge rows and rows next to
 //! obstacles take the general path, which applies bounce-back, moving walls, periodicity
-//! and Zou–He per link.
+//! and Zou–He per link. With particles, the stretches of a plain row covered by disks
+//! (and the short gaps between them) take the partially saturated run of `psm::span`
+//! instead of the fast path, and the remaining covered cells are recomputed by the general
+//! path's partially saturated collision after the row.
 
 use rayon::prelude::*;
 
@@ -187,6 +190,10 @@ pub fn step_with<C: Collide>(
     // One slice of span and cover forces per row (both are sorted row-major).
     let (map, disks, tau, mut rows) = match particles {
         Some(p) => {
+            assert!(
+                p.map.span_start().len() == geo.ny + 1 && p.map.cover_start().len() == geo.ny + 1,
+                "the particle map was not built for this lattice (ParticleMap::update first)"
+            );
             let spans = per_row(p.span_forces, p.map.span_start());
             let covers = per_row(p.cover_forces, p.map.cover_start());
             (
@@ -258,7 +265,9 @@ pub fn step_with<C: Collide>(
         });
 }
 
-/// Recomputes the covered cells of row `y` by the partially saturated collision.
+/// Recomputes the general-path covered cells of row `y` (`ParticleMap::covers`: edge
+/// cells, rows next to obstacles, cells of several disks) by the partially saturated
+/// collision.
 #[allow(clippy::too_many_arguments)]
 fn covered_cells<C: Collide>(
     geo: &Geometry,

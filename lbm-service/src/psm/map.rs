@@ -2,11 +2,13 @@
 //!
 //! Each disk keeps a footprint: the solid fractions ε of the cells of its bounding box,
 //! computed at some centre. The footprint is recomputed when the disk has moved by more
-//! than a tolerance δ (lattice units) from that centre, or its radius changed; δ = 0
-//! recomputes on any motion. A cell's true fraction changes by at most `√2 δ` when the disk
-//! moves by δ (the area swept through a unit cell by a boundary moving by δ, whose chord in
-//! the cell is at most √2), which bounds the solid-fraction error a stale footprint
-//! carries. The solid velocity and lever arm of each cell always use the current centre.
+//! than a tolerance δ (lattice units) from that centre, or its radius or the solid-fraction
+//! method changed; δ = 0 recomputes on any motion. With exact fractions a cell's fraction
+//! changes by about `ℓ δ` when its disk moves by δ, ℓ the length of the boundary arc in the
+//! cell (≤ √2 for R ≫ h, 1.42 at R = 6 h, 1.57 at R = h), which bounds the error a kept
+//! footprint carries to first order in δ; with cell-centre fractions a cell whose centre
+//! lies within δ of the boundary may flip from 0 to 1 (or back) up to δ late. The solid
+//! velocity and lever arm of each cell always use the current centre.
 //!
 //! A disk meets a lattice row in one run of contiguous cells. The map stores these runs as
 //! spans when they lie in the interior of a plain row (no static solids, no side
@@ -59,10 +61,11 @@ pub struct Span {
 /// Solid fractions of a disk's bounding box, computed at one centre.
 #[derive(Debug, Clone, Default)]
 struct Footprint {
-    /// Centre and radius the fractions were computed for (NaN: never computed).
+    /// Centre, radius and method the fractions were computed for (NaN: never computed).
     x: f64,
     y: f64,
     radius: f64,
+    method: SolidFraction,
     /// Lower-left cell of the box (unwrapped) and its width.
     i0: i64,
     j0: i64,
@@ -110,6 +113,7 @@ impl Footprint {
             x: d.x,
             y: d.y,
             radius: d.radius,
+            method,
             i0,
             j0,
             width,
@@ -119,10 +123,13 @@ impl Footprint {
     }
 
     /// Whether the footprint no longer describes `d` within `tolerance`.
-    fn stale(&self, d: &Disk, tolerance: f64) -> bool {
+    fn stale(&self, d: &Disk, method: SolidFraction, tolerance: f64) -> bool {
         let moved2 = (d.x - self.x).powi(2) + (d.y - self.y).powi(2);
         // A footprint never computed has a NaN centre: stale.
-        self.x.is_nan() || self.radius != d.radius || moved2 > tolerance * tolerance
+        self.x.is_nan()
+            || self.radius != d.radius
+            || self.method != method
+            || moved2 > tolerance * tolerance
     }
 }
 
@@ -179,7 +186,7 @@ impl ParticleMap {
             .par_iter_mut()
             .zip(disks)
             .map(|(fp, d)| {
-                let stale = fp.stale(d, tolerance);
+                let stale = fp.stale(d, method, tolerance);
                 if stale {
                     *fp = Footprint::new(d, method);
                 }

@@ -8,22 +8,25 @@
 //! `Ω_i^s = f_{−i} − f_i + f_i^eq(ρ, u_s) − f_{−i}^eq(ρ, u)`, `u_s = V + ω × (x − X)` the
 //! local solid velocity and `u` the fluid velocity. The force on the particle is the
 //! momentum the solid term takes from the fluid, `F = −Σ_cells B Σ_i Ω_i^s c_i`, and the
-//! torque `T = Σ_cells (x − X) × F_cell`. Only covered cells pay, inside the fused kernel's
-//! row pass: a row's runs of cells covered by one disk (`map::Span`, the common case) are
-//! collided by `span` in place of the fluid update, and the remaining covered cells (edges,
-//! several disks) are recomputed by [`collide_cell`] from the same pre-collision
-//! populations after the row has been updated as fluid; the populations are not read twice
-//! from memory.
+//! torque `T = Σ_cells (x − X) × F_cell`. The work is done inside the fused kernel's row
+//! pass, in proportion to the covered cells: a plain row's runs of cells covered by one disk
+//! (`map::Span`, the common case) are collided by `span` in place of the fluid update
+//! (together with fluid gaps of up to `span::MAX_GAP` cells between them, which then pay
+//! the solid-term arithmetic with B = 0), and the remaining covered cells — edge rows and
+//! columns, rows next to static obstacles, cells covered by several disks — are recomputed
+//! by [`collide_cell`] from the same pre-collision populations after the row has been
+//! updated as fluid; the populations are not read twice from memory.
 //!
 //! ε is the exact area fraction of the cell inside the disk (`coverage`), or, as the
 //! cruder alternative for the work–precision study, 1 or 0 as the cell centre lies inside
-//! or outside. Several disks may
-//! cover a cell; their ε are scaled down together if they sum above 1.
+//! or outside, computed at a centre at most `coupling.remap_tolerance_cells` from the
+//! current one (`map`). Several disks may cover a cell; their ε are scaled down together if
+//! they sum above 1.
 
 mod map;
 mod span;
 
-pub use map::{Cover, ParticleMap, RowMap, Span};
+pub use map::{Cover, ParticleMap, Span};
 pub use span::{clusters, collide_spans, prefetch_eps};
 
 use crate::collision::Collide;
@@ -100,8 +103,9 @@ pub fn collide_cell<C: Collide>(
             f[i] = pre[i] + solid[i];
         }
     } else {
+        // B f + (1 − B) f^fluid, exact at B = 0 (the `span` runs blend the same way).
         for i in 0..Q {
-            f[i] = pre[i] + (1.0 - total_b) * (f[i] - pre[i]) + solid[i];
+            f[i] = total_b * pre[i] + (1.0 - total_b) * f[i] + solid[i];
         }
     }
 }

@@ -24,7 +24,7 @@ use crate::collision::Collide;
 use crate::lattice::{CX, CY, OPP, Q, W};
 use crate::stream_collide::Geometry;
 
-/// Spans closer than this many fluid cells are collided as one run, the gap cells with
+/// Spans at most this many fluid cells apart are collided as one run, the gap cells with
 /// B = 0: a vector loop over a single disk's few cells spends most of its time in the
 /// scalar remainder and the per-call set-up. On the S10 benchmark the kernel time falls by
 /// about a third from 0 to 16 and is flat within the noise from 16 up to whole rows; 32
@@ -155,7 +155,9 @@ pub struct RunCells<'a> {
 }
 
 /// Collides cells `a..a + n` of row `y` (`n` the length of `cells`) from the streamed
-/// populations of `src` into the row's post-collision populations `row`.
+/// populations of `src` into the row's post-collision populations `row`:
+/// `f_i* = B f_i + (1 − B) f_i^fluid + Ω_i^s`, the same as `f_i + (1 − B) Ω_i^fluid + Ω_i^s`
+/// but exact at B = 0 (a gap cell is bit for bit the fluid update) and at B = 1.
 #[allow(clippy::too_many_arguments)]
 pub fn collide_run<C: Collide>(
     op: C,
@@ -194,7 +196,8 @@ pub fn collide_run<C: Collide>(
         let (vx, vy) = (usx[k], usy[k]);
         let du2 = 1.5 * (vx * vx + vy * vy - ux * ux - uy * uy);
         let mut out = [0.0; Q];
-        out[0] = f[0] + (1.0 - b) * (post[0] - f[0]) - b * W[0] * rho * du2;
+        // B f + (1 − B) f^fluid: exactly f^fluid in gap cells, f in fully covered ones.
+        out[0] = b * f[0] + (1.0 - b) * post[0] - b * W[0] * rho * du2;
         let (mut mx, mut my) = (0.0, 0.0);
         for i in [1, 2, 5, 6] {
             let j = OPP[i];
@@ -206,8 +209,8 @@ pub fn collide_run<C: Collide>(
             let g = f[j] - f[i];
             let oi = b * (g + wr * (even + odd));
             let oj = b * (-g + wr * (even - odd));
-            out[i] = f[i] + (1.0 - b) * (post[i] - f[i]) + oi;
-            out[j] = f[j] + (1.0 - b) * (post[j] - f[j]) + oj;
+            out[i] = b * f[i] + (1.0 - b) * post[i] + oi;
+            out[j] = b * f[j] + (1.0 - b) * post[j] + oj;
             let m = oi - oj;
             mx += m * cx;
             my += m * cy;
@@ -238,22 +241,10 @@ mod tests {
     /// Every span cell of a step equals the general path's collision of the same cell
     /// (gather, then `collide_cell` with the span's single cover), and the span forces sum
     /// to the general path's, for moving, rotating disks on a sheared, non-uniform fluid; the
-    /// other cells are the fluid-only step's.
+    /// other cells are the fluid-only step's, bit for bit.
     #[test]
     fn spans_match_the_general_path() {
-        let (nx, ny) = (48, 30);
-        let geo = Geometry::open(nx, ny, Edge::Periodic, Edge::Wall);
-        let mut src = vec![0.0; nx * ny * Q];
-        for y in 0..ny {
-            for x in 0..nx {
-                let (a, b) = (x as f64 * 0.37, y as f64 * 0.21);
-                let feq = equilibrium(1.0 + 0.01 * a.sin(), 0.03 * b.cos(), 0.02 * (a + b).sin());
-                for i in 0..Q {
-                    // Off-equilibrium parts so that the collision matters.
-                    src[geo.idx(x, y, i)] = feq[i] * (1.0 + 0.01 * ((i + x * 3 + y) as f64).sin());
-                }
-            }
-        }
+        let geo = Geometry::open(48, 30, Edge::Periodic, Edge::Wall);
         let disks = [
             Disk {
                 x: 12.3,
@@ -281,9 +272,55 @@ mod tests {
                 radius: 3.1,
             },
         ];
-        let map = ParticleMap::new(&geo, &disks, SolidFraction::Exact);
+        compare(&geo, &disks, 10);
+        // Walls on all sides; two overlapping disks between the spans of two others (their
+        // cells on the general path inside a run), one disk cut by the left wall.
+        let walled = Geometry::open(48, 30, Edge::Wall, Edge::Wall);
+        let disk = |x, y, vx, omega, radius| Disk {
+            x,
+            y,
+            vx,
+            vy: 0.005,
+            omega,
+            radius,
+        };
+        let disks = [
+            disk(20.0, 14.6, 0.01, 0.002, 5.0),
+            disk(27.5, 15.3, -0.01, 0.0, 4.0),
+            disk(36.2, 14.1, 0.0, -0.001, 4.5),
+            disk(1.5, 8.3, 0.02, 0.0, 4.0),
+            disk(9.0, 15.0, 0.0, 0.003, 3.0),
+        ];
+        compare(&walled, &disks, 5);
+        let map = ParticleMap::new(&walled, &disks, SolidFraction::Exact);
+        let inside_a_run = (0..walled.ny).any(|y| {
+            let spans = map.spans(y);
+            map.covers(y).iter().any(|c| {
+                let x = c.node % walled.nx;
+                spans
+                    .windows(2)
+                    .any(|w| w[0].x < x && x < w[1].x && w[1].x <= w[0].x + w[0].len + super::MAX_GAP)
+            })
+        });
+        assert!(inside_a_run, "the walled case must put covers inside a run");
+    }
+
+    fn compare(geo: &Geometry, disks: &[Disk], min_spans: usize) {
+        let (nx, ny) = (geo.nx, geo.ny);
+        let mut src = vec![0.0; nx * ny * Q];
+        for y in 0..ny {
+            for x in 0..nx {
+                let (a, b) = (x as f64 * 0.37, y as f64 * 0.21);
+                let feq = equilibrium(1.0 + 0.01 * a.sin(), 0.03 * b.cos(), 0.02 * (a + b).sin());
+                for i in 0..Q {
+                    // Off-equilibrium parts so that the collision matters.
+                    src[geo.idx(x, y, i)] = feq[i] * (1.0 + 0.01 * ((i + x * 3 + y) as f64).sin());
+                }
+            }
+        }
+        let map = ParticleMap::new(geo, disks, SolidFraction::Exact);
         assert!(
-            map.all_spans().count() > 10,
+            map.all_spans().count() > min_spans,
             "the disks make spans: {} spans, {} covers",
             map.all_spans().count(),
             map.all_covers().count()
@@ -295,18 +332,18 @@ mod tests {
         let mut cover_forces = vec![[0.0; 3]; map.all_covers().count()];
         let particles = Particles {
             map: &map,
-            disks: &disks,
+            disks,
             tau,
             span_forces: &mut span_forces,
             cover_forces: &mut cover_forces,
         };
-        step_with(&geo, op, fx, fy, &src, &mut dst, Some(particles));
-        let mut expected = [[0.0; 3]; 3];
+        step_with(geo, op, fx, fy, &src, &mut dst, Some(particles));
+        let mut expected = vec![[0.0; 3]; disks.len()];
         for y in 0..ny {
             for s in map.spans(y) {
                 for (c, &eps) in map.span_eps(s).iter().enumerate() {
                     let x = s.x + c;
-                    let mut f = gather(&geo, &src, x, y).expect("fluid node");
+                    let mut f = gather(geo, &src, x, y).expect("fluid node");
                     let cover = Cover {
                         node: y * nx + x,
                         particle: s.particle,
@@ -315,7 +352,7 @@ mod tests {
                         ry: s.ry,
                     };
                     let mut out = [[0.0; 3]];
-                    collide_cell(op, tau, [fx, fy], &mut f, &[cover], &disks, &mut out);
+                    collide_cell(op, tau, [fx, fy], &mut f, &[cover], disks, &mut out);
                     for i in 0..Q {
                         let got = dst[geo.idx(x, y, i)];
                         assert!(
@@ -330,27 +367,36 @@ mod tests {
                 }
             }
         }
-        // Uncovered cells, the gaps inside runs included, are plain fluid updates.
+        // General-path cells (edges, shared cells, also inside a run) are `collide_cell`'s.
+        for y in 0..ny {
+            for cell in map.covers(y).chunk_by(|a, b| a.node == b.node) {
+                let x = cell[0].node - y * nx;
+                let mut f = gather(geo, &src, x, y).expect("fluid node");
+                let mut out = vec![[0.0; 3]; cell.len()];
+                collide_cell(op, tau, [fx, fy], &mut f, cell, disks, &mut out);
+                for i in 0..Q {
+                    assert_eq!(dst[geo.idx(x, y, i)], f[i], "cover ({x}, {y}) i = {i}");
+                }
+            }
+        }
+        // Uncovered cells, the gaps inside runs included, are the fluid update bit for bit.
         let mut fluid_only = vec![0.0; src.len()];
-        crate::stream_collide::step(&geo, op, fx, fy, &src, &mut fluid_only);
+        crate::stream_collide::step(geo, op, fx, fy, &src, &mut fluid_only);
         let covered: std::collections::HashSet<usize> = map.cells(nx).map(|c| c.0).collect();
         for node in (0..nx * ny).filter(|n| !covered.contains(n)) {
             let (x, y) = (node % nx, node / nx);
             for i in 0..Q {
                 let (got, want) = (dst[geo.idx(x, y, i)], fluid_only[geo.idx(x, y, i)]);
-                assert!(
-                    (got - want).abs() < 1e-15,
-                    "fluid ({x}, {y}) i = {i}: {got} vs {want}"
-                );
+                assert_eq!(got, want, "fluid ({x}, {y}) i = {i}");
             }
         }
-        let mut got = [[0.0; 3]; 3];
+        let mut got = vec![[0.0; 3]; disks.len()];
         for (s, f) in map.all_spans().zip(&span_forces) {
             for k in 0..3 {
                 got[s.particle][k] += f[k];
             }
         }
-        for p in 0..3 {
+        for p in 0..disks.len() {
             for k in 0..3 {
                 let scale = expected[p][k].abs().max(1e-12);
                 assert!(

@@ -36,10 +36,11 @@ pub struct CouplingSection {
     #[serde(default = "default_timeout")]
     pub peer_timeout_s: f64,
     /// How far (in lattice spacings h) a disk may move before the solid fractions of the
-    /// cells it covers are recomputed. A fraction changes by at most `√2 δ` when its disk
-    /// moves by δ, so this bounds the solid-fraction error of a kept footprint; 0 recomputes
-    /// on any motion. Default 1e-2: the drag of a slowly moving disk then changes by less
-    /// than 2e-4 of itself step by step and 2e-6 on average (docs/validation.md).
+    /// cells it covers are recomputed; 0 recomputes on any motion. An exact fraction changes
+    /// by about `√2 δ` (R ≫ h) when its disk moves by δ, which bounds the error of a kept
+    /// footprint to first order. Default 1e-2: the drag of a disk of R = 6 h moving at
+    /// 2e-4 c then differs from δ = 0 by 1.9e-4 of itself at worst and 2e-6 on average
+    /// (tested < 5e-4; docs/validation.md).
     #[serde(default = "default_remap_tolerance")]
     pub remap_tolerance_cells: f64,
 }
