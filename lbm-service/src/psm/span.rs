@@ -297,9 +297,9 @@ mod tests {
             let spans = map.spans(y);
             map.covers(y).iter().any(|c| {
                 let x = c.node % walled.nx;
-                spans
-                    .windows(2)
-                    .any(|w| w[0].x < x && x < w[1].x && w[1].x <= w[0].x + w[0].len + super::MAX_GAP)
+                spans.windows(2).any(|w| {
+                    w[0].x < x && x < w[1].x && w[1].x <= w[0].x + w[0].len + super::MAX_GAP
+                })
             })
         });
         assert!(inside_a_run, "the walled case must put covers inside a run");
