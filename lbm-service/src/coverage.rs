@@ -13,10 +13,15 @@
 //! compares it with fine sampling), so the only modelling error of the solid fraction is the
 //! partially saturated method's own: a cell is a uniform mixture of fluid and solid.
 
-/// `∫_0^x √(R² − t²) dt` for |x| ≤ R.
+/// `∫_0^x √(R² − t²) dt = ½ (x s + R² asin(x/R))` for |x| ≤ R, `s = √(R² − x²)`, with the
+/// arcsine taken as `atan2(x, s)` of the same computed `s`: near |x| = R, where `s` carries
+/// a large relative round-off, the two terms' errors then cancel to first order (the
+/// derivative in `s` is `x − R² x/(x² + s²) = 0`), where `asin(x/R)` left an error of order
+/// `√ulp` (2e-8 in a cell touched by a disk of radius 3.7).
 fn g(x: f64, r: f64) -> f64 {
     let x = x.clamp(-r, r);
-    0.5 * (x * (r * r - x * x).max(0.0).sqrt() + r * r * (x / r).clamp(-1.0, 1.0).asin())
+    let s = (r * r - x * x).max(0.0).sqrt();
+    0.5 * (x * s + r * r * x.atan2(s))
 }
 
 /// `∫_{lo}^{hi} L(x) dx` on a piece where `L = α·b + β·s(x)`.
@@ -170,6 +175,18 @@ mod tests {
         );
         assert_eq!(cell_fraction(10.0, 10.0, 1.0, 0.0, 0.0), 0.0);
         assert_eq!(cell_fraction(0.5, 0.5, 2.0, 0.0, 0.0), 1.0);
+    }
+
+    /// A disk whose edge touches a column line (x + R = 25 up to round-off): its cell
+    /// fractions still sum to its area to round-off (`asin(x/R)` in `g` left 2.3e-8).
+    #[test]
+    fn disk_touching_a_cell_line_keeps_its_area() {
+        let (cx, cy, r): (f64, f64, f64) = (21.3, 20.2, 3.7);
+        let (i0, i1) = ((cx - r).floor() as i64, (cx + r).ceil() as i64);
+        let (j0, j1) = ((cy - r).floor() as i64, (cy + r).ceil() as i64);
+        let sum: f64 = disk_cells(cx, cy, r, i0, i1, j0, j1).iter().sum();
+        let area = std::f64::consts::PI * r * r;
+        assert!((sum - area).abs() < 1e-12, "{sum} vs {area}");
     }
 
     #[test]
