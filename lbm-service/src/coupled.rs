@@ -74,7 +74,7 @@ pub struct StepBreakdown {
     /// Whole coupling step.
     pub total_s: f64,
     /// Throughput of the fluid kernel without particles on the same lattice, measured in
-    /// the same run (median of 5 steps on a copy of the final state).
+    /// the same run (median of 20 steps on a copy of the final state).
     pub fluid_only_mlups: f64,
     /// Throughput of the whole coupled step, `nodes / total_s`.
     pub coupled_mlups: f64,
@@ -405,7 +405,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let wall = t0.elapsed().as_secs_f64();
     let fluid_only = {
         let mut copy = fluid.clone();
-        let times = (0..5)
+        let times = (0..20)
             .map(|_| {
                 let t = Instant::now();
                 copy.step();

@@ -220,7 +220,7 @@ pub fn step_with<C: Collide>(
                 // Fluid runs between the spans, each span by the solid collision.
                 let mut x = 1;
                 if let Some(map) = map {
-                    psm::prefetch_eps(map, map.spans(y + 1));
+                    psm::prefetch_eps(map, y + 1);
                     let spans = map.spans(y);
                     for c in psm::clusters(spans) {
                         let cols = psm::collide_spans(

@@ -4,6 +4,7 @@
 
 pub mod bgk;
 pub mod mrt;
+pub mod partial;
 
 use crate::lattice::Q;
 
@@ -16,4 +17,13 @@ pub trait Collide: Copy + Send + Sync {
     /// Relaxes `f` (pre-collision) in place under the force density `(fx, fy)` and returns
     /// the fluid velocity `u = (Σ c_i f_i + F/2)/ρ` used in the equilibrium.
     fn collide(&self, f: &mut [f64; Q], fx: f64, fy: f64) -> (f64, f64);
+
+    /// The partially saturated collision of a cell covered by one solid of weight `b`
+    /// moving at `us` (`partial`): `f ← B f + (1 − B) f^fluid + B Ω^s`, exactly the
+    /// fluid update at B = 0. Returns `Σ_i B Ω_i^s c_i`, the momentum the solid term gives
+    /// the cell.
+    #[inline(always)]
+    fn collide_partial(&self, f: &mut [f64; Q], force: [f64; 2], b: f64, us: [f64; 2]) -> [f64; 2] {
+        partial::by_directions(self, f, force, b, us)
+    }
 }

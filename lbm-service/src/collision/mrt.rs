@@ -41,59 +41,133 @@ impl Mrt {
     }
 }
 
-impl Collide for Mrt {
+/// The moments `m = M f` of a node's populations, in the order of the module doc.
+#[derive(Clone, Copy)]
+struct Moments {
+    rho: f64,
+    e: f64,
+    eps: f64,
+    jx: f64,
+    qx: f64,
+    jy: f64,
+    qy: f64,
+    pxx: f64,
+    pxy: f64,
+}
+
+impl Moments {
     #[inline(always)]
-    fn collide(&self, f: &mut [f64; Q], fx: f64, fy: f64) -> (f64, f64) {
+    fn of(f: &[f64; Q]) -> Self {
         let [f0, f1, f2, f3, f4, f5, f6, f7, f8] = *f;
         let axis = f1 + f2 + f3 + f4;
         let diag = f5 + f6 + f7 + f8;
-        let rho = f0 + axis + diag;
-        let e = -4.0 * f0 - axis + 2.0 * diag;
-        let eps = 4.0 * f0 - 2.0 * axis + diag;
-        let jx = f1 - f3 + f5 - f6 - f7 + f8;
-        let jy = f2 - f4 + f5 + f6 - f7 - f8;
-        let qx = -2.0 * (f1 - f3) + f5 - f6 - f7 + f8;
-        let qy = -2.0 * (f2 - f4) + f5 + f6 - f7 - f8;
-        let pxx = f1 - f2 + f3 - f4;
-        let pxy = f5 - f6 + f7 - f8;
+        Moments {
+            rho: f0 + axis + diag,
+            e: -4.0 * f0 - axis + 2.0 * diag,
+            eps: 4.0 * f0 - 2.0 * axis + diag,
+            jx: f1 - f3 + f5 - f6 - f7 + f8,
+            qx: -2.0 * (f1 - f3) + f5 - f6 - f7 + f8,
+            jy: f2 - f4 + f5 + f6 - f7 - f8,
+            qy: -2.0 * (f2 - f4) + f5 + f6 - f7 - f8,
+            pxx: f1 - f2 + f3 - f4,
+            pxy: f5 - f6 + f7 - f8,
+        }
+    }
+}
 
+/// Changes `Δm_k / n_k` of the moments other than ρ (which no collision changes), in the
+/// order `e, ε, j_x, q_x, j_y, q_y, p_xx, p_xy`, `n_k` the squared norms of `M`'s rows
+/// (36, 36, 6, 12, 6, 12, 4, 4): the population change is `Mᵀ` of them.
+type Change = [f64; 8];
+
+impl Mrt {
+    /// The collision's moment change `Δm / n` at moments `m` under the force density
+    /// `(fx, fy)`, and the velocity `u = (j + F/2)/ρ`.
+    #[inline(always)]
+    fn relax(&self, m: &Moments, fx: f64, fy: f64) -> (Change, f64, f64) {
+        let rho = m.rho;
         let inv = 1.0 / rho;
-        let ux = (jx + 0.5 * fx) * inv;
-        let uy = (jy + 0.5 * fy) * inv;
+        let ux = (m.jx + 0.5 * fx) * inv;
+        let uy = (m.jy + 0.5 * fy) * inv;
         let (rux, ruy) = (rho * ux, rho * uy);
         let ru2 = rux * ux + ruy * uy;
         let uf = ux * fx + uy * fy;
 
-        // Δm_k / n_k for the non-conserved moments; the momentum changes by exactly F.
+        // The momentum changes by exactly F.
         let de =
-            (-self.s_e * (e + 2.0 * rho - 3.0 * ru2) + (1.0 - 0.5 * self.s_e) * 6.0 * uf) / 36.0;
+            (-self.s_e * (m.e + 2.0 * rho - 3.0 * ru2) + (1.0 - 0.5 * self.s_e) * 6.0 * uf) / 36.0;
         let deps =
-            (-self.s_eps * (eps - rho + 3.0 * ru2) - (1.0 - 0.5 * self.s_eps) * 6.0 * uf) / 36.0;
+            (-self.s_eps * (m.eps - rho + 3.0 * ru2) - (1.0 - 0.5 * self.s_eps) * 6.0 * uf) / 36.0;
         let kq = 1.0 - 0.5 * self.s_q;
-        let dqx = (-self.s_q * (qx + rux) - kq * fx) / 12.0;
-        let dqy = (-self.s_q * (qy + ruy) - kq * fy) / 12.0;
+        let dqx = (-self.s_q * (m.qx + rux) - kq * fx) / 12.0;
+        let dqy = (-self.s_q * (m.qy + ruy) - kq * fy) / 12.0;
         let kn = 1.0 - 0.5 * self.s_nu;
         let dpxx =
-            (-self.s_nu * (pxx - (rux * ux - ruy * uy)) + kn * 2.0 * (ux * fx - uy * fy)) / 4.0;
-        let dpxy = (-self.s_nu * (pxy - rux * uy) + kn * (ux * fy + uy * fx)) / 4.0;
+            (-self.s_nu * (m.pxx - (rux * ux - ruy * uy)) + kn * 2.0 * (ux * fx - uy * fy)) / 4.0;
+        let dpxy = (-self.s_nu * (m.pxy - rux * uy) + kn * (ux * fy + uy * fx)) / 4.0;
         let djx = fx / 6.0;
         let djy = fy / 6.0;
+        ([de, deps, djx, dqx, djy, dqy, dpxx, dpxy], ux, uy)
+    }
+}
 
-        // f* = f + Mᵀ (Δm / n).
-        let axis_common = -de - 2.0 * deps;
-        let diag_common = 2.0 * de + deps;
-        f[0] = f0 + 4.0 * (deps - de);
-        f[1] = f1 + axis_common + djx - 2.0 * dqx + dpxx;
-        f[2] = f2 + axis_common + djy - 2.0 * dqy - dpxx;
-        f[3] = f3 + axis_common - djx + 2.0 * dqx + dpxx;
-        f[4] = f4 + axis_common - djy + 2.0 * dqy - dpxx;
-        let xp = djx + dqx;
-        let yp = djy + dqy;
-        f[5] = f5 + diag_common + xp + yp + dpxy;
-        f[6] = f6 + diag_common - xp + yp - dpxy;
-        f[7] = f7 + diag_common - xp - yp + dpxy;
-        f[8] = f8 + diag_common + xp - yp - dpxy;
+/// `f ← f + Mᵀ d`, summed left to right from `f_i`.
+#[inline(always)]
+fn add_change(f: &mut [f64; Q], d: &Change) {
+    let [de, deps, djx, dqx, djy, dqy, dpxx, dpxy] = *d;
+    let axis_common = -de - 2.0 * deps;
+    let diag_common = 2.0 * de + deps;
+    f[0] += 4.0 * (deps - de);
+    f[1] = f[1] + axis_common + djx - 2.0 * dqx + dpxx;
+    f[2] = f[2] + axis_common + djy - 2.0 * dqy - dpxx;
+    f[3] = f[3] + axis_common - djx + 2.0 * dqx + dpxx;
+    f[4] = f[4] + axis_common - djy + 2.0 * dqy - dpxx;
+    let xp = djx + dqx;
+    let yp = djy + dqy;
+    f[5] = f[5] + diag_common + xp + yp + dpxy;
+    f[6] = f[6] + diag_common - xp + yp - dpxy;
+    f[7] = f[7] + diag_common - xp - yp + dpxy;
+    f[8] = f[8] + diag_common + xp - yp - dpxy;
+}
+
+impl Collide for Mrt {
+    #[inline(always)]
+    fn collide(&self, f: &mut [f64; Q], fx: f64, fy: f64) -> (f64, f64) {
+        let (d, ux, uy) = self.relax(&Moments::of(f), fx, fy);
+        add_change(f, &d);
         (ux, uy)
+    }
+
+    /// The partially saturated collision in moment space, one transform for both terms:
+    /// `f* = f + Mᵀ [(1 − B) Δm^fluid / n + B Δm^s / n]`, where the moments of
+    /// `Ω^s = f_{−i} − f_i + f_i^eq(ρ, u_s) − f_i^eq(ρ, −u)` follow from those of `f`
+    /// (the reversal flips the odd moments) and of the equilibrium (module doc):
+    /// `Δm^s = (0, 3ρΔ, −3ρΔ, ρ(u_sx + u_x) − 2j_x, −ρ(u_sx + u_x) − 2q_x, (same in y),
+    /// ρ[(u_sx² − u_sy²) − (u_x² − u_y²)], ρ(u_sx u_sy − u_x u_y))`, `Δ = u_s² − u²`.
+    /// At B = 0 this is [`Self::collide`] bit for bit; the momentum the solid term gives
+    /// the cell is `B` times the `j` components of `Δm^s`.
+    #[inline(always)]
+    fn collide_partial(&self, f: &mut [f64; Q], force: [f64; 2], b: f64, us: [f64; 2]) -> [f64; 2] {
+        let m = Moments::of(f);
+        let (fluid, ux, uy) = self.relax(&m, force[0], force[1]);
+        let [vx, vy] = us;
+        let rho = m.rho;
+        let de = 3.0 * rho * ((vx * vx + vy * vy) - (ux * ux + uy * uy)) / 36.0;
+        let (jx, jy) = (rho * (vx + ux) - 2.0 * m.jx, rho * (vy + uy) - 2.0 * m.jy);
+        let (sx, sy) = (rho * (vx + ux), rho * (vy + uy));
+        let solid: Change = [
+            de,
+            -de,
+            jx / 6.0,
+            (-sx - 2.0 * m.qx) / 12.0,
+            jy / 6.0,
+            (-sy - 2.0 * m.qy) / 12.0,
+            rho * ((vx * vx - vy * vy) - (ux * ux - uy * uy)) / 4.0,
+            rho * (vx * vy - ux * uy) / 4.0,
+        ];
+        let d: Change = std::array::from_fn(|k| (1.0 - b) * fluid[k] + b * solid[k]);
+        add_change(f, &d);
+        [b * jx, b * jy]
     }
 }
 
@@ -205,6 +279,33 @@ mod tests {
             for i in 0..Q {
                 prop_assert!((g[i] - expect[i]).abs() < 1e-14, "direction {i}: {} vs {}", g[i], expect[i]);
             }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn moment_space_partial_collision_matches_the_per_direction_form(
+            f in populations(), fx in -1e-3f64..1e-3, fy in -1e-3f64..1e-3,
+            b in 0.0f64..1.0, vx in -0.1f64..0.1, vy in -0.1f64..0.1,
+        ) {
+            let op = Mrt::new(1.64, 1.54, 1.2, 1.3);
+            for b in [b, 1.0] {
+                let (mut moment, mut direction) = (f, f);
+                let pm = op.collide_partial(&mut moment, [fx, fy], b, [vx, vy]);
+                let pd = crate::collision::partial::by_directions(&op, &mut direction, [fx, fy], b, [vx, vy]);
+                for i in 0..Q {
+                    prop_assert!((moment[i] - direction[i]).abs() < 1e-15, "b = {b}, direction {i}: {} vs {}", moment[i], direction[i]);
+                }
+                for k in 0..2 {
+                    prop_assert!((pm[k] - pd[k]).abs() < 1e-15, "b = {b}, momentum {k}: {} vs {}", pm[k], pd[k]);
+                }
+            }
+            // B = 0 is the fluid collision bit for bit.
+            let (mut partial, mut fluid) = (f, f);
+            let p = op.collide_partial(&mut partial, [fx, fy], 0.0, [vx, vy]);
+            op.collide(&mut fluid, fx, fy);
+            prop_assert_eq!(partial, fluid);
+            prop_assert_eq!(p, [0.0, 0.0]);
         }
     }
 

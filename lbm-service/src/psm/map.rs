@@ -17,11 +17,17 @@
 //! other covered cell — cells of edge rows and columns, rows next to obstacles, and cells
 //! covered by several disks — is a [`Cover`] for the general per-cell path, where the
 //! fractions of several disks covering one cell are scaled together to sum at most 1.
+//!
+//! Per step, bands of rows are built in parallel: each band lists the runs of every
+//! footprint that meets it, taking the disks in order of their footprint's x (kept from
+//! step to step) so that a row's runs come out sorted unless they overlap or wrap, and
+//! copies their fractions into one block per row, which the kernel then reads instead of
+//! the hundred-odd footprints a row crosses.
 
 use protocol::scene::coupling::SolidFraction;
 use rayon::prelude::*;
 
-use super::Disk;
+use super::{prefetch, Disk};
 use crate::coverage::disk_cells;
 use crate::stream_collide::Geometry;
 
@@ -50,13 +56,21 @@ pub struct Span {
     pub len: usize,
     /// Particle index.
     pub particle: usize,
-    /// Index of the first cell's ε in the particle's footprint.
+    /// Index of the first cell's ε in its row's fractions in listing order
+    /// ([`ParticleMap::span_eps`]).
     pub offset: usize,
     /// Position of the first cell centre relative to the particle centre, x.
     pub rx0: f64,
     /// Same, y (one value for the row).
     pub ry: f64,
 }
+
+/// Spans at most this many fluid cells apart are collided as one run, the gap cells with
+/// B = 0: a vector loop over a single disk's few cells spends most of its time in the
+/// scalar remainder and the per-call set-up. On the S10 benchmark the kernel time falls by
+/// about a third from 0 to 16 and is flat within the noise from 16 up to whole rows; 32
+/// keeps rows of sparse particles from paying the solid term on long fluid stretches.
+pub const MAX_GAP: usize = 32;
 
 /// Solid fractions of a disk's bounding box, computed at one centre.
 #[derive(Debug, Clone, Default)]
@@ -140,6 +154,10 @@ pub struct RowMap {
     pub spans: Vec<Span>,
     /// General-path pairs, sorted by node then particle.
     pub covers: Vec<Cover>,
+    /// The solid fractions of the row's runs, copied from the footprints as the runs are
+    /// listed (each footprint read front to back): the kernel reads a row's fractions
+    /// from one block instead of from the hundred-odd footprints the row crosses.
+    eps: Vec<f64>,
     /// Per run while building: whether it goes to the general path.
     general: Vec<bool>,
 }
@@ -148,6 +166,10 @@ pub struct RowMap {
 #[derive(Debug, Clone, Default)]
 pub struct ParticleMap {
     footprints: Vec<Footprint>,
+    /// Disk indices by the x of their footprint's centre: listed in this order, a row's
+    /// runs come out sorted but where runs overlap or wrap (kept from step to step, so
+    /// re-sorting it is nearly free).
+    order: Vec<usize>,
     rows: Vec<RowMap>,
     /// `span_start[y]` spans lie in the rows below `y` (`ny + 1` entries).
     span_start: Vec<usize>,
@@ -193,45 +215,31 @@ impl ParticleMap {
                 stale as usize
             })
             .sum();
-        self.rows.resize_with(geo.ny, RowMap::default);
-        self.rows.iter_mut().for_each(|r| r.spans.clear());
-        // Serially, in disk order (each footprint read once, front to back): every run.
-        let (nx, ny) = (geo.nx as i64, geo.ny as i64);
-        for (p, (fp, d)) in self.footprints.iter().zip(disks).enumerate() {
-            for (r, &(lo, hi)) in fp.rows.iter().enumerate() {
-                let j = fp.j0 + r as i64;
-                let jw = if geo.periodic_y() {
-                    j.rem_euclid(ny)
-                } else {
-                    j
-                };
-                if lo == hi || !(0..ny).contains(&jw) {
-                    continue;
-                }
-                let (mut a, mut b) = (fp.i0 + lo as i64, fp.i0 + hi as i64);
-                if !geo.periodic_x() {
-                    (a, b) = (a.max(0), b.min(nx));
-                }
-                // Cut at the periodic seams into pieces that each lie in one image.
-                while a < b {
-                    let end = b.min((a.div_euclid(nx) + 1) * nx);
-                    self.rows[jw as usize].spans.push(Span {
-                        x: a.rem_euclid(nx) as usize,
-                        len: (end - a) as usize,
-                        particle: p,
-                        offset: r * fp.width + (a - fp.i0) as usize,
-                        rx0: a as f64 + 0.5 - d.x,
-                        ry: j as f64 + 0.5 - d.y,
-                    });
-                    a = end;
-                }
-            }
+        if self.order.len() != disks.len() {
+            self.order = (0..disks.len()).collect();
         }
-        let footprints = &self.footprints;
+        let fps = &self.footprints;
+        self.order.sort_by(|&a, &b| fps[a].x.total_cmp(&fps[b].x));
+        self.rows.resize_with(geo.ny, RowMap::default);
+        // Bands of rows in parallel, each listing its runs from every footprint in `order`
+        // (so a row's runs come in the same order whatever the banding), then sorting and
+        // classifying them.
+        let band = geo.ny.div_ceil(4 * rayon::current_num_threads()).max(1);
+        let (footprints, order) = (&self.footprints, &self.order);
         self.rows
-            .par_iter_mut()
+            .par_chunks_mut(band)
             .enumerate()
-            .for_each(|(y, row)| row.build(geo, y, footprints));
+            .for_each(|(k, rows)| {
+                let y0 = k * band;
+                rows.iter_mut().for_each(|r| {
+                    r.spans.clear();
+                    r.eps.clear();
+                });
+                list_runs(geo, footprints, order, disks, y0, rows);
+                for (y, row) in (y0..).zip(rows.iter_mut()) {
+                    row.build(geo, y);
+                }
+            });
         offsets(
             self.rows.iter().map(|r| r.spans.len()),
             &mut self.span_start,
@@ -274,10 +282,16 @@ impl ParticleMap {
         self.rows.iter().flat_map(|r| &r.covers)
     }
 
-    /// The solid fractions of a span's cells.
+    /// The solid fractions of the cells of span `s` of row `y`.
     #[inline]
-    pub fn span_eps(&self, s: &Span) -> &[f64] {
-        &self.footprints[s.particle].eps[s.offset..s.offset + s.len]
+    pub fn span_eps(&self, y: usize, s: &Span) -> &[f64] {
+        &self.rows[y].eps[s.offset..s.offset + s.len]
+    }
+
+    /// The solid fractions of all runs of row `y`, one block.
+    #[inline]
+    pub fn row_eps(&self, y: usize) -> &[f64] {
+        self.rows.get(y).map_or(&[], |r| &r.eps)
     }
 
     /// Every covered cell of the map as `(node, particle, ε)`: span cells row by row, then
@@ -285,7 +299,7 @@ impl ParticleMap {
     pub fn cells(&self, nx: usize) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
         let spans = self.rows.iter().enumerate().flat_map(move |(y, r)| {
             r.spans.iter().flat_map(move |s| {
-                let eps = self.span_eps(s).iter().enumerate();
+                let eps = self.span_eps(y, s).iter().enumerate();
                 eps.map(move |(c, &e)| (y * nx + s.x + c, s.particle, e))
             })
         });
@@ -302,6 +316,71 @@ impl ParticleMap {
     }
 }
 
+/// Appends to `rows` (lattice rows `y0..y0 + rows.len()`) the runs of every footprint
+/// that meets them, taken in `order`, cut at periodic seams into pieces that each lie in
+/// one image, with their fractions.
+fn list_runs(
+    geo: &Geometry,
+    footprints: &[Footprint],
+    order: &[usize],
+    disks: &[Disk],
+    y0: usize,
+    rows: &mut [RowMap],
+) {
+    let (nx, ny) = (geo.nx as i64, geo.ny as i64);
+    let (b0, b1) = (y0 as i64, (y0 + rows.len()) as i64);
+    let images: &[i64] = if geo.periodic_y() {
+        &[-ny, 0, ny]
+    } else {
+        &[0]
+    };
+    for (k, &p) in order.iter().enumerate() {
+        // The footprints lie apart in memory: fetch one a few disks ahead.
+        if let Some(ahead) = order.get(k + 4).map(|&q| &footprints[q]) {
+            if ahead.j0 < b1 && ahead.j0 + ahead.rows.len() as i64 > b0 {
+                ahead.eps.iter().step_by(8).for_each(prefetch);
+            }
+        }
+        let (fp, d) = (&footprints[p], &disks[p]);
+        let (j0, j1) = (fp.j0, fp.j0 + fp.rows.len() as i64);
+        // The shifts that bring some footprint row into the band.
+        for &shift in images.iter().filter(|&&s| j0 + s < b1 && j1 + s > b0) {
+            let first = (b0 - j0 - shift).max(0) as usize;
+            let last = ((b1 - j0 - shift) as usize).min(fp.rows.len());
+            for (r, &(lo, hi)) in fp.rows.iter().enumerate().take(last).skip(first) {
+                if lo == hi {
+                    continue;
+                }
+                let j = j0 + r as i64;
+                let row = &mut rows[(j + shift - b0) as usize];
+                let (mut a, mut b) = (fp.i0 + lo as i64, fp.i0 + hi as i64);
+                if !geo.periodic_x() {
+                    (a, b) = (a.max(0), b.min(nx));
+                }
+                while a < b {
+                    let (image, end) = if (0..nx).contains(&a) {
+                        (0, b.min(nx))
+                    } else {
+                        let image = a.div_euclid(nx) * nx;
+                        (image, b.min(image + nx))
+                    };
+                    let (from, len) = (r * fp.width + (a - fp.i0) as usize, (end - a) as usize);
+                    row.spans.push(Span {
+                        x: (a - image) as usize,
+                        len,
+                        particle: p,
+                        offset: row.eps.len(),
+                        rx0: a as f64 + 0.5 - d.x,
+                        ry: j as f64 + 0.5 - d.y,
+                    });
+                    row.eps.extend_from_slice(&fp.eps[from..from + len]);
+                    a = end;
+                }
+            }
+        }
+    }
+}
+
 /// Running sums `0, n_0, n_0 + n_1, …` of `counts` into `out`.
 fn offsets(counts: impl Iterator<Item = usize>, out: &mut Vec<usize>) {
     out.clear();
@@ -314,11 +393,13 @@ fn offsets(counts: impl Iterator<Item = usize>, out: &mut Vec<usize>) {
 impl RowMap {
     /// Sorts the row's runs and keeps as spans those of interior cells of a plain row that
     /// overlap no other run; every other run becomes per-cell covers.
-    fn build(&mut self, geo: &Geometry, y: usize, footprints: &[Footprint]) {
+    fn build(&mut self, geo: &Geometry, y: usize) {
         let nx = geo.nx;
         self.covers.clear();
         let spans = &mut self.spans;
-        spans.sort_unstable_by_key(|s| (s.x, s.particle));
+        if !spans.is_sorted_by_key(|s| (s.x, s.particle)) {
+            spans.sort_unstable_by_key(|s| (s.x, s.particle));
+        }
         let plain = geo.plain_row[y] && nx > 2;
         // Clusters of mutually overlapping runs: sorted by start, a run belongs to the
         // current cluster while it starts before the cluster's furthest end.
@@ -347,7 +428,7 @@ impl RowMap {
                 kept += 1;
                 continue;
             }
-            let eps = &footprints[s.particle].eps[s.offset..s.offset + s.len];
+            let eps = &self.eps[s.offset..s.offset + s.len];
             for (c, &e) in eps.iter().enumerate() {
                 let node = y * nx + s.x + c;
                 if !geo.solid[node] {
@@ -428,6 +509,36 @@ mod tests {
         assert!(per_node.values().all(|&e| e <= 1.0 + 1e-12));
         let shared = map.all_covers().filter(|c| c.node == 20 * 60 + 23).count();
         assert_eq!(shared, 2, "cell (23, 20) lies in both disks");
+    }
+
+    /// Periodic both ways: a disk across the corner seam and one across the top seam are
+    /// listed once per cell whichever row band a piece falls in, with their whole area.
+    #[test]
+    fn runs_wrap_both_periodic_seams() {
+        let geo = Geometry::open(50, 44, Edge::Periodic, Edge::Periodic);
+        let disks = [
+            disk(48.7, 42.9, 4.2),
+            disk(21.3, 1.2, 3.7),
+            disk(30.5, 22.0, 5.1),
+        ];
+        let map = ParticleMap::new(&geo, &disks, SolidFraction::Exact);
+        let mut seen = std::collections::HashSet::new();
+        let mut area = [0.0; 3];
+        for (node, p, e) in map.cells(geo.nx) {
+            assert!(seen.insert((node, p)), "cell {node} of particle {p} twice");
+            area[p] += e;
+        }
+        for (d, a) in disks.iter().zip(area) {
+            let want = std::f64::consts::PI * d.radius * d.radius;
+            assert!((a - want).abs() < 1e-10, "{a} vs {want}");
+        }
+        for y in 0..geo.ny {
+            let spans = map.spans(y);
+            assert!(
+                spans.windows(2).all(|w| w[0].x + w[0].len <= w[1].x),
+                "row {y} sorted"
+            );
+        }
     }
 
     /// With a tolerance δ a footprint is kept while its disk stays within δ of where it was

@@ -11,7 +11,7 @@
 //! torque `T = Σ_cells (x − X) × F_cell`. The work is done inside the fused kernel's row
 //! pass, in proportion to the covered cells: a plain row's runs of cells covered by one disk
 //! (`map::Span`, the common case) are collided by `span` in place of the fluid update
-//! (together with fluid gaps of up to `span::MAX_GAP` cells between them, which then pay
+//! (together with fluid gaps of up to `map::MAX_GAP` cells between them, which then pay
 //! the solid-term arithmetic with B = 0), and the remaining covered cells — edge rows and
 //! columns, rows next to static obstacles, cells covered by several disks — are recomputed
 //! by [`collide_cell`] from the same pre-collision populations after the row has been
@@ -26,7 +26,7 @@
 mod map;
 mod span;
 
-pub use map::{Cover, ParticleMap, Span};
+pub use map::{Cover, ParticleMap, Span, MAX_GAP};
 pub use span::{clusters, collide_spans, prefetch_eps};
 
 use crate::collision::Collide;
@@ -48,6 +48,20 @@ pub struct Disk {
     pub omega: f64,
     /// Hydraulic radius `R_h`.
     pub radius: f64,
+}
+
+/// A cache hint for the line holding `value` (nothing off x86-64).
+#[inline(always)]
+fn prefetch(value: &f64) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint that neither faults nor changes memory; the pointer
+    // comes from a live reference.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>((value as *const f64).cast::<i8>());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
 }
 
 /// Noble–Torczynski weight `B(ε, τ)`.

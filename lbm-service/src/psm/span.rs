@@ -10,26 +10,17 @@
 //! to an array that the caller sums per disk, so the cell loop carries no reduction and
 //! the compiler vectorises it over the whole run rather than over one disk's few cells.
 //!
-//! Per opposite pair `(i, −i)` with `a = c_i·u_s`, `b = c_i·u`, the solid terms are
-//! `Ω_{±i}^s = B [±(f_{−i} − f_i) + w_i ρ (E ± O)]` with `O = 3 (a + b)` and
-//! `E = 9/2 (a² − b²) − 3/2 (u_s² − u²)`, the difference of the two equilibria expanded;
-//! the pair gives the cell the momentum `2 B c_i (f_{−i} − f_i + w_i ρ O)`.
+//! The cell update is the operator's [`Collide::collide_partial`] (for MRT one moment
+//! transform for the fluid and solid terms together).
 
 use std::cell::RefCell;
 use std::ops::Range;
 
-use super::map::{ParticleMap, Span};
-use super::{weight, Disk};
+use super::map::{ParticleMap, Span, MAX_GAP};
+use super::{prefetch, weight, Disk};
 use crate::collision::Collide;
-use crate::lattice::{CX, CY, OPP, Q, W};
+use crate::lattice::{CX, CY, Q};
 use crate::stream_collide::Geometry;
-
-/// Spans at most this many fluid cells apart are collided as one run, the gap cells with
-/// B = 0: a vector loop over a single disk's few cells spends most of its time in the
-/// scalar remainder and the per-call set-up. On the S10 benchmark the kernel time falls by
-/// about a third from 0 to 16 and is flat within the noise from 16 up to whole rows; 32
-/// keeps rows of sparse particles from paying the solid term on long fluid stretches.
-pub const MAX_GAP: usize = 32;
 
 /// Consecutive runs of `spans` (sorted by x) whose gaps are at most [`MAX_GAP`] cells.
 pub fn clusters(spans: &[Span]) -> impl Iterator<Item = Range<usize>> + '_ {
@@ -50,30 +41,13 @@ pub fn clusters(spans: &[Span]) -> impl Iterator<Item = Range<usize>> + '_ {
     })
 }
 
-/// Asks the caches to fetch the solid fractions of the spans of a row ahead of its update:
-/// the footprints of a row's hundred-odd disks lie in as many separate places, and waiting
-/// for each in turn costs about a quarter of the covered-cell update (S10 benchmark).
-pub fn prefetch_eps(map: &ParticleMap, spans: &[Span]) {
-    for s in spans {
-        let eps = map.span_eps(s);
-        for e in [eps.first(), eps.last()].into_iter().flatten() {
-            prefetch(e);
-        }
+/// Asks the caches to fetch the solid fractions of row `y` ahead of its update (one
+/// block per row, `ParticleMap::row_eps`): waiting for them line by line costs a visible
+/// part of the covered-cell update (S10 benchmark).
+pub fn prefetch_eps(map: &ParticleMap, y: usize) {
+    for e in map.row_eps(y).iter().step_by(8) {
+        prefetch(e);
     }
-}
-
-/// A cache hint for the line holding `value` (nothing off x86-64).
-#[inline(always)]
-fn prefetch(value: &f64) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch is a hint that neither faults nor changes memory; the pointer
-    // comes from a live reference.
-    unsafe {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        _mm_prefetch::<_MM_HINT_T0>((value as *const f64).cast::<i8>());
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = value;
 }
 
 thread_local! {
@@ -102,20 +76,29 @@ pub fn collide_spans<C: Collide>(
     let b = spans.last().map_or(a, |s| s.x + s.len);
     let n = b - a;
     SCRATCH.with_borrow_mut(|scratch| {
-        scratch.clear();
-        scratch.resize(5 * n, 0.0);
+        // Every entry is written below (the gaps explicitly): no clearing.
+        if scratch.len() < 5 * n {
+            scratch.resize(5 * n, 0.0);
+        }
         let (eps, rest) = scratch.split_at_mut(n);
         let (usx, rest) = rest.split_at_mut(n);
         let (usy, rest) = rest.split_at_mut(n);
-        let (px, py) = rest.split_at_mut(n);
+        let (px, rest) = rest.split_at_mut(n);
+        let py = &mut rest[..n];
+        let mut end = 0;
         for s in spans {
             let d = &disks[s.particle];
             let at = s.x - a;
-            eps[at..at + s.len].copy_from_slice(map.span_eps(s));
+            // Gap cells: B = 0 with a finite solid velocity.
+            for v in [&mut *eps, &mut *usx, &mut *usy] {
+                v[end..at].fill(0.0);
+            }
+            eps[at..at + s.len].copy_from_slice(map.span_eps(y, s));
             usx[at..at + s.len].fill(d.vx - d.omega * s.ry);
             for (c, v) in usy[at..at + s.len].iter_mut().enumerate() {
                 *v = d.vy + d.omega * (s.rx0 + c as f64);
             }
+            end = at + s.len;
         }
         let cells = RunCells {
             eps,
@@ -155,9 +138,8 @@ pub struct RunCells<'a> {
 }
 
 /// Collides cells `a..a + n` of row `y` (`n` the length of `cells`) from the streamed
-/// populations of `src` into the row's post-collision populations `row`:
-/// `f_i* = B f_i + (1 − B) f_i^fluid + Ω_i^s`, the same as `f_i + (1 − B) Ω_i^fluid + Ω_i^s`
-/// but exact at B = 0 (a gap cell is bit for bit the fluid update) and at B = 1.
+/// populations of `src` into the row's post-collision populations `row` by
+/// [`Collide::collide_partial`] (a gap cell, B = 0, is bit for bit the fluid update).
 #[allow(clippy::too_many_arguments)]
 pub fn collide_run<C: Collide>(
     op: C,
@@ -188,33 +170,8 @@ pub fn collide_run<C: Collide>(
     } = cells;
     let (usx, usy, px, py) = (&usx[..n], &usy[..n], &mut px[..n], &mut py[..n]);
     for k in 0..n {
-        let f: [f64; Q] = std::array::from_fn(|i| s[i][k]);
-        let rho: f64 = f.iter().sum();
-        let mut post = f;
-        let (ux, uy) = op.collide(&mut post, force[0], force[1]);
-        let b = weight(eps[k], tau);
-        let (vx, vy) = (usx[k], usy[k]);
-        let du2 = 1.5 * (vx * vx + vy * vy - ux * ux - uy * uy);
-        let mut out = [0.0; Q];
-        // B f + (1 − B) f^fluid: exactly f^fluid in gap cells, f in fully covered ones.
-        out[0] = b * f[0] + (1.0 - b) * post[0] - b * W[0] * rho * du2;
-        let (mut mx, mut my) = (0.0, 0.0);
-        for i in [1, 2, 5, 6] {
-            let j = OPP[i];
-            let (cx, cy) = (CX[i] as f64, CY[i] as f64);
-            let (sa, fb) = (cx * vx + cy * vy, cx * ux + cy * uy);
-            let wr = W[i] * rho;
-            let odd = 3.0 * (sa + fb);
-            let even = 4.5 * (sa * sa - fb * fb) - du2;
-            let g = f[j] - f[i];
-            let oi = b * (g + wr * (even + odd));
-            let oj = b * (-g + wr * (even - odd));
-            out[i] = b * f[i] + (1.0 - b) * post[i] + oi;
-            out[j] = b * f[j] + (1.0 - b) * post[j] + oj;
-            let m = oi - oj;
-            mx += m * cx;
-            my += m * cy;
-        }
+        let mut out: [f64; Q] = std::array::from_fn(|i| s[i][k]);
+        let [mx, my] = op.collide_partial(&mut out, force, weight(eps[k], tau), [usx[k], usy[k]]);
         d0[k] = out[0];
         d1[k] = out[1];
         d2[k] = out[2];
@@ -298,7 +255,7 @@ mod tests {
             map.covers(y).iter().any(|c| {
                 let x = c.node % walled.nx;
                 spans.windows(2).any(|w| {
-                    w[0].x < x && x < w[1].x && w[1].x <= w[0].x + w[0].len + super::MAX_GAP
+                    w[0].x < x && x < w[1].x && w[1].x <= w[0].x + w[0].len + crate::psm::MAX_GAP
                 })
             })
         });
@@ -341,7 +298,7 @@ mod tests {
         let mut expected = vec![[0.0; 3]; disks.len()];
         for y in 0..ny {
             for s in map.spans(y) {
-                for (c, &eps) in map.span_eps(s).iter().enumerate() {
+                for (c, &eps) in map.span_eps(y, s).iter().enumerate() {
                     let x = s.x + c;
                     let mut f = gather(geo, &src, x, y).expect("fluid node");
                     let cover = Cover {
