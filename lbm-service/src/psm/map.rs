@@ -27,7 +27,7 @@
 use protocol::scene::coupling::SolidFraction;
 use rayon::prelude::*;
 
-use super::{prefetch, Disk};
+use super::{prefetch_all, Disk};
 use crate::coverage::disk_cells;
 use crate::stream_collide::Geometry;
 
@@ -338,7 +338,7 @@ fn list_runs(
         // The footprints lie apart in memory: fetch one a few disks ahead.
         if let Some(ahead) = order.get(k + 4).map(|&q| &footprints[q]) {
             if ahead.j0 < b1 && ahead.j0 + ahead.rows.len() as i64 > b0 {
-                ahead.eps.iter().step_by(8).for_each(prefetch);
+                prefetch_all(&ahead.eps);
             }
         }
         let (fp, d) = (&footprints[p], &disks[p]);

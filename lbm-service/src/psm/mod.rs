@@ -64,6 +64,17 @@ fn prefetch(value: &f64) {
     let _ = value;
 }
 
+/// Cache hints for every line of `values` (a plain stride loop: `step_by` did not compile
+/// to one and cost more than the hints saved).
+#[inline(always)]
+fn prefetch_all(values: &[f64]) {
+    let mut k = 0;
+    while k < values.len() {
+        prefetch(&values[k]);
+        k += 8;
+    }
+}
+
 /// Noble–Torczynski weight `B(ε, τ)`.
 #[inline]
 pub fn weight(eps: f64, tau: f64) -> f64 {

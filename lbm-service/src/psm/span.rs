@@ -17,7 +17,7 @@ use std::cell::RefCell;
 use std::ops::Range;
 
 use super::map::{ParticleMap, Span, MAX_GAP};
-use super::{prefetch, weight, Disk};
+use super::{prefetch_all, weight, Disk};
 use crate::collision::Collide;
 use crate::lattice::{CX, CY, Q};
 use crate::stream_collide::Geometry;
@@ -45,9 +45,7 @@ pub fn clusters(spans: &[Span]) -> impl Iterator<Item = Range<usize>> + '_ {
 /// block per row, `ParticleMap::row_eps`): waiting for them line by line costs a visible
 /// part of the covered-cell update (S10 benchmark).
 pub fn prefetch_eps(map: &ParticleMap, y: usize) {
-    for e in map.row_eps(y).iter().step_by(8) {
-        prefetch(e);
-    }
+    prefetch_all(map.row_eps(y));
 }
 
 thread_local! {
