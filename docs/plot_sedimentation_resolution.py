@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.ticker import NullFormatter
+from plot_style import finish
 
 FAXEN_LAMBDA = 10.558  # creeping flow, d/W = 0.125 (reference/cylinder_confined_faxen_stokes.csv)
 
@@ -54,12 +55,7 @@ def main(src, dst):
     a.xaxis.set_minor_formatter(NullFormatter())
     b.set_xlabel("node updates (nodes × steps)")
     b.set_ylabel("|λ / λ_finest − 1|  (%)")
-    for ax in (a, b):
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle("Disk settling in a channel (d/W = 0.125): drag against resolution")
-    fig.tight_layout()
-    fig.savefig(dst, dpi=120)
+    finish(fig, (a, b), "Disk settling in a channel (d/W = 0.125): drag against resolution", dst)
 
 
 if __name__ == "__main__":

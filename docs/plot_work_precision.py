@@ -10,6 +10,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from plot_style import finish
 
 
 def rows(path):
@@ -37,12 +38,7 @@ def main(src, dst):
     a.set_ylabel("|K / K_Sangani-Acrivos - 1|  (%)")
     b.set_xlabel("wall time (s, 2 cores)")
     b.set_ylabel("|error| (%)")
-    for ax in (a, b):
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle("Fixed disk in a square periodic array, c = 0.1: drag error vs resolution and cost")
-    fig.tight_layout()
-    fig.savefig(dst, dpi=120)
+    finish(fig, (a, b), "Fixed disk in a square periodic array, c = 0.1: drag error vs resolution and cost", dst)
 
 
 if __name__ == "__main__":
