@@ -153,8 +153,8 @@ impl Collide for Mrt {
         let [vx, vy] = us;
         let rho = m.rho;
         let de = 3.0 * rho * ((vx * vx + vy * vy) - (ux * ux + uy * uy)) / 36.0;
-        let (jx, jy) = (rho * (vx + ux) - 2.0 * m.jx, rho * (vy + uy) - 2.0 * m.jy);
         let (sx, sy) = (rho * (vx + ux), rho * (vy + uy));
+        let (jx, jy) = (sx - 2.0 * m.jx, sy - 2.0 * m.jy);
         let solid: Change = [
             de,
             -de,

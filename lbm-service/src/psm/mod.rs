@@ -64,8 +64,8 @@ fn prefetch(value: &f64) {
     let _ = value;
 }
 
-/// Cache hints for every line of `values` (a plain stride loop: `step_by` did not compile
-/// to one and cost more than the hints saved).
+/// Cache hints for every line of `values`, as a plain stride loop (`step_by` compiled to
+/// a call of `nth` per hint, which showed in the kernel's profile).
 #[inline(always)]
 fn prefetch_all(values: &[f64]) {
     let mut k = 0;
