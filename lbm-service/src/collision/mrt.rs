@@ -80,6 +80,13 @@ impl Moments {
 /// (36, 36, 6, 12, 6, 12, 4, 4): the population change is `Mᵀ` of them.
 type Change = [f64; 8];
 
+/// The reciprocal norms as factors: a division by a constant stays a division (the
+/// rounding differs), and the divider, a few per cell, bounded the kernel (S10 profile,
+/// docs/benchmarks.md).
+const INV_36: f64 = 1.0 / 36.0;
+const INV_12: f64 = 1.0 / 12.0;
+const INV_6: f64 = 1.0 / 6.0;
+
 impl Mrt {
     /// The collision's moment change `Δm / n` at moments `m` under the force density
     /// `(fx, fy)`, and the velocity `u = (j + F/2)/ρ`.
@@ -94,19 +101,19 @@ impl Mrt {
         let uf = ux * fx + uy * fy;
 
         // The momentum changes by exactly F.
-        let de =
-            (-self.s_e * (m.e + 2.0 * rho - 3.0 * ru2) + (1.0 - 0.5 * self.s_e) * 6.0 * uf) / 36.0;
-        let deps =
-            (-self.s_eps * (m.eps - rho + 3.0 * ru2) - (1.0 - 0.5 * self.s_eps) * 6.0 * uf) / 36.0;
+        let de = (-self.s_e * (m.e + 2.0 * rho - 3.0 * ru2) + (1.0 - 0.5 * self.s_e) * 6.0 * uf)
+            * INV_36;
+        let deps = (-self.s_eps * (m.eps - rho + 3.0 * ru2) - (1.0 - 0.5 * self.s_eps) * 6.0 * uf)
+            * INV_36;
         let kq = 1.0 - 0.5 * self.s_q;
-        let dqx = (-self.s_q * (m.qx + rux) - kq * fx) / 12.0;
-        let dqy = (-self.s_q * (m.qy + ruy) - kq * fy) / 12.0;
+        let dqx = (-self.s_q * (m.qx + rux) - kq * fx) * INV_12;
+        let dqy = (-self.s_q * (m.qy + ruy) - kq * fy) * INV_12;
         let kn = 1.0 - 0.5 * self.s_nu;
         let dpxx =
             (-self.s_nu * (m.pxx - (rux * ux - ruy * uy)) + kn * 2.0 * (ux * fx - uy * fy)) / 4.0;
         let dpxy = (-self.s_nu * (m.pxy - rux * uy) + kn * (ux * fy + uy * fx)) / 4.0;
-        let djx = fx / 6.0;
-        let djy = fy / 6.0;
+        let djx = fx * INV_6;
+        let djy = fy * INV_6;
         ([de, deps, djx, dqx, djy, dqy, dpxx, dpxy], ux, uy)
     }
 }
@@ -152,16 +159,16 @@ impl Collide for Mrt {
         let (fluid, ux, uy) = self.relax(&m, force[0], force[1]);
         let [vx, vy] = us;
         let rho = m.rho;
-        let de = 3.0 * rho * ((vx * vx + vy * vy) - (ux * ux + uy * uy)) / 36.0;
+        let de = 3.0 * rho * ((vx * vx + vy * vy) - (ux * ux + uy * uy)) * INV_36;
         let (sx, sy) = (rho * (vx + ux), rho * (vy + uy));
         let (jx, jy) = (sx - 2.0 * m.jx, sy - 2.0 * m.jy);
         let solid: Change = [
             de,
             -de,
-            jx / 6.0,
-            (-sx - 2.0 * m.qx) / 12.0,
-            jy / 6.0,
-            (-sy - 2.0 * m.qy) / 12.0,
+            jx * INV_6,
+            (-sx - 2.0 * m.qx) * INV_12,
+            jy * INV_6,
+            (-sy - 2.0 * m.qy) * INV_12,
             rho * ((vx * vx - vy * vy) - (ux * ux - uy * uy)) / 4.0,
             rho * (vx * vy - ux * uy) / 4.0,
         ];
