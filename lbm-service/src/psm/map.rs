@@ -27,7 +27,7 @@
 use protocol::scene::coupling::SolidFraction;
 use rayon::prelude::*;
 
-use super::{prefetch_all, Disk};
+use super::{prefetch_all, prefetch_at, Disk};
 use crate::coverage::disk_cells;
 use crate::stream_collide::Geometry;
 
@@ -147,6 +147,28 @@ impl Footprint {
     }
 }
 
+/// Where a disk's footprint lies: its centre's x (the listing order) and its rows
+/// `j0..j1` (unwrapped). Kept in one small array apart from the footprints, so that
+/// ordering the disks and finding those that meet a band of rows read 24 bytes per disk
+/// instead of a scattered footprint record each (on the S10 benchmark those misses were
+/// most of the mapping time).
+#[derive(Debug, Clone, Copy, Default)]
+struct Extent {
+    x: f64,
+    j0: i64,
+    j1: i64,
+}
+
+impl Extent {
+    fn of(fp: &Footprint) -> Self {
+        Extent {
+            x: fp.x,
+            j0: fp.j0,
+            j1: fp.j0 + fp.rows.len() as i64,
+        }
+    }
+}
+
 /// The covered cells of one lattice row.
 #[derive(Debug, Clone, Default)]
 pub struct RowMap {
@@ -166,6 +188,8 @@ pub struct RowMap {
 #[derive(Debug, Clone, Default)]
 pub struct ParticleMap {
     footprints: Vec<Footprint>,
+    /// Per disk, where its footprint lies.
+    extents: Vec<Extent>,
     /// Disk indices by the x of their footprint's centre: listed in this order, a row's
     /// runs come out sorted but where runs overlap or wrap (kept from step to step, so
     /// re-sorting it is nearly free).
@@ -203,14 +227,17 @@ impl ParticleMap {
             ..Footprint::default()
         });
         self.footprints.truncate(disks.len());
+        self.extents.resize(disks.len(), Extent::default());
         self.remapped = self
             .footprints
             .par_iter_mut()
+            .zip(&mut self.extents)
             .zip(disks)
-            .map(|(fp, d)| {
+            .map(|((fp, extent), d)| {
                 let stale = fp.stale(d, method, tolerance);
                 if stale {
                     *fp = Footprint::new(d, method);
+                    *extent = Extent::of(fp);
                 }
                 stale as usize
             })
@@ -218,14 +245,15 @@ impl ParticleMap {
         if self.order.len() != disks.len() {
             self.order = (0..disks.len()).collect();
         }
-        let fps = &self.footprints;
-        self.order.sort_by(|&a, &b| fps[a].x.total_cmp(&fps[b].x));
+        let extents = &self.extents;
+        self.order
+            .sort_by(|&a, &b| extents[a].x.total_cmp(&extents[b].x));
         self.rows.resize_with(geo.ny, RowMap::default);
         // Bands of rows in parallel, each listing its runs from every footprint in `order`
         // (so a row's runs come in the same order whatever the banding), then sorting and
         // classifying them.
         let band = geo.ny.div_ceil(4 * rayon::current_num_threads()).max(1);
-        let (footprints, order) = (&self.footprints, &self.order);
+        let (footprints, extents, order) = (&self.footprints, &self.extents, &self.order);
         self.rows
             .par_chunks_mut(band)
             .enumerate()
@@ -235,7 +263,7 @@ impl ParticleMap {
                     r.spans.clear();
                     r.eps.clear();
                 });
-                list_runs(geo, footprints, order, disks, y0, rows);
+                list_runs(geo, footprints, extents, order, disks, y0, rows);
                 for (y, row) in (y0..).zip(rows.iter_mut()) {
                     row.build(geo, y);
                 }
@@ -322,6 +350,7 @@ impl ParticleMap {
 fn list_runs(
     geo: &Geometry,
     footprints: &[Footprint],
+    extents: &[Extent],
     order: &[usize],
     disks: &[Disk],
     y0: usize,
@@ -334,15 +363,28 @@ fn list_runs(
     } else {
         &[0]
     };
-    for (k, &p) in order.iter().enumerate() {
-        // The footprints lie apart in memory: fetch one a few disks ahead.
-        if let Some(ahead) = order.get(k + 4).map(|&q| &footprints[q]) {
-            if ahead.j0 < b1 && ahead.j0 + ahead.rows.len() as i64 > b0 {
-                prefetch_all(&ahead.eps);
-            }
+    let meets = |e: &Extent| images.iter().any(|&s| e.j0 + s < b1 && e.j1 + s > b0);
+    let band: Vec<usize> = order
+        .iter()
+        .copied()
+        .filter(|&p| meets(&extents[p]))
+        .collect();
+    for (k, &p) in band.iter().enumerate() {
+        // The footprints lie apart in memory: fetch a record and, once it is there, its
+        // fractions a few disks ahead.
+        if let Some(&q) = band.get(k + 12) {
+            // The record spans two cache lines.
+            let at = std::ptr::from_ref(&footprints[q]).cast::<u8>();
+            prefetch_at(at);
+            prefetch_at(at.wrapping_add(64));
+        }
+        if let Some(&q) = band.get(k + 6) {
+            let fp = &footprints[q];
+            prefetch_all(&fp.eps);
+            prefetch_at(fp.rows.as_ptr().cast::<u8>());
         }
         let (fp, d) = (&footprints[p], &disks[p]);
-        let (j0, j1) = (fp.j0, fp.j0 + fp.rows.len() as i64);
+        let Extent { j0, j1, .. } = extents[p];
         // The shifts that bring some footprint row into the band.
         for &shift in images.iter().filter(|&&s| j0 + s < b1 && j1 + s > b0) {
             let first = (b0 - j0 - shift).max(0) as usize;
