@@ -344,9 +344,14 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         );
         samples.remapped.push(map.remapped);
         samples.map.push(t.elapsed().as_secs_f64());
-        let times = fluid.step_with_particles(&map, &disks, &mut lattice_forces);
-        samples.kernel.push(times.0.as_secs_f64());
-        samples.sum.push(times.1.as_secs_f64());
+        let t = Instant::now();
+        fluid.collide_with_particles(&map, &disks);
+        samples.kernel.push(t.elapsed().as_secs_f64());
+        // The adapter's wake-up then overlaps the summation and the conversion.
+        svc.forces_soon()?;
+        let t = Instant::now();
+        fluid.particle_forces(&map, &mut lattice_forces);
+        samples.sum.push(t.elapsed().as_secs_f64());
         for (f, l) in forces.iter_mut().zip(&lattice_forces) {
             *f = HydroForce {
                 fx: units.force_to_si(l[0]),

@@ -15,6 +15,10 @@ use protocol::scene::Scene;
 use protocol::transport::ipc::{IpcConfig, IpcService};
 use protocol::transport::RunId;
 
+/// How long the service's receive of the states polls before it sleeps
+/// ([`IpcConfig::spin`]).
+const SERVICE_SPIN: Duration = Duration::from_millis(2);
+
 /// How the DEM side of a coupled run is obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum DemMode {
@@ -115,7 +119,14 @@ pub fn run(
             )
         }
     };
-    let end = IpcService::open(&run_id, &IpcConfig::default()).map_err(|e| e.to_string())?;
+    // The service waits only for the adapter's sub-steps (a fraction of a millisecond on
+    // the S10 benchmark), with nothing else to do: a longer spin than the default catches
+    // the states without a wake-up (S10 exchange 0.28 → 0.21 ms, docs/benchmarks.md).
+    let config = IpcConfig {
+        spin: SERVICE_SPIN,
+        ..IpcConfig::default()
+    };
+    let end = IpcService::open(&run_id, &config).map_err(|e| e.to_string())?;
     let child =
         match args.dem {
             DemMode::Spawn => {

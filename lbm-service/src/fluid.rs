@@ -135,20 +135,30 @@ impl Fluid {
         disks: &[Disk],
         out: &mut [[f64; 3]],
     ) -> (Duration, Duration) {
+        let t0 = Instant::now();
+        self.collide_with_particles(map, disks);
+        let t1 = Instant::now();
+        self.particle_forces(map, out);
+        (t1 - t0, t1.elapsed())
+    }
+
+    /// The first part of [`Self::step_with_particles`]: the fused kernel, which leaves the
+    /// momentum exchanged in each covered run for [`Self::particle_forces`] to sum.
+    pub fn collide_with_particles(&mut self, map: &ParticleMap, disks: &[Disk]) {
         match self.op {
-            Operator::Bgk(op) => self.coupled_step(op, map, disks, out),
-            Operator::Mrt(op) => self.coupled_step(op, map, disks, out),
+            Operator::Bgk(op) => self.coupled_step(op, map, disks),
+            Operator::Mrt(op) => self.coupled_step(op, map, disks),
         }
     }
 
-    fn coupled_step<C: Collide>(
-        &mut self,
-        op: C,
-        map: &ParticleMap,
-        disks: &[Disk],
-        out: &mut [[f64; 3]],
-    ) -> (Duration, Duration) {
-        let t0 = Instant::now();
+    /// The second part of [`Self::step_with_particles`]: `out` (one `[fx, fy, torque]`
+    /// per disk) receives the force and torque of the last
+    /// [`Self::collide_with_particles`] on `map`'s disks, lattice units.
+    pub fn particle_forces(&self, map: &ParticleMap, out: &mut [[f64; 3]]) {
+        psm::sum_forces(map, &self.span_forces, &self.cover_forces, out);
+    }
+
+    fn coupled_step<C: Collide>(&mut self, op: C, map: &ParticleMap, disks: &[Disk]) {
         let [fx, fy] = self.force;
         let tau = self.tau();
         let (spans, covers) = (map.span_start(), map.cover_start());
@@ -173,9 +183,6 @@ impl Fluid {
             Some(particles),
         );
         std::mem::swap(&mut self.f, &mut self.scratch);
-        let t1 = Instant::now();
-        psm::sum_forces(map, &self.span_forces, &self.cover_forces, out);
-        (t1 - t0, t1.elapsed())
     }
 
     /// Total fluid momentum `Σ_nodes Σ_i c_i f_i` of the stored populations, lattice units.

@@ -397,6 +397,13 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
         Ok(Incoming::Step(StepInfo::of(&h)))
     }
 
+    /// Tells the adapter that the forces of the step follow shortly
+    /// ([`Transport::hint_message_soon`]), so that its wake-up overlaps the rest of the
+    /// fluid step; nothing changes state.
+    pub fn forces_soon(&mut self) -> Result<(), StepError> {
+        Ok(self.transport.hint_message_soon()?)
+    }
+
     /// Sends `HydroForce[n]` for the states of step `n` just received.
     pub fn send_forces(
         &mut self,
