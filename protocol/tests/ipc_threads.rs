@@ -31,6 +31,33 @@ fn open_adapter(run: &RunId) -> AdapterSide<IpcAdapter> {
     AdapterSide::new(a, timeouts())
 }
 
+/// A service end of a fresh run, handshaken with an adapter of `n` particles that a
+/// thread opens, announces and then hands to `body`; returns the service end and the
+/// thread.
+fn connected<R: Send + 'static>(
+    n: usize,
+    body: impl FnOnce(AdapterSide<IpcAdapter>) -> R + Send + 'static,
+) -> (ServiceSide<IpcService>, RunId, thread::JoinHandle<R>) {
+    let run = RunId::fresh();
+    let mut service = open_service(&run);
+    let r = run.clone();
+    let t = thread::spawn(move || {
+        let mut adapter = open_adapter(&r);
+        adapter
+            .announce(&Hello::new("cell-list", n, HASH))
+            .expect("accepted");
+        body(adapter)
+    });
+    let info = service
+        .handshake(&Expected {
+            particle_count: n,
+            scene_hash: HASH,
+        })
+        .expect("handshake");
+    assert_eq!(info.backend, "cell-list");
+    (service, run, t)
+}
+
 fn force(i: usize, step: u64) -> HydroForce {
     HydroForce {
         fx: (i as f64 + 0.1) / 3.0 * if step.is_multiple_of(2) { 1.0 } else { -1.0 },
@@ -42,14 +69,7 @@ fn force(i: usize, step: u64) -> HydroForce {
 #[test]
 fn round_trip_5000_particles_bit_identical() {
     const N: usize = 5000;
-    let run = RunId::fresh();
-    let mut service = open_service(&run);
-    let r = run.clone();
-    let t = thread::spawn(move || {
-        let mut adapter = open_adapter(&r);
-        adapter
-            .announce(&Hello::new("cell-list", N, HASH))
-            .expect("accepted");
+    let (mut service, run, t) = connected(N, |mut adapter| {
         let mut forces = vec![HydroForce::default(); N];
         let mut states: Vec<ParticleState> = (0..N)
             .map(|i| ParticleState {
@@ -73,13 +93,6 @@ fn round_trip_5000_particles_bit_identical() {
             }
         }
     });
-    let info = service
-        .handshake(&Expected {
-            particle_count: N,
-            scene_hash: HASH,
-        })
-        .expect("handshake");
-    assert_eq!(info.backend, "cell-list");
     let mut states = vec![ParticleState::default(); N];
     for step in 0..20u64 {
         let Incoming::Step(h) = service.recv_states(&mut states).expect("states") else {
@@ -134,22 +147,8 @@ fn refusal_reaches_adapter_over_ipc() {
 
 #[test]
 fn closed_peer_is_reported_as_gone() {
-    let run = RunId::fresh();
-    let mut service = open_service(&run);
-    let r = run.clone();
-    let t = thread::spawn(move || {
-        let mut adapter = open_adapter(&r);
-        adapter
-            .announce(&Hello::new("rapier", 1, HASH))
-            .expect("accepted");
-        // Leave without a stop: the end is dropped with the thread.
-    });
-    service
-        .handshake(&Expected {
-            particle_count: 1,
-            scene_hash: HASH,
-        })
-        .expect("handshake");
+    // Leave without a stop: the end is dropped with the thread.
+    let (mut service, _run, t) = connected(1, drop);
     t.join().expect("adapter thread");
     let mut states = [ParticleState::default(); 1];
     let err = service.recv_states(&mut states).unwrap_err();
@@ -234,18 +233,11 @@ fn both_ends_opening_at_once_connect_and_early_stop_arrives() {
 #[test]
 fn hint_wakes_but_is_not_a_message() {
     const N: usize = 3;
-    let run = RunId::fresh();
-    let mut service = open_service(&run);
-    let r = run.clone();
-    let t = thread::spawn(move || {
-        let mut adapter = open_adapter(&r);
-        adapter
-            .announce(&Hello::new("cell-list", N, HASH))
-            .expect("accepted");
+    let (mut service, _run, t) = connected(N, |mut adapter| {
         let (mut forces, mut got) = (vec![HydroForce::default(); N], Vec::new());
         for step in 0.. {
             adapter
-                .send_states(step, 0.0, &vec![ParticleState::default(); N])
+                .send_states(step, 0.0, &[ParticleState::default(); N])
                 .expect("send");
             match adapter.recv_forces(&mut forces).expect("recv") {
                 Incoming::Step(h) => got.push((h.step, forces.clone())),
@@ -254,12 +246,6 @@ fn hint_wakes_but_is_not_a_message() {
         }
         got
     });
-    service
-        .handshake(&Expected {
-            particle_count: N,
-            scene_hash: HASH,
-        })
-        .expect("handshake");
     let mut states = vec![ParticleState::default(); N];
     let mut sent = Vec::new();
     for step in 0..3u64 {
