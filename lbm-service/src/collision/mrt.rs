@@ -81,8 +81,8 @@ impl Moments {
 type Change = [f64; 8];
 
 /// The reciprocal norms as factors: a division by a constant stays a division (the
-/// rounding differs), and the divider, a few per cell, bounded the kernel (S10 profile,
-/// docs/benchmarks.md).
+/// rounding differs), and divisions were the hottest instructions of the covered-run loop
+/// (S10 profile, docs/benchmarks.md).
 const INV_36: f64 = 1.0 / 36.0;
 const INV_12: f64 = 1.0 / 12.0;
 const INV_6: f64 = 1.0 / 6.0;

@@ -150,8 +150,7 @@ impl Footprint {
 /// Where a disk's footprint lies: its centre's x (the listing order) and its rows
 /// `j0..j1` (unwrapped). Kept in one small array apart from the footprints, so that
 /// ordering the disks and finding those that meet a band of rows read 24 bytes per disk
-/// instead of a scattered footprint record each (on the S10 benchmark those misses were
-/// most of the mapping time).
+/// instead of a scattered footprint record each.
 #[derive(Debug, Clone, Copy, Default)]
 struct Extent {
     x: f64,
