@@ -27,7 +27,7 @@
 use protocol::scene::coupling::SolidFraction;
 use rayon::prelude::*;
 
-use super::{prefetch_all, prefetch_at, Disk};
+use super::{prefetch_all, Disk};
 use crate::coverage::disk_cells;
 use crate::stream_collide::Geometry;
 
@@ -369,18 +369,9 @@ fn list_runs(
         .filter(|&p| meets(&extents[p]))
         .collect();
     for (k, &p) in band.iter().enumerate() {
-        // The footprints lie apart in memory: fetch a record and, once it is there, its
-        // fractions a few disks ahead.
-        if let Some(&q) = band.get(k + 12) {
-            // The record spans two cache lines.
-            let at = std::ptr::from_ref(&footprints[q]).cast::<u8>();
-            prefetch_at(at);
-            prefetch_at(at.wrapping_add(64));
-        }
-        if let Some(&q) = band.get(k + 6) {
-            let fp = &footprints[q];
-            prefetch_all(&fp.eps);
-            prefetch_at(fp.rows.as_ptr().cast::<u8>());
+        // The footprints lie apart in memory: fetch one a few disks ahead.
+        if let Some(&q) = band.get(k + 4) {
+            prefetch_all(&footprints[q].eps);
         }
         let (fp, d) = (&footprints[p], &disks[p]);
         let Extent { j0, j1, .. } = extents[p];

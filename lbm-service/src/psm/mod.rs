@@ -52,22 +52,16 @@ pub struct Disk {
 
 /// A cache hint for the line holding `value` (nothing off x86-64).
 #[inline(always)]
-fn prefetch<T>(value: &T) {
-    prefetch_at(std::ptr::from_ref(value).cast::<u8>());
-}
-
-/// A cache hint for the line at `at`, any address (a prefetch never faults).
-#[inline(always)]
-fn prefetch_at(at: *const u8) {
+fn prefetch(value: &f64) {
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch is a hint that neither faults nor changes memory, whatever the
-    // address.
+    // SAFETY: a prefetch is a hint that neither faults nor changes memory; the pointer
+    // comes from a live reference.
     unsafe {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        _mm_prefetch::<_MM_HINT_T0>(at.cast::<i8>());
+        _mm_prefetch::<_MM_HINT_T0>((value as *const f64).cast::<i8>());
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = at;
+    let _ = value;
 }
 
 /// Cache hints for every line of `values`, as a plain stride loop (`step_by` compiled to
