@@ -347,8 +347,16 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         let t = Instant::now();
         fluid.collide_with_particles(&map, &disks);
         samples.kernel.push(t.elapsed().as_secs_f64());
-        // The adapter's wake-up then overlaps the summation and the conversion.
-        svc.forces_soon()?;
+        done += 1;
+        let is_series = done.is_multiple_of(scene.output.series_every_steps) || done == total;
+        let is_check = is_series || done.is_multiple_of(fl.guards.check_every_steps);
+        let is_vtk =
+            scene.output.vtk_every_steps > 0 && done.is_multiple_of(scene.output.vtk_every_steps);
+        if !is_check && !is_vtk {
+            // The adapter's wake-up then overlaps the summation and the conversion; on steps
+            // that also scan the lattice or write fields the forces come too late for it.
+            svc.forces_soon()?;
+        }
         let t = Instant::now();
         fluid.particle_forces(&map, &mut lattice_forces);
         samples.sum.push(t.elapsed().as_secs_f64());
@@ -359,9 +367,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                 torque: units.torque_to_si(l[2]),
             };
         }
-        done += 1;
-        let is_series = done.is_multiple_of(scene.output.series_every_steps) || done == total;
-        if is_series || done.is_multiple_of(fl.guards.check_every_steps) {
+        if is_check {
             match guard::scan(&fluid, done, fl.guards.max_mach) {
                 Ok(scan) if is_series => {
                     let (fx, fy) = forces
@@ -388,7 +394,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                 }
             }
         }
-        if scene.output.vtk_every_steps > 0 && done.is_multiple_of(scene.output.vtk_every_steps) {
+        if is_vtk {
             let phi = map.solid_fraction(fl.nodes_x, n_nodes);
             write_fields(
                 &fluid,

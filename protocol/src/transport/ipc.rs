@@ -41,7 +41,8 @@
 //! that computes for milliseconds, or shares the core, is not robbed of CPU. A sender that
 //! knows a message is near sends a hint first (`Transport::hint_message_soon`, its own
 //! event id): a receiver it wakes polls for up to the spin time before it sleeps again, so
-//! its wake-up overlaps the sender's last work instead of following the message.
+//! its wake-up overlaps the sender's last work instead of following the message (under
+//! the same policy as the spin, so that on one core it does not hold the sender off).
 //! Each slice that expires with nothing received checks the peer (about 0.1 ms): its node
 //! `NodeState::Dead` (killed, crashed) gives [`TransportError::PeerDied`] after removing
 //! its stale resources (`try_remove_stale_resources`). A peer node that has vanished
@@ -269,6 +270,8 @@ pub struct Ipc<R: IpcRole> {
     _stop_in_svc: publish_subscribe::PortFactory<ipc::Service, StepHeader, ()>,
     _wake_in_svc: event::PortFactory<ipc::Service>,
     spin: SpinPolicy,
+    /// Whether a wake-up by the peer's hint polls before sleeping again.
+    hint_spin: SpinPolicy,
     /// The peer's node id and process id once seen; empty before.
     peer_nodes: Vec<(UniqueNodeId, Option<i32>)>,
     config: IpcConfig,
@@ -789,6 +792,7 @@ impl<R: IpcRole> Ipc<R> {
             _wake_in_svc: wake_in_svc,
             peer_nodes: Vec::new(),
             spin: SpinPolicy::new(),
+            hint_spin: SpinPolicy::new(),
             config: config.clone(),
             run_id: run_id.clone(),
             node,
@@ -942,13 +946,18 @@ impl<R: IpcRole> Ipc<R> {
     }
 
     /// The sleeping part of [`Ipc::wait_for`]. A wake-up by the peer's
-    /// [`Transport::hint_message_soon`] polls for up to the spin time before sleeping again.
+    /// [`Transport::hint_message_soon`] polls for up to the spin time before sleeping
+    /// again, while such polls pay (`hint_spin`, the same policy as the wait's own spin):
+    /// where the peer needs this core to send the message (one core), a poll in vain
+    /// turns it off.
     fn block<X>(
         &mut self,
         start: Instant,
         timeout: Duration,
         mut poll: impl FnMut(&Self) -> Result<Option<X>, TransportError>,
     ) -> Result<X, TransportError> {
+        // When the last hint woke this end without a poll.
+        let mut hinted_at: Option<Instant> = None;
         loop {
             if termination_requested() {
                 return Err(TransportError::TerminationRequested);
@@ -970,12 +979,18 @@ impl<R: IpcRole> Ipc<R> {
                 }
             }
             if let Some(x) = poll(self)? {
+                if let Some(at) = hinted_at {
+                    self.hint_spin.blocked(at.elapsed(), self.config.spin);
+                }
                 return Ok(x);
             }
-            if hinted {
+            if hinted && self.hint_spin.enabled {
                 if let Some(x) = self.spin_on(&mut poll)? {
                     return Ok(x);
                 }
+                self.hint_spin.blocked(self.config.spin, self.config.spin);
+            } else if hinted {
+                hinted_at = Some(Instant::now());
             }
             if !woke {
                 let peer = self.check_peer()?;
