@@ -11,7 +11,8 @@
 //! their ratio holds even while the shared host's memory speed drifts. Every disk drifts
 //! by `δ/30` per step in its own direction (δ the scene's remap tolerance), with
 //! staggered starts, so that about 3 % of the footprints are recomputed per step, as in
-//! the coupled run (2.8 %). Prints the median [min, max] time of each part.
+//! the coupled run (2.8 %). Prints the median [min, max] time of each part and the share
+//! of rows the mapping listed again.
 
 use std::path::Path;
 use std::time::Instant;
@@ -78,7 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut fluid_only = fluid.clone();
     let mut forces = vec![[0.0; 3]; disks.len()];
     let mut parts: [Vec<f64>; 4] = Default::default();
-    let mut remapped = 0;
+    let (mut remapped, mut relisted) = (0, 0);
     for _ in 0..steps {
         for (d, m) in disks.iter_mut().zip(&moves) {
             d.x += m[0];
@@ -88,6 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         map.update(&geo, &disks, coupling.solid_fraction, tolerance);
         parts[0].push(t.elapsed().as_secs_f64());
         remapped += map.remapped;
+        relisted += map.relisted;
         let (kernel, sum) = fluid.step_with_particles(&map, &disks, &mut forces);
         parts[1].push(kernel.as_secs_f64());
         parts[2].push(sum.as_secs_f64());
@@ -97,12 +99,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!(
         "{} disks on {} x {}, {} threads, {steps} steps, footprints recomputed {:.1} %/step, \
-         {} spans, {} covers",
+         rows listed again {:.1} %/step, {} spans, {} covers",
         disks.len(),
         geo.nx,
         geo.ny,
         rayon::current_num_threads(),
         100.0 * remapped as f64 / (steps * disks.len()) as f64,
+        100.0 * relisted as f64 / (steps * geo.ny) as f64,
         map.all_spans().count(),
         map.all_covers().count(),
     );

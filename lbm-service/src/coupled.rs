@@ -85,6 +85,9 @@ pub struct StepBreakdown {
     /// Mean share of the particles whose footprint (solid fractions) was recomputed in a
     /// step; the others moved less than `coupling.remap_tolerance_cells`.
     pub footprints_recomputed: f64,
+    /// Mean share of the lattice rows listed again in a step (rows whose covered cells
+    /// changed); the others were kept, or patched with recomputed fractions.
+    pub rows_relisted: f64,
 }
 
 /// `summary.json` of a coupled run.
@@ -111,13 +114,22 @@ struct Samples {
     step: Vec<f64>,
     /// Footprints recomputed, per step.
     remapped: Vec<usize>,
+    /// Rows listed again, per step.
+    relisted: Vec<usize>,
 }
 
 impl Samples {
-    fn breakdown(self, nodes: usize, particles: usize, fluid_only: f64) -> StepBreakdown {
+    fn breakdown(
+        self,
+        rows: usize,
+        nodes: usize,
+        particles: usize,
+        fluid_only: f64,
+    ) -> StepBreakdown {
         use crate::bench::median;
         let steps = self.remapped.len().max(1);
-        let remapped = self.remapped.iter().sum::<usize>() as f64 / steps as f64;
+        let per_step = |n: &[usize]| n.iter().sum::<usize>() as f64 / steps as f64;
+        let (remapped, relisted) = (per_step(&self.remapped), per_step(&self.relisted));
         let (k, w, t) = (median(self.kernel), median(self.wait), median(self.step));
         let mlups = |s: f64| nodes as f64 / s / 1e6;
         StepBreakdown {
@@ -131,6 +143,7 @@ impl Samples {
             coupled_fraction: fluid_only / t,
             dem_and_exchange_fraction: w / t,
             footprints_recomputed: remapped / particles.max(1) as f64,
+            rows_relisted: relisted / rows.max(1) as f64,
         }
     }
 }
@@ -343,6 +356,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
             coupling.remap_tolerance_cells,
         );
         samples.remapped.push(map.remapped);
+        samples.relisted.push(map.relisted);
         samples.map.push(t.elapsed().as_secs_f64());
         let t = Instant::now();
         fluid.collide_with_particles(&map, &disks);
@@ -451,7 +465,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         },
         particles: particle_count,
         dem_backend: peer.backend,
-        step_breakdown: samples.breakdown(n_nodes, particle_count, fluid_only),
+        step_breakdown: samples.breakdown(fl.nodes_y, n_nodes, particle_count, fluid_only),
     };
     let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
     atomic::write(&out.join("summary.json"), |w| {

@@ -1,4 +1,4 @@
-//! Which lattice cells each disk covers, and by how much, rebuilt every coupling step.
+//! Which lattice cells each disk covers, and by how much, brought up to date every coupling step.
 //!
 //! Each disk keeps a footprint: the solid fractions ε of the cells of its bounding box,
 //! computed at some centre. The footprint is recomputed when the disk has moved by more
@@ -18,16 +18,21 @@
 //! covered by several disks — is a [`Cover`] for the general per-cell path, where the
 //! fractions of several disks covering one cell are scaled together to sum at most 1.
 //!
-//! Per step, bands of rows are built in parallel: each band lists the runs of every
-//! footprint that meets it, taking the disks in order of their footprint's x (kept from
-//! step to step) so that a row's runs come out sorted unless they overlap or wrap, and
-//! copies their fractions into one block per row, which the kernel then reads instead of
-//! the hundred-odd footprints a row crosses.
+//! A row lists the runs of every footprint that meets it, taking the disks in order of
+//! their footprint's x (kept from step to step) so that its runs come out sorted unless
+//! they overlap or wrap, and copies their fractions into one block, which the kernel then
+//! reads instead of the hundred-odd footprints the row crosses. Spans and covers hold
+//! cell positions, not lever arms (those follow the disk centres at each use), so a row
+//! depends on its footprints alone and is kept from step to step: an update lists again
+//! only the rows of footprints recomputed with another shape (box or covered columns of a
+//! row), copies the new fractions of footprints recomputed with the same shape into place,
+//! and leaves every other row as it was — with the default δ = 1e-2 most rows of a moving
+//! bed are only patched. Rows are worked on in parallel bands.
 
 use protocol::scene::coupling::SolidFraction;
 use rayon::prelude::*;
 
-use super::{prefetch_all, Disk};
+use super::{prefetch, prefetch_all, Disk};
 use crate::coverage::disk_cells;
 use crate::stream_collide::Geometry;
 
@@ -40,11 +45,19 @@ pub struct Cover {
     pub particle: usize,
     /// Solid fraction of the cell due to this particle.
     pub eps: f64,
-    /// Position of the cell centre relative to the particle centre (unwrapped across
-    /// periodic sides), x.
-    pub rx: f64,
-    /// Same, y.
-    pub ry: f64,
+    /// Column and row of the cell, unwrapped across periodic sides into the image of the
+    /// lattice next to the particle's footprint.
+    pub col: i64,
+    /// See `col`.
+    pub row: i64,
+}
+
+impl Cover {
+    /// Position `[rx, ry]` of the cell centre relative to the centre of `d`.
+    #[inline]
+    pub fn arm(&self, d: &Disk) -> [f64; 2] {
+        [self.col as f64 + 0.5 - d.x, self.row as f64 + 0.5 - d.y]
+    }
 }
 
 /// A run of cells of one row covered by one disk alone, in the interior of a plain row.
@@ -59,10 +72,20 @@ pub struct Span {
     /// Index of the first cell's ε in its row's fractions in listing order
     /// ([`ParticleMap::span_eps`]).
     pub offset: usize,
-    /// Position of the first cell centre relative to the particle centre, x.
-    pub rx0: f64,
-    /// Same, y (one value for the row).
-    pub ry: f64,
+    /// Column of the first cell and the row, unwrapped across periodic sides into the
+    /// image of the lattice next to the particle's footprint.
+    pub col: i64,
+    /// See `col`.
+    pub row: i64,
+}
+
+impl Span {
+    /// Position `[rx0, ry]` of the first cell centre relative to the centre of `d` (the
+    /// cell `c` of the span lies at `rx0 + c`).
+    #[inline]
+    pub fn arm(&self, d: &Disk) -> [f64; 2] {
+        [self.col as f64 + 0.5 - d.x, self.row as f64 + 0.5 - d.y]
+    }
 }
 
 /// Spans at most this many fluid cells apart are collided as one run, the gap cells with
@@ -75,11 +98,6 @@ pub const MAX_GAP: usize = 32;
 /// Solid fractions of a disk's bounding box, computed at one centre.
 #[derive(Debug, Clone, Default)]
 struct Footprint {
-    /// Centre, radius and method the fractions were computed for (NaN: never computed).
-    x: f64,
-    y: f64,
-    radius: f64,
-    method: SolidFraction,
     /// Lower-left cell of the box (unwrapped) and its width.
     i0: i64,
     j0: i64,
@@ -124,10 +142,6 @@ impl Footprint {
             })
             .collect();
         Footprint {
-            x: d.x,
-            y: d.y,
-            radius: d.radius,
-            method,
             i0,
             j0,
             width,
@@ -136,35 +150,90 @@ impl Footprint {
         }
     }
 
-    /// Whether the footprint no longer describes `d` within `tolerance`.
-    fn stale(&self, d: &Disk, method: SolidFraction, tolerance: f64) -> bool {
-        let moved2 = (d.x - self.x).powi(2) + (d.y - self.y).powi(2);
-        // A footprint never computed has a NaN centre: stale.
-        self.x.is_nan()
-            || self.radius != d.radius
-            || self.method != method
-            || moved2 > tolerance * tolerance
+    /// Whether `other` covers the same cells (so that only the fractions differ).
+    fn same_shape(&self, other: &Footprint) -> bool {
+        (self.i0, self.j0, self.width) == (other.i0, other.j0, other.width)
+            && self.rows == other.rows
+    }
+
+    /// The covered columns `a..b` of lattice row `j` (unwrapped), if any.
+    fn columns(i0: i64, j0: i64, rows: &[(usize, usize)], j: i64) -> Option<(i64, i64)> {
+        let &(lo, hi) = rows.get(usize::try_from(j - j0).ok()?)?;
+        (lo < hi).then_some((i0 + lo as i64, i0 + hi as i64))
     }
 }
 
-/// Where a disk's footprint lies: its centre's x (the listing order) and its rows
-/// `j0..j1` (unwrapped). Kept in one small array apart from the footprints, so that
-/// ordering the disks and finding those that meet a band of rows read 24 bytes per disk
-/// instead of a scattered footprint record each.
-#[derive(Debug, Clone, Copy, Default)]
+/// What the last update did to a disk's footprint.
+#[derive(Debug, Clone, Default, PartialEq)]
+enum Change {
+    /// Kept.
+    #[default]
+    None,
+    /// Recomputed over the same cells: only its fractions changed.
+    Fractions,
+    /// Recomputed over other cells; before, its box began at `(i0, j0)` and covered the
+    /// columns `rows` (as in `Footprint`).
+    Shape {
+        i0: i64,
+        j0: i64,
+        rows: Vec<(usize, usize)>,
+    },
+}
+
+/// What an update does to a lattice row, in increasing order of work.
+#[derive(Debug, Clone, Copy, Default, PartialEq, PartialOrd)]
+enum Work {
+    /// Nothing of it changed.
+    #[default]
+    Keep,
+    /// Copies the new fractions of its footprints recomputed with the same shape.
+    Patch,
+    /// Lists its runs again.
+    Relist,
+}
+
+/// Where a disk's footprint lies: the centre and radius it was computed for (NaN: never
+/// computed) and its rows `j0..j1` (unwrapped). Kept in one small array apart from the
+/// footprints, so that testing them for staleness, ordering the disks by x and finding
+/// those that meet a band of rows read 40 bytes per disk instead of a scattered footprint
+/// record each.
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Extent {
     x: f64,
+    y: f64,
+    radius: f64,
     j0: i64,
     j1: i64,
 }
 
-impl Extent {
-    fn of(fp: &Footprint) -> Self {
+impl Default for Extent {
+    fn default() -> Self {
         Extent {
-            x: fp.x,
+            x: f64::NAN,
+            y: f64::NAN,
+            radius: f64::NAN,
+            j0: 0,
+            j1: 0,
+        }
+    }
+}
+
+impl Extent {
+    fn of(d: &Disk, fp: &Footprint) -> Self {
+        Extent {
+            x: d.x,
+            y: d.y,
+            radius: d.radius,
             j0: fp.j0,
             j1: fp.j0 + fp.rows.len() as i64,
         }
+    }
+
+    /// Whether the footprint no longer describes `d` within `tolerance` (a footprint never
+    /// computed has a NaN centre: stale).
+    fn stale(&self, d: &Disk, tolerance: f64) -> bool {
+        let moved2 = (d.x - self.x).powi(2) + (d.y - self.y).powi(2);
+        self.x.is_nan() || self.radius != d.radius || moved2 > tolerance * tolerance
     }
 }
 
@@ -198,8 +267,20 @@ pub struct ParticleMap {
     span_start: Vec<usize>,
     /// Same for covers.
     cover_start: Vec<usize>,
+    /// Per disk, what the last update did to its footprint.
+    changes: Vec<Change>,
+    /// Per row, what the last update did to it.
+    work: Vec<Work>,
+    /// Disks whose footprint the last update recomputed (`changes` of all others: none).
+    recomputed: Vec<usize>,
+    /// Solid-fraction method of the footprints.
+    method: SolidFraction,
+    /// `(nx, ny)` of the lattice the rows were listed for.
+    lattice: (usize, usize),
     /// Footprints recomputed by the last update.
     pub remapped: usize,
+    /// Rows listed again by the last update (the others were kept or patched).
+    pub relisted: usize,
 }
 
 impl ParticleMap {
@@ -212,8 +293,9 @@ impl ParticleMap {
     }
 
     /// Maps `disks` again, recomputing only footprints whose disk moved by more than
-    /// `tolerance` (lattice units) since they were computed. Static solid nodes are
-    /// skipped; periodic sides wrap.
+    /// `tolerance` (lattice units) since they were computed, and only the rows those
+    /// footprints meet. Static solid nodes are skipped; periodic sides wrap. A map belongs
+    /// to one lattice: another size, or another number of disks, lists every row again.
     pub fn update(
         &mut self,
         geo: &Geometry,
@@ -221,52 +303,121 @@ impl ParticleMap {
         method: SolidFraction,
         tolerance: f64,
     ) {
-        self.footprints.resize_with(disks.len(), || Footprint {
-            x: f64::NAN,
-            ..Footprint::default()
-        });
+        let everything = self.footprints.len() != disks.len() || self.lattice != (geo.nx, geo.ny);
+        self.footprints.resize_with(disks.len(), Footprint::default);
         self.footprints.truncate(disks.len());
         self.extents.resize(disks.len(), Extent::default());
-        self.remapped = self
-            .footprints
-            .par_iter_mut()
-            .zip(&mut self.extents)
-            .zip(disks)
-            .map(|((fp, extent), d)| {
-                let stale = fp.stale(d, method, tolerance);
-                if stale {
-                    *fp = Footprint::new(d, method);
-                    *extent = Extent::of(fp);
-                }
-                stale as usize
-            })
-            .sum();
+        self.changes.resize(disks.len(), Change::None);
+        for &p in &self.recomputed {
+            if let Some(c) = self.changes.get_mut(p) {
+                *c = Change::None;
+            }
+        }
+        let new_method = self.method != method;
+        self.method = method;
+        let extents = &self.extents;
+        self.recomputed.clear();
+        self.recomputed.extend(
+            (0..disks.len()).filter(|&p| new_method || extents[p].stale(&disks[p], tolerance)),
+        );
+        let fresh: Vec<Footprint> = self
+            .recomputed
+            .par_iter()
+            .map(|&p| Footprint::new(&disks[p], method))
+            .collect();
+        for (&p, new) in self.recomputed.iter().zip(fresh) {
+            let same = new.same_shape(&self.footprints[p]);
+            let old = std::mem::replace(&mut self.footprints[p], new);
+            self.changes[p] = if same {
+                Change::Fractions
+            } else {
+                let Footprint { i0, j0, rows, .. } = old;
+                Change::Shape { i0, j0, rows }
+            };
+            self.extents[p] = Extent::of(&disks[p], &self.footprints[p]);
+        }
+        self.remapped = self.recomputed.len();
         if self.order.len() != disks.len() {
             self.order = (0..disks.len()).collect();
         }
         let extents = &self.extents;
         self.order
             .sort_by(|&a, &b| extents[a].x.total_cmp(&extents[b].x));
+        self.list(geo, everything);
+    }
+
+    /// Brings the rows up to date with the footprints: every row if `everything`, else the
+    /// rows of the footprints the last update changed.
+    fn list(&mut self, geo: &Geometry, everything: bool) {
+        self.lattice = (geo.nx, geo.ny);
         self.rows.resize_with(geo.ny, RowMap::default);
-        // Bands of rows in parallel, each listing its runs from every footprint in `order`
-        // (so a row's runs come in the same order whatever the banding), then sorting and
-        // classifying them.
+        self.work.clear();
+        let all = if everything { Work::Relist } else { Work::Keep };
+        self.work.resize(geo.ny, all);
+        if !everything {
+            for &p in &self.recomputed {
+                let (fp, change) = (&self.footprints[p], &self.changes[p]);
+                let now = fp.j0..fp.j0 + fp.rows.len() as i64;
+                match change {
+                    Change::None => {}
+                    Change::Fractions => {
+                        now.for_each(|j| raise(geo, &mut self.work, j, Work::Patch));
+                    }
+                    // A row whose covered columns stay the same is only patched.
+                    Change::Shape { i0, j0, rows } => {
+                        let before = *j0..j0 + rows.len() as i64;
+                        for j in now.start.min(before.start)..now.end.max(before.end) {
+                            let cols = Footprint::columns(fp.i0, fp.j0, &fp.rows, j);
+                            let w = match (cols, Footprint::columns(*i0, *j0, rows, j)) {
+                                (None, None) => continue,
+                                (a, b) if a == b => Work::Patch,
+                                _ => Work::Relist,
+                            };
+                            raise(geo, &mut self.work, j, w);
+                        }
+                    }
+                }
+            }
+        }
+        // Bands of rows in parallel, each listing its rows' runs from every footprint in
+        // `order` (so a row's runs come in the same order whatever the banding), then
+        // sorting and classifying them.
         let band = geo.ny.div_ceil(4 * rayon::current_num_threads()).max(1);
         let (footprints, extents, order) = (&self.footprints, &self.extents, &self.order);
+        let changes = &self.changes;
         self.rows
             .par_chunks_mut(band)
+            .zip(self.work.par_chunks_mut(band))
             .enumerate()
-            .for_each(|(k, rows)| {
+            .for_each(|(k, (rows, work))| {
                 let y0 = k * band;
-                rows.iter_mut().for_each(|r| {
-                    r.spans.clear();
-                    r.eps.clear();
-                });
-                list_runs(geo, footprints, extents, order, disks, y0, rows);
-                for (y, row) in (y0..).zip(rows.iter_mut()) {
-                    row.build(geo, y);
+                for (row, w) in rows.iter_mut().zip(work.iter_mut()) {
+                    // Covers hold fractions scaled per cell: a changed one relists its row.
+                    if *w == Work::Patch
+                        && row
+                            .covers
+                            .iter()
+                            .any(|c| changes[c.particle] != Change::None)
+                    {
+                        *w = Work::Relist;
+                    }
+                    if *w == Work::Relist {
+                        row.spans.clear();
+                        row.eps.clear();
+                    }
+                }
+                if work.contains(&Work::Relist) {
+                    list_runs(geo, footprints, extents, order, y0, rows, work);
+                }
+                for (y, (row, w)) in (y0..).zip(rows.iter_mut().zip(work.iter())) {
+                    match w {
+                        Work::Keep => {}
+                        Work::Patch => row.patch(footprints, changes),
+                        Work::Relist => row.build(geo, y),
+                    }
                 }
             });
+        self.relisted = self.work.iter().filter(|&&w| w == Work::Relist).count();
         offsets(
             self.rows.iter().map(|r| r.spans.len()),
             &mut self.span_start,
@@ -343,17 +494,32 @@ impl ParticleMap {
     }
 }
 
-/// Appends to `rows` (lattice rows `y0..y0 + rows.len()`) the runs of every footprint
-/// that meets them, taken in `order`, cut at periodic seams into pieces that each lie in
-/// one image, with their fractions.
+/// Raises the work of lattice row `j` (unwrapped: wrapped across a periodic bottom and
+/// top, ignored outside otherwise) to at least `w`.
+fn raise(geo: &Geometry, work: &mut [Work], j: i64, w: Work) {
+    let y = if geo.periodic_y() {
+        j.rem_euclid(geo.ny as i64)
+    } else {
+        j
+    };
+    if let Some(slot) = usize::try_from(y).ok().and_then(|y| work.get_mut(y)) {
+        if *slot < w {
+            *slot = w;
+        }
+    }
+}
+
+/// Appends to the rows of `rows` (lattice rows `y0..y0 + rows.len()`) whose `work` is
+/// `Relist` the runs of every footprint that meets them, taken in `order`, cut at periodic
+/// seams into pieces that each lie in one image, with their fractions.
 fn list_runs(
     geo: &Geometry,
     footprints: &[Footprint],
     extents: &[Extent],
     order: &[usize],
-    disks: &[Disk],
     y0: usize,
     rows: &mut [RowMap],
+    work: &[Work],
 ) {
     let (nx, ny) = (geo.nx as i64, geo.ny as i64);
     let (b0, b1) = (y0 as i64, (y0 + rows.len()) as i64);
@@ -362,56 +528,89 @@ fn list_runs(
     } else {
         &[0]
     };
-    let meets = |e: &Extent| images.iter().any(|&s| e.j0 + s < b1 && e.j1 + s > b0);
+    // Relisted rows below each row of the band: whether a footprint meets one is then
+    // two lookups per image.
+    let mut below = Vec::with_capacity(work.len() + 1);
+    below.push(0);
+    for w in work {
+        below.push(below[below.len() - 1] + (*w == Work::Relist) as usize);
+    }
+    let meets = |lo: i64, hi: i64| {
+        let (lo, hi) = (lo.max(b0), hi.min(b1));
+        lo < hi && below[(hi - b0) as usize] > below[(lo - b0) as usize]
+    };
+    // The rows `r` of a footprint at rows `j0..j1` that lie on a relisted row of the
+    // band, with the shift that brings them there.
+    let relisted = |j0: i64, j1: i64| {
+        images
+            .iter()
+            .filter(move |&&s| meets(j0 + s, j1 + s))
+            .flat_map(move |&s| {
+                let (first, last) = ((b0 - j0 - s).max(0), (b1 - j0 - s).min(j1 - j0));
+                (first..last).map(move |r| (s, r as usize))
+            })
+            .filter(move |&(s, r)| work[(j0 + r as i64 + s - b0) as usize] == Work::Relist)
+    };
     let band: Vec<usize> = order
         .iter()
         .copied()
-        .filter(|&p| meets(&extents[p]))
+        .filter(|&p| {
+            let e = &extents[p];
+            images.iter().any(|&s| meets(e.j0 + s, e.j1 + s))
+        })
         .collect();
     for (k, &p) in band.iter().enumerate() {
-        // The footprints lie apart in memory: fetch one a few disks ahead.
-        if let Some(&q) = band.get(k + 4) {
-            prefetch_all(&footprints[q].eps);
+        // The footprints lie apart in memory, each a record pointing to its rows and
+        // fractions: fetch the record well ahead, and what it points to when it is there
+        // (each cold access waits on memory: 260 ns per span fetched in turn).
+        if let Some(&q) = band.get(k + 2 * AHEAD) {
+            prefetch(&footprints[q]);
         }
-        let (fp, d) = (&footprints[p], &disks[p]);
+        if let Some(&q) = band.get(k + AHEAD) {
+            let (fp, e) = (&footprints[q], &extents[q]);
+            for (_, r) in relisted(e.j0, e.j1) {
+                prefetch(&fp.rows[r]);
+                prefetch_all(&fp.eps[r * fp.width..(r + 1) * fp.width]);
+            }
+        }
+        let fp = &footprints[p];
         let Extent { j0, j1, .. } = extents[p];
-        // The shifts that bring some footprint row into the band.
-        for &shift in images.iter().filter(|&&s| j0 + s < b1 && j1 + s > b0) {
-            let first = (b0 - j0 - shift).max(0) as usize;
-            let last = ((b1 - j0 - shift) as usize).min(fp.rows.len());
-            for (r, &(lo, hi)) in fp.rows.iter().enumerate().take(last).skip(first) {
-                if lo == hi {
-                    continue;
-                }
-                let j = j0 + r as i64;
-                let row = &mut rows[(j + shift - b0) as usize];
-                let (mut a, mut b) = (fp.i0 + lo as i64, fp.i0 + hi as i64);
-                if !geo.periodic_x() {
-                    (a, b) = (a.max(0), b.min(nx));
-                }
-                while a < b {
-                    let (image, end) = if (0..nx).contains(&a) {
-                        (0, b.min(nx))
-                    } else {
-                        let image = a.div_euclid(nx) * nx;
-                        (image, b.min(image + nx))
-                    };
-                    let (from, len) = (r * fp.width + (a - fp.i0) as usize, (end - a) as usize);
-                    row.spans.push(Span {
-                        x: (a - image) as usize,
-                        len,
-                        particle: p,
-                        offset: row.eps.len(),
-                        rx0: a as f64 + 0.5 - d.x,
-                        ry: j as f64 + 0.5 - d.y,
-                    });
-                    row.eps.extend_from_slice(&fp.eps[from..from + len]);
-                    a = end;
-                }
+        for (shift, r) in relisted(j0, j1) {
+            let (lo, hi) = fp.rows[r];
+            if lo == hi {
+                continue;
+            }
+            let j = j0 + r as i64;
+            let row = &mut rows[(j + shift - b0) as usize];
+            let (mut a, mut b) = (fp.i0 + lo as i64, fp.i0 + hi as i64);
+            if !geo.periodic_x() {
+                (a, b) = (a.max(0), b.min(nx));
+            }
+            while a < b {
+                let (image, end) = if (0..nx).contains(&a) {
+                    (0, b.min(nx))
+                } else {
+                    let image = a.div_euclid(nx) * nx;
+                    (image, b.min(image + nx))
+                };
+                let (from, len) = (r * fp.width + (a - fp.i0) as usize, (end - a) as usize);
+                row.spans.push(Span {
+                    x: (a - image) as usize,
+                    len,
+                    particle: p,
+                    offset: row.eps.len(),
+                    col: a,
+                    row: j,
+                });
+                row.eps.extend_from_slice(&fp.eps[from..from + len]);
+                a = end;
             }
         }
     }
 }
+
+/// How many disks ahead `list_runs` fetches footprints.
+const AHEAD: usize = 8;
 
 /// Running sums `0, n_0, n_0 + n_1, …` of `counts` into `out`.
 fn offsets(counts: impl Iterator<Item = usize>, out: &mut Vec<usize>) {
@@ -423,6 +622,18 @@ fn offsets(counts: impl Iterator<Item = usize>, out: &mut Vec<usize>) {
 }
 
 impl RowMap {
+    /// Copies into place the fractions of the row's spans whose footprint was recomputed
+    /// (over the same columns of this row, or the row would be listed again).
+    fn patch(&mut self, footprints: &[Footprint], changes: &[Change]) {
+        for s in &self.spans {
+            if changes[s.particle] != Change::None {
+                let fp = &footprints[s.particle];
+                let from = (s.row - fp.j0) as usize * fp.width + (s.col - fp.i0) as usize;
+                self.eps[s.offset..s.offset + s.len].copy_from_slice(&fp.eps[from..from + s.len]);
+            }
+        }
+    }
+
     /// Sorts the row's runs and keeps as spans those of interior cells of a plain row that
     /// overlap no other run; every other run becomes per-cell covers.
     fn build(&mut self, geo: &Geometry, y: usize) {
@@ -468,8 +679,8 @@ impl RowMap {
                         node,
                         particle: s.particle,
                         eps: e,
-                        rx: s.rx0 + c as f64,
-                        ry: s.ry,
+                        col: s.col + c as i64,
+                        row: s.row,
                     });
                 }
             }
@@ -586,7 +797,7 @@ mod tests {
         map.update(&geo, &d, SolidFraction::Exact, 1e-3);
         assert_eq!(map.remapped, 0);
         let s = map.spans(20)[0];
-        assert_eq!(s.rx0, s.x as f64 + 0.5 - d[0].x);
+        assert_eq!(s.arm(&d[0])[0], s.x as f64 + 0.5 - d[0].x);
         d[0].x += 6e-4;
         map.update(&geo, &d, SolidFraction::Exact, 1e-3);
         assert_eq!(map.remapped, 1);
@@ -596,5 +807,94 @@ mod tests {
         d[0].y += 1e-12;
         map.update(&geo, &d, SolidFraction::Exact, 0.0);
         assert_eq!(map.remapped, 1);
+    }
+
+    /// Row by row: the spans (all but their place in the row's block), their fractions
+    /// and the covers.
+    type Rows = Vec<(Vec<(usize, usize, usize, i64, i64)>, Vec<f64>, Vec<Cover>)>;
+
+    fn rows(map: &ParticleMap, ny: usize) -> Rows {
+        (0..ny)
+            .map(|y| {
+                let spans = map.spans(y);
+                let eps = spans.iter().flat_map(|s| map.span_eps(y, s)).copied();
+                (
+                    spans
+                        .iter()
+                        .map(|s| (s.x, s.len, s.particle, s.col, s.row))
+                        .collect(),
+                    eps.collect(),
+                    map.covers(y).to_vec(),
+                )
+            })
+            .collect()
+    }
+
+    /// Rows kept or patched from step to step equal rows listed afresh from the same
+    /// footprints, for disks that drift, jump, overlap, cross periodic seams and touch
+    /// walls, and every kind of row work occurs.
+    #[test]
+    fn kept_and_patched_rows_equal_a_fresh_listing() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for geo in [
+            Geometry::open(90, 70, Edge::Periodic, Edge::Periodic),
+            Geometry::open(90, 70, Edge::Wall, Edge::Wall),
+        ] {
+            // One disk in five moves, by up to δ/2 per step.
+            let mut disks: Vec<Disk> = (0..40)
+                .map(|k| {
+                    let speed = if k % 5 == 0 { 0.01 } else { 0.0 };
+                    Disk {
+                        x: 90.0 * uniform(),
+                        y: 70.0 * uniform(),
+                        vx: speed * (uniform() - 0.5),
+                        vy: speed * (uniform() - 0.5),
+                        radius: 3.0 + 3.0 * uniform(),
+                        ..Disk::default()
+                    }
+                })
+                .collect();
+            let mut map = ParticleMap::default();
+            let mut seen = [0; 3];
+            for step in 0..80 {
+                for d in disks.iter_mut() {
+                    d.x += d.vx;
+                    d.y += d.vy;
+                    // Now and then a jump of a few cells.
+                    if d.vx != 0.0 && uniform() < 0.02 {
+                        d.x += 3.0 * (uniform() - 0.5);
+                    }
+                    if !geo.periodic_x() {
+                        d.x = d.x.clamp(-2.0, 92.0);
+                        d.y = d.y.clamp(-2.0, 72.0);
+                    }
+                }
+                map.update(&geo, &disks, SolidFraction::Exact, 1e-2);
+                if step > 0 {
+                    for w in &map.work {
+                        seen[*w as usize] += 1;
+                    }
+                }
+                let mut fresh = map.clone();
+                fresh.list(&geo, true);
+                assert!(
+                    rows(&map, geo.ny) == rows(&fresh, geo.ny),
+                    "step {step}: the kept rows differ from a fresh listing"
+                );
+                assert_eq!(map.span_start, fresh.span_start, "step {step}");
+                assert_eq!(map.cover_start, fresh.cover_start, "step {step}");
+            }
+            assert!(
+                seen.iter().all(|&n| n > 100),
+                "rows kept, patched, relisted: {seen:?}"
+            );
+            assert!(map.all_covers().count() > 0, "overlaps make covers");
+        }
     }
 }

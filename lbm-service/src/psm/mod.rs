@@ -50,15 +50,15 @@ pub struct Disk {
     pub radius: f64,
 }
 
-/// A cache hint for the line holding `value` (nothing off x86-64).
+/// A cache hint for the line holding (the start of) `value` (nothing off x86-64).
 #[inline(always)]
-fn prefetch(value: &f64) {
+fn prefetch<T>(value: &T) {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: a prefetch is a hint that neither faults nor changes memory; the pointer
     // comes from a live reference.
     unsafe {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        _mm_prefetch::<_MM_HINT_T0>((value as *const f64).cast::<i8>());
+        _mm_prefetch::<_MM_HINT_T0>((value as *const T).cast::<i8>());
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = value;
@@ -112,7 +112,8 @@ pub fn collide_cell<C: Collide>(
     for (c, out) in covers.iter().zip(forces.iter_mut()) {
         let d = &disks[c.particle];
         let bw = weight(c.eps, tau);
-        let (usx, usy) = (d.vx - d.omega * c.ry, d.vy + d.omega * c.rx);
+        let [rx, ry] = c.arm(d);
+        let (usx, usy) = (d.vx - d.omega * ry, d.vy + d.omega * rx);
         let feq_s = equilibrium(rho, usx, usy);
         let (mut px, mut py) = (0.0, 0.0);
         for i in 0..Q {
@@ -121,7 +122,7 @@ pub fn collide_cell<C: Collide>(
             px += omega_s * CX[i] as f64;
             py += omega_s * CY[i] as f64;
         }
-        *out = [-px, -py, c.rx * -py - c.ry * -px];
+        *out = [-px, -py, rx * -py - ry * -px];
     }
     if total_b == 1.0 {
         for i in 0..Q {

@@ -86,15 +86,16 @@ pub fn collide_spans<C: Collide>(
         let mut end = 0;
         for s in spans {
             let d = &disks[s.particle];
+            let [rx0, ry] = s.arm(d);
             let at = s.x - a;
             // Gap cells: B = 0 with a finite solid velocity.
             for v in [&mut *eps, &mut *usx, &mut *usy] {
                 v[end..at].fill(0.0);
             }
             eps[at..at + s.len].copy_from_slice(map.span_eps(y, s));
-            usx[at..at + s.len].fill(d.vx - d.omega * s.ry);
+            usx[at..at + s.len].fill(d.vx - d.omega * ry);
             for (c, v) in usy[at..at + s.len].iter_mut().enumerate() {
-                *v = d.vy + d.omega * (s.rx0 + c as f64);
+                *v = d.vy + d.omega * (rx0 + c as f64);
             }
             end = at + s.len;
         }
@@ -107,13 +108,14 @@ pub fn collide_spans<C: Collide>(
         };
         collide_run(op, force, tau, geo, src, row, y, a, cells);
         for (s, out) in spans.iter().zip(forces.iter_mut()) {
+            let [rx0, ry] = s.arm(&disks[s.particle]);
             let at = s.x - a;
             let mut total = [0.0; 3];
             for c in 0..s.len {
                 let (mx, my) = (px[at + c], py[at + c]);
                 total[0] -= mx;
                 total[1] -= my;
-                total[2] += (s.rx0 + c as f64) * -my - s.ry * -mx;
+                total[2] += (rx0 + c as f64) * -my - ry * -mx;
             }
             *out = total;
         }
@@ -303,8 +305,8 @@ mod tests {
                         node: y * nx + x,
                         particle: s.particle,
                         eps,
-                        rx: s.rx0 + c as f64,
-                        ry: s.ry,
+                        col: s.col + c as i64,
+                        row: s.row,
                     };
                     let mut out = [[0.0; 3]];
                     collide_cell(op, tau, [fx, fy], &mut f, &[cover], disks, &mut out);
