@@ -88,10 +88,9 @@ pub fn collide_spans<C: Collide>(
             let d = &disks[s.particle];
             let [rx0, ry] = s.arm(d);
             let at = s.x - a;
-            // Gap cells: B = 0 with a finite solid velocity.
-            for v in [&mut *eps, &mut *usx, &mut *usy] {
-                v[end..at].fill(0.0);
-            }
+            // Gap cells: B = 0, and whatever finite solid velocity the scratch holds (zero
+            // or an earlier run's), which B = 0 multiplies away exactly.
+            eps[end..at].fill(0.0);
             eps[at..at + s.len].copy_from_slice(map.span_eps(y, s));
             usx[at..at + s.len].fill(d.vx - d.omega * ry);
             for (c, v) in usy[at..at + s.len].iter_mut().enumerate() {
@@ -109,18 +108,37 @@ pub fn collide_spans<C: Collide>(
         collide_run(op, force, tau, geo, src, row, y, a, cells);
         for (s, out) in spans.iter().zip(forces.iter_mut()) {
             let [rx0, ry] = s.arm(&disks[s.particle]);
-            let at = s.x - a;
-            let mut total = [0.0; 3];
-            for c in 0..s.len {
-                let (mx, my) = (px[at + c], py[at + c]);
-                total[0] -= mx;
-                total[1] -= my;
-                total[2] += (rx0 + c as f64) * -my - ry * -mx;
-            }
-            *out = total;
+            let cells = s.x - a..s.x - a + s.len;
+            let [sx, sy, sc] = span_sums(&px[cells.clone()], &py[cells]);
+            // T = Σ_c (rx0 + c, ry) × (−m_c) = −(rx0 Σ my + Σ c·my) + ry Σ mx.
+            *out = [-sx, -sy, ry * sx - (rx0 * sy + sc)];
         }
     });
     a..b
+}
+
+/// `[Σ mx, Σ my, Σ c·my]` over the cells `c` of a span, each in two interleaved partial
+/// sums: a single chain of additions per sum made this loop wait on the adder's latency,
+/// the hottest part of the per-span work in the S10 profile.
+#[inline]
+fn span_sums(mx: &[f64], my: &[f64]) -> [f64; 3] {
+    let n = mx.len().min(my.len());
+    let mut acc = [[0.0; 2]; 3];
+    let mut c = 0;
+    while c + 2 <= n {
+        for l in 0..2 {
+            acc[0][l] += mx[c + l];
+            acc[1][l] += my[c + l];
+            acc[2][l] += (c + l) as f64 * my[c + l];
+        }
+        c += 2;
+    }
+    if c < n {
+        acc[0][0] += mx[c];
+        acc[1][0] += my[c];
+        acc[2][0] += c as f64 * my[c];
+    }
+    acc.map(|[a, b]| a + b)
 }
 
 /// Per-cell inputs and outputs of one run, all of the run's length.
