@@ -82,24 +82,64 @@ pub fn cell_fraction(cx: f64, cy: f64, r: f64, i: f64, j: f64) -> f64 {
 /// so a disk costs `O(i1 − i0 + j1 − j0)` square roots and arcsines instead of a dozen
 /// per cell.
 pub fn disk_cells(cx: f64, cy: f64, r: f64, i0: i64, i1: i64, j0: i64, j1: i64) -> Vec<f64> {
+    let mut eps = Vec::new();
+    let cells = (i0, i1, j0, j1);
+    disk_cells_into(cx, cy, r, cells, &mut LineScratch::default(), &mut eps);
+    eps
+}
+
+/// Buffers of [`disk_cells_into`], kept between calls so that recomputing footprints in a
+/// long run allocates nothing (allocations on the worker threads grew and trimmed glibc's
+/// per-thread heaps page by page, a system call and a page fault per page, every step).
+#[derive(Debug, Default)]
+pub struct LineScratch {
+    a: Vec<f64>,
+    ga: Vec<f64>,
+    b: Vec<f64>,
+    xb: Vec<f64>,
+    gxb: Vec<f64>,
+    corner: Vec<f64>,
+}
+
+/// [`disk_cells`] of the cells `i0 ≤ i < i1`, `j0 ≤ j < j1` (`cells = (i0, i1, j0, j1)`)
+/// into `eps` (cleared first), with the per-line values in `scratch`.
+pub fn disk_cells_into(
+    cx: f64,
+    cy: f64,
+    r: f64,
+    cells: (i64, i64, i64, i64),
+    scratch: &mut LineScratch,
+    eps: &mut Vec<f64>,
+) {
+    let (i0, i1, j0, j1) = cells;
     let (ni, nj) = ((i1 - i0) as usize, (j1 - j0) as usize);
     let g_r = g(r, r);
+    let LineScratch {
+        a,
+        ga,
+        b,
+        xb,
+        gxb,
+        corner,
+    } = scratch;
     // Column lines: a = x − cx clamped, and g(a).
-    let a: Vec<f64> = (i0..=i1).map(|i| (i as f64 - cx).clamp(-r, r)).collect();
-    let ga: Vec<f64> = a.iter().map(|&x| g(x, r)).collect();
+    a.clear();
+    a.extend((i0..=i1).map(|i| (i as f64 - cx).clamp(-r, r)));
+    ga.clear();
+    ga.extend(a.iter().map(|&x| g(x, r)));
     // Row lines: b = y − cy, x_b and g(x_b).
-    let b: Vec<f64> = (j0..=j1).map(|j| j as f64 - cy).collect();
-    let xb: Vec<f64> = b
-        .iter()
-        .map(|&y| {
-            if y.abs() < r {
-                (r * r - y * y).sqrt()
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let gxb: Vec<f64> = xb.iter().map(|&x| g(x, r)).collect();
+    b.clear();
+    b.extend((j0..=j1).map(|j| j as f64 - cy));
+    xb.clear();
+    xb.extend(b.iter().map(|&y| {
+        if y.abs() < r {
+            (r * r - y * y).sqrt()
+        } else {
+            0.0
+        }
+    }));
+    gxb.clear();
+    gxb.extend(xb.iter().map(|&x| g(x, r)));
     let q = |ci: usize, rj: usize| -> f64 {
         let (a, ga, b) = (a[ci], ga[ci], b[rj]);
         if b >= r {
@@ -128,7 +168,8 @@ pub fn disk_cells(cx: f64, cy: f64, r: f64, i0: i64, i1: i64, j0: i64, j1: i64) 
         area
     };
     // Corners are evaluated on demand (NaN: not yet), only for cells the boundary crosses.
-    let mut corner = vec![f64::NAN; (ni + 1) * (nj + 1)];
+    corner.clear();
+    corner.resize((ni + 1) * (nj + 1), f64::NAN);
     let mut at = |ci: usize, rj: usize| {
         let c = &mut corner[rj * (ni + 1) + ci];
         if c.is_nan() {
@@ -136,7 +177,8 @@ pub fn disk_cells(cx: f64, cy: f64, r: f64, i0: i64, i1: i64, j0: i64, j1: i64) 
         }
         *c
     };
-    let mut eps = vec![0.0; ni * nj];
+    eps.clear();
+    eps.resize(ni * nj, 0.0);
     for rj in 0..nj {
         for ci in 0..ni {
             let (i, j) = ((i0 + ci as i64) as f64, (j0 + rj as i64) as f64);
@@ -154,7 +196,6 @@ pub fn disk_cells(cx: f64, cy: f64, r: f64, i0: i64, i1: i64, j0: i64, j1: i64) 
             };
         }
     }
-    eps
 }
 
 #[cfg(test)]

@@ -29,11 +29,13 @@
 //! and leaves every other row as it was — with the default δ = 1e-2 most rows of a moving
 //! bed are only patched. Rows are worked on in parallel bands.
 
+use std::cell::RefCell;
+
 use protocol::scene::coupling::SolidFraction;
 use rayon::prelude::*;
 
 use super::{prefetch, prefetch_all, Disk};
-use crate::coverage::disk_cells;
+use crate::coverage::{disk_cells_into, LineScratch};
 use crate::stream_collide::Geometry;
 
 /// One (cell, particle) pair of the general path.
@@ -106,10 +108,23 @@ struct Footprint {
     eps: Vec<f64>,
     /// Per box row, the covered columns `lo..hi` (box-relative; empty if `lo == hi`).
     rows: Vec<(usize, usize)>,
+    /// `i0`, `j0` and `rows` before the last recomputation (for [`Change::Shape`]).
+    was_i0: i64,
+    was_j0: i64,
+    was_rows: Vec<(usize, usize)>,
+}
+
+thread_local! {
+    /// Per-thread line buffers of the exact fractions.
+    static LINES: RefCell<LineScratch> = RefCell::new(LineScratch::default());
 }
 
 impl Footprint {
-    fn new(d: &Disk, method: SolidFraction) -> Self {
+    /// Computes the footprint of `d` in place (reusing its buffers), keeping the shape it
+    /// had before in `was_*`.
+    fn recompute(&mut self, d: &Disk, method: SolidFraction) {
+        (self.was_i0, self.was_j0) = (self.i0, self.j0);
+        std::mem::swap(&mut self.rows, &mut self.was_rows);
         let (i0, i1) = (
             (d.x - d.radius).floor() as i64,
             (d.x + d.radius).ceil() as i64,
@@ -119,41 +134,39 @@ impl Footprint {
             (d.y + d.radius).ceil() as i64,
         );
         let width = (i1 - i0) as usize;
-        let eps = match method {
-            SolidFraction::Exact => disk_cells(d.x, d.y, d.radius, i0, i1, j0, j1),
-            SolidFraction::CellCentre => (j0..j1)
-                .flat_map(|j| {
+        let eps = &mut self.eps;
+        match method {
+            SolidFraction::Exact => LINES.with_borrow_mut(|lines| {
+                disk_cells_into(d.x, d.y, d.radius, (i0, i1, j0, j1), lines, eps)
+            }),
+            SolidFraction::CellCentre => {
+                eps.clear();
+                eps.extend((j0..j1).flat_map(|j| {
                     (i0..i1).map(move |i| {
                         let (rx, ry) = (i as f64 + 0.5 - d.x, j as f64 + 0.5 - d.y);
                         (rx.hypot(ry) <= d.radius) as u8 as f64
                     })
-                })
-                .collect(),
-        };
+                }));
+            }
+        }
         // A disk meets a row strip in an interval, so its covered cells are contiguous.
-        let rows = eps
-            .chunks_exact(width.max(1))
-            .map(|r| match r.iter().position(|&e| e > 0.0) {
+        self.rows.clear();
+        self.rows.extend(eps.chunks_exact(width.max(1)).map(|r| {
+            match r.iter().position(|&e| e > 0.0) {
                 Some(lo) => (
                     lo,
                     width - r.iter().rev().position(|&e| e > 0.0).unwrap_or(0),
                 ),
                 None => (0, 0),
-            })
-            .collect();
-        Footprint {
-            i0,
-            j0,
-            width,
-            eps,
-            rows,
-        }
+            }
+        }));
+        (self.i0, self.j0, self.width) = (i0, j0, width);
     }
 
-    /// Whether `other` covers the same cells (so that only the fractions differ).
-    fn same_shape(&self, other: &Footprint) -> bool {
-        (self.i0, self.j0, self.width) == (other.i0, other.j0, other.width)
-            && self.rows == other.rows
+    /// Whether the last recomputation left the covered cells as they were (so that only
+    /// the fractions differ).
+    fn same_shape_as_before(&self) -> bool {
+        (self.i0, self.j0) == (self.was_i0, self.was_j0) && self.rows == self.was_rows
     }
 
     /// The covered columns `a..b` of lattice row `j` (unwrapped), if any.
@@ -164,20 +177,15 @@ impl Footprint {
 }
 
 /// What the last update did to a disk's footprint.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 enum Change {
     /// Kept.
     #[default]
     None,
     /// Recomputed over the same cells: only its fractions changed.
     Fractions,
-    /// Recomputed over other cells; before, its box began at `(i0, j0)` and covered the
-    /// columns `rows` (as in `Footprint`).
-    Shape {
-        i0: i64,
-        j0: i64,
-        rows: Vec<(usize, usize)>,
-    },
+    /// Recomputed over other cells (those of before in the footprint's `was_*`).
+    Shape,
 }
 
 /// What an update does to a lattice row, in increasing order of work.
@@ -308,34 +316,30 @@ impl ParticleMap {
         self.footprints.truncate(disks.len());
         self.extents.resize(disks.len(), Extent::default());
         self.changes.resize(disks.len(), Change::None);
-        for &p in &self.recomputed {
-            if let Some(c) = self.changes.get_mut(p) {
-                *c = Change::None;
-            }
-        }
         let new_method = self.method != method;
         self.method = method;
-        let extents = &self.extents;
+        // Only the stale footprints' records are touched.
+        self.footprints
+            .par_iter_mut()
+            .zip(&mut self.extents)
+            .zip(&mut self.changes)
+            .zip(disks)
+            .for_each(|(((fp, extent), change), d)| {
+                *change = Change::None;
+                if new_method || extent.stale(d, tolerance) {
+                    fp.recompute(d, method);
+                    *change = if fp.same_shape_as_before() {
+                        Change::Fractions
+                    } else {
+                        Change::Shape
+                    };
+                    *extent = Extent::of(d, fp);
+                }
+            });
         self.recomputed.clear();
-        self.recomputed.extend(
-            (0..disks.len()).filter(|&p| new_method || extents[p].stale(&disks[p], tolerance)),
-        );
-        let fresh: Vec<Footprint> = self
-            .recomputed
-            .par_iter()
-            .map(|&p| Footprint::new(&disks[p], method))
-            .collect();
-        for (&p, new) in self.recomputed.iter().zip(fresh) {
-            let same = new.same_shape(&self.footprints[p]);
-            let old = std::mem::replace(&mut self.footprints[p], new);
-            self.changes[p] = if same {
-                Change::Fractions
-            } else {
-                let Footprint { i0, j0, rows, .. } = old;
-                Change::Shape { i0, j0, rows }
-            };
-            self.extents[p] = Extent::of(&disks[p], &self.footprints[p]);
-        }
+        let changed = self.changes.iter().enumerate();
+        self.recomputed
+            .extend(changed.filter(|(_, c)| **c != Change::None).map(|(p, _)| p));
         self.remapped = self.recomputed.len();
         if self.order.len() != disks.len() {
             self.order = (0..disks.len()).collect();
@@ -364,11 +368,12 @@ impl ParticleMap {
                         now.for_each(|j| raise(geo, &mut self.work, j, Work::Patch));
                     }
                     // A row whose covered columns stay the same is only patched.
-                    Change::Shape { i0, j0, rows } => {
-                        let before = *j0..j0 + rows.len() as i64;
+                    Change::Shape => {
+                        let before = fp.was_j0..fp.was_j0 + fp.was_rows.len() as i64;
                         for j in now.start.min(before.start)..now.end.max(before.end) {
                             let cols = Footprint::columns(fp.i0, fp.j0, &fp.rows, j);
-                            let w = match (cols, Footprint::columns(*i0, *j0, rows, j)) {
+                            let was = Footprint::columns(fp.was_i0, fp.was_j0, &fp.was_rows, j);
+                            let w = match (cols, was) {
                                 (None, None) => continue,
                                 (a, b) if a == b => Work::Patch,
                                 _ => Work::Relist,
