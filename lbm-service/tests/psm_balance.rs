@@ -145,3 +145,43 @@ fn periodic_array_drag_matches_sangani_acrivos() {
     );
     assert!(err.abs() < 0.02, "relative error {err}");
 }
+
+/// The overlapped coupled step (covered rows, then the other rows while the forces are
+/// summed and handed on) gives the plain coupled step's populations and forces bit for
+/// bit, and hands on the forces it returns; there are rows of both kinds.
+#[test]
+fn overlapped_step_equals_the_plain_step() {
+    let geo = Geometry::open(60, 50, Edge::Periodic, Edge::Wall);
+    let mut plain = Fluid::new(geo, operator(true, 0.8), [1e-6, -2e-6], [0.01, 0.0]);
+    let mut overlapped = plain.clone();
+    let disks = [
+        Disk {
+            x: 15.2,
+            y: 12.7,
+            vx: 0.01,
+            vy: -0.005,
+            omega: 0.002,
+            radius: 4.6,
+        },
+        Disk {
+            x: 58.4,
+            y: 20.1,
+            vx: -0.01,
+            vy: 0.0,
+            omega: 0.0,
+            radius: 3.8,
+        },
+    ];
+    let map = ParticleMap::new(&plain.geo, &disks, SolidFraction::Exact);
+    let free = (0..50).filter(|&y| !map.covers_row(y)).count();
+    assert!(free > 10 && free < 40, "{free} rows without particles");
+    let (mut want, mut got) = ([[0.0; 3]; 2], [[0.0; 3]; 2]);
+    for _ in 0..5 {
+        plain.step_with_particles(&map, &disks, &mut want);
+        let (handed, _) =
+            overlapped.step_with_particles_overlapped(&map, &disks, &mut got, |f| f.to_vec());
+        assert_eq!(got, want);
+        assert_eq!(handed, want.to_vec());
+        assert!(plain.f == overlapped.f, "populations differ");
+    }
+}
