@@ -23,11 +23,13 @@
 //! they overlap or wrap, and copies their fractions into one block, which the kernel then
 //! reads instead of the hundred-odd footprints the row crosses. Spans and covers hold
 //! cell positions, not lever arms (those follow the disk centres at each use), so a row
-//! depends on its footprints alone and is kept from step to step: an update lists again
-//! only the rows of footprints recomputed with another shape (box or covered columns of a
-//! row), copies the new fractions of footprints recomputed with the same shape into place,
-//! and leaves every other row as it was — with the default δ = 1e-2 most rows of a moving
-//! bed are only patched. Rows are worked on in parallel bands.
+//! depends on its footprints alone and is kept from step to step. An update copies the new
+//! fractions of footprints recomputed over the same columns of a row into place; a row
+//! where a recomputed footprint covers other columns keeps the spans of the other disks
+//! and lists that footprint's runs again (merge), and only a row with covers (runs that
+//! overlap or touch a side) is listed again from every footprint; every other row stays
+//! as it was. With the default δ = 1e-2 most rows of a moving bed are only patched. Rows
+//! are worked on in parallel bands.
 
 use std::cell::RefCell;
 
@@ -196,7 +198,10 @@ enum Work {
     Keep,
     /// Copies the new fractions of its footprints recomputed with the same shape.
     Patch,
-    /// Lists its runs again.
+    /// Keeps the spans of the unchanged footprints, with their fractions, and lists the
+    /// runs of the recomputed ones again (a row without covers).
+    Merge,
+    /// Lists its runs again from every footprint that meets it.
     Relist,
 }
 
@@ -258,6 +263,9 @@ pub struct RowMap {
     eps: Vec<f64>,
     /// Per run while building: whether it goes to the general path.
     general: Vec<bool>,
+    /// The spans and fractions of before while merging.
+    spare_spans: Vec<Span>,
+    spare_eps: Vec<f64>,
 }
 
 /// The covered cells of one step: spans and general-path covers, row by row.
@@ -279,6 +287,8 @@ pub struct ParticleMap {
     changes: Vec<Change>,
     /// Per row, what the last update did to it.
     work: Vec<Work>,
+    /// `(row, disk)` for every recomputed footprint and lattice row it meets, sorted.
+    met: Vec<(usize, usize)>,
     /// Disks whose footprint the last update recomputed (`changes` of all others: none).
     recomputed: Vec<usize>,
     /// Solid-fraction method of the footprints.
@@ -287,7 +297,7 @@ pub struct ParticleMap {
     lattice: (usize, usize),
     /// Footprints recomputed by the last update.
     pub remapped: usize,
-    /// Rows listed again by the last update (the others were kept or patched).
+    /// Rows merged or listed again by the last update (the others were kept or patched).
     pub relisted: usize,
 }
 
@@ -376,7 +386,7 @@ impl ParticleMap {
                             let w = match (cols, was) {
                                 (None, None) => continue,
                                 (a, b) if a == b => Work::Patch,
-                                _ => Work::Relist,
+                                _ => Work::Merge,
                             };
                             raise(geo, &mut self.work, j, w);
                         }
@@ -384,12 +394,20 @@ impl ParticleMap {
                 }
             }
         }
-        // Bands of rows in parallel, each listing its rows' runs from every footprint in
-        // `order` (so a row's runs come in the same order whatever the banding), then
-        // sorting and classifying them.
+        self.met.clear();
+        for &p in &self.recomputed {
+            let fp = &self.footprints[p];
+            let rows = fp.j0..fp.j0 + fp.rows.len() as i64;
+            self.met
+                .extend(rows.filter_map(|j| lattice_row(geo, j)).map(|y| (y, p)));
+        }
+        self.met.sort_unstable();
+        // Bands of rows in parallel. A relisted row lists its runs from every footprint in
+        // `order` (so a row's runs come in the same order whatever the banding); then rows
+        // are sorted and classified.
         let band = geo.ny.div_ceil(4 * rayon::current_num_threads()).max(1);
         let (footprints, extents, order) = (&self.footprints, &self.extents, &self.order);
-        let changes = &self.changes;
+        let (changes, met) = (&self.changes, &self.met);
         self.rows
             .par_chunks_mut(band)
             .zip(self.work.par_chunks_mut(band))
@@ -397,12 +415,15 @@ impl ParticleMap {
             .for_each(|(k, (rows, work))| {
                 let y0 = k * band;
                 for (row, w) in rows.iter_mut().zip(work.iter_mut()) {
-                    // Covers hold fractions scaled per cell: a changed one relists its row.
-                    if *w == Work::Patch
-                        && row
-                            .covers
+                    // Covers hold fractions scaled per cell, and runs that overlap: a row
+                    // with covers of a changed footprint, or one to merge, is relisted.
+                    let changed_cover = || {
+                        row.covers
                             .iter()
                             .any(|c| changes[c.particle] != Change::None)
+                    };
+                    if (*w == Work::Patch && changed_cover())
+                        || (*w == Work::Merge && !row.covers.is_empty())
                     {
                         *w = Work::Relist;
                     }
@@ -418,11 +439,17 @@ impl ParticleMap {
                     match w {
                         Work::Keep => {}
                         Work::Patch => row.patch(footprints, changes),
+                        Work::Merge => {
+                            let at = met.partition_point(|&(r, _)| r < y);
+                            let here = met[at..].iter().take_while(|&&(r, _)| r == y);
+                            row.merge(geo, y, footprints, changes, here.map(|&(_, p)| p));
+                            row.build(geo, y);
+                        }
                         Work::Relist => row.build(geo, y),
                     }
                 }
             });
-        self.relisted = self.work.iter().filter(|&&w| w == Work::Relist).count();
+        self.relisted = self.work.iter().filter(|&&w| w >= Work::Merge).count();
         offsets(
             self.rows.iter().map(|r| r.spans.len()),
             &mut self.span_start,
@@ -507,15 +534,20 @@ impl ParticleMap {
     }
 }
 
-/// Raises the work of lattice row `j` (unwrapped: wrapped across a periodic bottom and
-/// top, ignored outside otherwise) to at least `w`.
-fn raise(geo: &Geometry, work: &mut [Work], j: i64, w: Work) {
+/// The lattice row of unwrapped row `j`: wrapped across a periodic bottom and top, none
+/// outside the lattice otherwise.
+fn lattice_row(geo: &Geometry, j: i64) -> Option<usize> {
     let y = if geo.periodic_y() {
         j.rem_euclid(geo.ny as i64)
     } else {
         j
     };
-    if let Some(slot) = usize::try_from(y).ok().and_then(|y| work.get_mut(y)) {
+    usize::try_from(y).ok().filter(|&y| y < geo.ny)
+}
+
+/// Raises the work of lattice row `j` (unwrapped, see [`lattice_row`]) to at least `w`.
+fn raise(geo: &Geometry, work: &mut [Work], j: i64, w: Work) {
+    if let Some(slot) = lattice_row(geo, j).map(|y| &mut work[y]) {
         if *slot < w {
             *slot = w;
         }
@@ -534,7 +566,7 @@ fn list_runs(
     rows: &mut [RowMap],
     work: &[Work],
 ) {
-    let (nx, ny) = (geo.nx as i64, geo.ny as i64);
+    let ny = geo.ny as i64;
     let (b0, b1) = (y0 as i64, (y0 + rows.len()) as i64);
     let images: &[i64] = if geo.periodic_y() {
         &[-ny, 0, ny]
@@ -589,36 +621,40 @@ fn list_runs(
         let fp = &footprints[p];
         let Extent { j0, j1, .. } = extents[p];
         for (shift, r) in relisted(j0, j1) {
-            let (lo, hi) = fp.rows[r];
-            if lo == hi {
-                continue;
-            }
             let j = j0 + r as i64;
-            let row = &mut rows[(j + shift - b0) as usize];
-            let (mut a, mut b) = (fp.i0 + lo as i64, fp.i0 + hi as i64);
-            if !geo.periodic_x() {
-                (a, b) = (a.max(0), b.min(nx));
-            }
-            while a < b {
-                let (image, end) = if (0..nx).contains(&a) {
-                    (0, b.min(nx))
-                } else {
-                    let image = a.div_euclid(nx) * nx;
-                    (image, b.min(image + nx))
-                };
-                let (from, len) = (r * fp.width + (a - fp.i0) as usize, (end - a) as usize);
-                row.spans.push(Span {
-                    x: (a - image) as usize,
-                    len,
-                    particle: p,
-                    offset: row.eps.len(),
-                    col: a,
-                    row: j,
-                });
-                row.eps.extend_from_slice(&fp.eps[from..from + len]);
-                a = end;
-            }
+            push_runs(geo, fp, p, r, j, &mut rows[(j + shift - b0) as usize]);
         }
+    }
+}
+
+/// Appends to `row` the runs of row `r` of footprint `fp` (disk `p`), lattice row `j`
+/// unwrapped, cut at a periodic seam into pieces that each lie in one image, with their
+/// fractions.
+fn push_runs(geo: &Geometry, fp: &Footprint, p: usize, r: usize, j: i64, row: &mut RowMap) {
+    let (lo, hi) = fp.rows[r];
+    let nx = geo.nx as i64;
+    let (mut a, mut b) = (fp.i0 + lo as i64, fp.i0 + hi as i64);
+    if !geo.periodic_x() {
+        (a, b) = (a.max(0), b.min(nx));
+    }
+    while a < b {
+        let (image, end) = if (0..nx).contains(&a) {
+            (0, b.min(nx))
+        } else {
+            let image = a.div_euclid(nx) * nx;
+            (image, b.min(image + nx))
+        };
+        let (from, len) = (r * fp.width + (a - fp.i0) as usize, (end - a) as usize);
+        row.spans.push(Span {
+            x: (a - image) as usize,
+            len,
+            particle: p,
+            offset: row.eps.len(),
+            col: a,
+            row: j,
+        });
+        row.eps.extend_from_slice(&fp.eps[from..from + len]);
+        a = end;
     }
 }
 
@@ -635,6 +671,54 @@ fn offsets(counts: impl Iterator<Item = usize>, out: &mut Vec<usize>) {
 }
 
 impl RowMap {
+    /// Keeps the spans (and fractions) of the footprints the update left alone, and lists
+    /// again the runs on this row, lattice row `y`, of the recomputed footprints
+    /// `recomputed`: the same runs as a full listing, since a row without covers holds
+    /// every run of its footprints as a span.
+    fn merge(
+        &mut self,
+        geo: &Geometry,
+        y: usize,
+        footprints: &[Footprint],
+        changes: &[Change],
+        recomputed: impl Iterator<Item = usize>,
+    ) {
+        std::mem::swap(&mut self.spans, &mut self.spare_spans);
+        std::mem::swap(&mut self.eps, &mut self.spare_eps);
+        self.spans.clear();
+        self.eps.clear();
+        for s in self
+            .spare_spans
+            .iter()
+            .filter(|s| changes[s.particle] == Change::None)
+        {
+            self.spans.push(Span {
+                offset: self.eps.len(),
+                ..*s
+            });
+            self.eps
+                .extend_from_slice(&self.spare_eps[s.offset..s.offset + s.len]);
+        }
+        let ny = geo.ny as i64;
+        let images: &[i64] = if geo.periodic_y() {
+            &[-ny, 0, ny]
+        } else {
+            &[0]
+        };
+        for p in recomputed {
+            let fp = &footprints[p];
+            for &shift in images {
+                let j = y as i64 - shift;
+                if let Some(r) = usize::try_from(j - fp.j0)
+                    .ok()
+                    .filter(|&r| r < fp.rows.len())
+                {
+                    push_runs(geo, fp, p, r, j, self);
+                }
+            }
+        }
+    }
+
     /// Copies into place the fractions of the row's spans whose footprint was recomputed
     /// (over the same columns of this row, or the row would be listed again).
     fn patch(&mut self, footprints: &[Footprint], changes: &[Change]) {
@@ -843,9 +927,9 @@ mod tests {
             .collect()
     }
 
-    /// Rows kept or patched from step to step equal rows listed afresh from the same
-    /// footprints, for disks that drift, jump, overlap, cross periodic seams and touch
-    /// walls, and every kind of row work occurs.
+    /// Rows kept, patched or merged from step to step equal rows listed afresh from the
+    /// same footprints, for disks that drift, jump, overlap, cross periodic seams and
+    /// touch walls, and every kind of row work occurs.
     #[test]
     fn kept_and_patched_rows_equal_a_fresh_listing() {
         let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
@@ -859,22 +943,29 @@ mod tests {
             Geometry::open(90, 70, Edge::Periodic, Edge::Periodic),
             Geometry::open(90, 70, Edge::Wall, Edge::Wall),
         ] {
-            // One disk in five moves, by up to δ/2 per step.
-            let mut disks: Vec<Disk> = (0..40)
+            // Disks on a jittered 8 × 6 grid of 11-cell squares (rows of spans alone), one
+            // in five moving by up to δ/2 per step; and four more laid over others (rows
+            // with covers).
+            let mut disks: Vec<Disk> = (0..52)
                 .map(|k| {
                     let speed = if k % 5 == 0 { 0.01 } else { 0.0 };
+                    let (x, y) = if k < 48 {
+                        ((k % 8) as f64 * 11.0 + 5.5, (k / 8) as f64 * 11.0 + 5.5)
+                    } else {
+                        (90.0 * uniform(), 70.0 * uniform())
+                    };
                     Disk {
-                        x: 90.0 * uniform(),
-                        y: 70.0 * uniform(),
+                        x: x + uniform() - 0.5,
+                        y: y + uniform() - 0.5,
                         vx: speed * (uniform() - 0.5),
                         vy: speed * (uniform() - 0.5),
-                        radius: 3.0 + 3.0 * uniform(),
+                        radius: 3.0 + 1.5 * uniform(),
                         ..Disk::default()
                     }
                 })
                 .collect();
             let mut map = ParticleMap::default();
-            let mut seen = [0; 3];
+            let mut seen = [0; 4];
             for step in 0..80 {
                 for d in disks.iter_mut() {
                     d.x += d.vx;
@@ -904,8 +995,8 @@ mod tests {
                 assert_eq!(map.cover_start, fresh.cover_start, "step {step}");
             }
             assert!(
-                seen.iter().all(|&n| n > 100),
-                "rows kept, patched, relisted: {seen:?}"
+                seen.iter().all(|&n| n > 20),
+                "rows kept, patched, merged, relisted: {seen:?}"
             );
             assert!(map.all_covers().count() > 0, "overlaps make covers");
         }
