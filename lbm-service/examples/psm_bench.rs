@@ -12,7 +12,7 @@
 //! by `δ/30` per step in its own direction (δ the scene's remap tolerance), with
 //! staggered starts, so that about 3 % of the footprints are recomputed per step, as in
 //! the coupled run (2.8 %). Prints the median [min, max] time of each part and the share
-//! of rows the mapping listed again.
+//! of rows the mapping merged or listed again.
 
 use std::path::Path;
 use std::time::Instant;
@@ -99,7 +99,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!(
         "{} disks on {} x {}, {} threads, {steps} steps, footprints recomputed {:.1} %/step, \
-         rows listed again {:.1} %/step, {} spans, {} covers",
+         rows merged or listed again {:.1} %/step, {} spans, {} covers",
         disks.len(),
         geo.nx,
         geo.ny,

@@ -88,8 +88,8 @@ pub struct StepBreakdown {
     /// Mean share of the particles whose footprint (solid fractions) was recomputed in a
     /// step; the others moved less than `coupling.remap_tolerance_cells`.
     pub footprints_recomputed: f64,
-    /// Mean share of the lattice rows listed again in a step (rows whose covered cells
-    /// changed); the others were kept, or patched with recomputed fractions.
+    /// Mean share of the lattice rows merged or listed again in a step (rows whose covered
+    /// cells changed); the others were kept, or patched with recomputed fractions.
     pub rows_relisted: f64,
 }
 
