@@ -257,9 +257,11 @@ pub struct RowMap {
     pub spans: Vec<Span>,
     /// General-path pairs, sorted by node then particle.
     pub covers: Vec<Cover>,
-    /// The solid fractions of the row's runs, copied from the footprints as the runs are
+    /// The solid fractions of the row's spans, copied from the footprints as the runs are
     /// listed (each footprint read front to back): the kernel reads a row's fractions
-    /// from one block instead of from the hundred-odd footprints the row crosses.
+    /// from one block instead of from the hundred-odd footprints the row crosses. After
+    /// `build`, each run of spans that the kernel collides together lies contiguous, its
+    /// gaps as zeros ([`ParticleMap::run_eps`]).
     eps: Vec<f64>,
     /// Per run while building: whether it goes to the general path.
     general: Vec<bool>,
@@ -510,6 +512,17 @@ impl ParticleMap {
     #[inline]
     pub fn row_eps(&self, y: usize) -> &[f64] {
         self.rows.get(y).map_or(&[], |r| &r.eps)
+    }
+
+    /// The solid fractions of the cells from the first of `spans` (consecutive spans of
+    /// row `y` at most [`MAX_GAP`] cells apart, `span::clusters`) to the end of the last,
+    /// zero in the gaps.
+    #[inline]
+    pub fn run_eps(&self, y: usize, spans: &[Span]) -> &[f64] {
+        match (spans.first(), spans.last()) {
+            (Some(a), Some(b)) => &self.rows[y].eps[a.offset..b.offset + b.len],
+            _ => &[],
+        }
     }
 
     /// Every covered cell of the map as `(node, particle, ε)`: span cells row by row, then
@@ -783,6 +796,22 @@ impl RowMap {
             }
         }
         spans.truncate(kept);
+        // The block in the kernel's order: the spans of each run (`span::clusters`: gaps of
+        // at most `MAX_GAP` cells) one after the other with their gaps as zeros, so that
+        // the kernel reads a run's fractions in place.
+        let (block, old) = (&mut self.spare_eps, &self.eps);
+        block.clear();
+        let mut end = 0;
+        for (k, s) in spans.iter_mut().enumerate() {
+            if k > 0 && s.x <= end + MAX_GAP {
+                block.resize(block.len() + (s.x - end), 0.0);
+            }
+            let from = s.offset;
+            s.offset = block.len();
+            block.extend_from_slice(&old[from..from + s.len]);
+            end = s.x + s.len;
+        }
+        std::mem::swap(&mut self.eps, &mut self.spare_eps);
         self.covers.sort_unstable_by_key(|c| (c.node, c.particle));
         // Several disks overlapping one cell: scale their fractions to sum ≤ 1.
         for cell in self.covers.chunk_by_mut(|a, b| a.node == b.node) {

@@ -49,7 +49,7 @@ pub fn prefetch_eps(map: &ParticleMap, y: usize) {
 }
 
 thread_local! {
-    /// Per-thread per-cell arrays of one run: ε, u_s (x, y), exchanged momentum (x, y).
+    /// Per-thread per-cell arrays of one run: u_s (x, y), exchanged momentum (x, y).
     static SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
 
@@ -73,30 +73,27 @@ pub fn collide_spans<C: Collide>(
     let a = spans[0].x;
     let b = spans.last().map_or(a, |s| s.x + s.len);
     let n = b - a;
+    // The map lays out a run's fractions contiguous, zero in the gaps.
+    let eps = map.run_eps(y, spans);
+    debug_assert_eq!(eps.len(), n);
     SCRATCH.with_borrow_mut(|scratch| {
-        // Every entry is written below (the gaps explicitly): no clearing.
-        if scratch.len() < 5 * n {
-            scratch.resize(5 * n, 0.0);
+        // Span cells are written below; gap cells keep whatever finite solid velocity the
+        // scratch holds (zero or an earlier run's), which B = 0 multiplies away exactly.
+        if scratch.len() < 4 * n {
+            scratch.resize(4 * n, 0.0);
         }
-        let (eps, rest) = scratch.split_at_mut(n);
-        let (usx, rest) = rest.split_at_mut(n);
+        let (usx, rest) = scratch.split_at_mut(n);
         let (usy, rest) = rest.split_at_mut(n);
         let (px, rest) = rest.split_at_mut(n);
         let py = &mut rest[..n];
-        let mut end = 0;
         for s in spans {
             let d = &disks[s.particle];
             let [rx0, ry] = s.arm(d);
             let at = s.x - a;
-            // Gap cells: B = 0, and whatever finite solid velocity the scratch holds (zero
-            // or an earlier run's), which B = 0 multiplies away exactly.
-            eps[end..at].fill(0.0);
-            eps[at..at + s.len].copy_from_slice(map.span_eps(y, s));
             usx[at..at + s.len].fill(d.vx - d.omega * ry);
             for (c, v) in usy[at..at + s.len].iter_mut().enumerate() {
                 *v = d.vy + d.omega * (rx0 + c as f64);
             }
-            end = at + s.len;
         }
         let cells = RunCells {
             eps,
