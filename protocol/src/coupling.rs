@@ -17,6 +17,7 @@
 //!  for n = n0, n0+1, ...:
 //!   ParticleState[n]  (header step n, time t_n) ──▶ AwaitStates(n)
 //!                                                   map disks, fluid step t_n → t_n+1,
+//!                                  (wake-up hint) ◀── forces_soon (no message)
 //!                                                   sum forces
 //!  AwaitForces(n) ◀── HydroForce[n]  (header step n, time t_n)
 //!   N_sub DEM sub-steps with HydroForce[n] held
@@ -31,6 +32,9 @@
 //! - The first state's step `n0` is chosen by the adapter (0, or a checkpoint's step);
 //!   from then on every message's step is checked: states come as `n0, n0+1, …`, and
 //!   forces for step `n` answer states of step `n`. A wrong step is a protocol error.
+//! - The hint ([`ServiceSide::forces_soon`], [`Transport::hint_message_soon`]) carries
+//!   no data and changes no state: a waiting adapter wakes early and polls briefly, so
+//!   its wake-up overlaps the service's last work. A program that ignores it is correct.
 //! - Particle ids are array indices, fixed for the run; every step message carries exactly
 //!   the announced particle count.
 //! - A peer that dies (its process ends without a stop), disconnects, or sends nothing
@@ -395,6 +399,13 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
         }
         self.state = ServiceState::OweForces(h.step);
         Ok(Incoming::Step(StepInfo::of(&h)))
+    }
+
+    /// Tells the adapter that the forces of the step follow shortly
+    /// ([`Transport::hint_message_soon`]), so that its wake-up overlaps the rest of the
+    /// fluid step; nothing changes state.
+    pub fn forces_soon(&mut self) -> Result<(), StepError> {
+        Ok(self.transport.hint_message_soon()?)
     }
 
     /// Sends `HydroForce[n]` for the states of step `n` just received.

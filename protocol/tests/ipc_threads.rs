@@ -226,3 +226,54 @@ fn both_ends_opening_at_once_connect_and_early_stop_arrives() {
         t.join().expect("adapter thread");
     }
 }
+
+/// `forces_soon` (the transport's hint) wakes the adapter's receive but is no message:
+/// hints long before the forces, twice in a row, and right before them all leave the
+/// adapter receiving exactly the forces sent, step by step.
+#[test]
+fn hint_wakes_but_is_not_a_message() {
+    const N: usize = 3;
+    let (mut service, _run, t) = connected(N, |mut adapter| {
+        let (mut forces, mut got) = (vec![HydroForce::default(); N], Vec::new());
+        for step in 0.. {
+            adapter
+                .send_states(step, 0.0, &[ParticleState::default(); N])
+                .expect("send");
+            match adapter.recv_forces(&mut forces).expect("recv") {
+                Incoming::Step(h) => got.push((h.step, forces.clone())),
+                Incoming::Stopped(_) => break,
+            }
+        }
+        got
+    });
+    let mut states = vec![ParticleState::default(); N];
+    let mut sent = Vec::new();
+    for step in 0..3u64 {
+        let Incoming::Step(h) = service.recv_states(&mut states).expect("states") else {
+            panic!("adapter stopped")
+        };
+        assert_eq!(h.step, step);
+        service.forces_soon().expect("hint");
+        if step == 0 {
+            // Long after the hint (well past the adapter's poll), and a second hint.
+            thread::sleep(Duration::from_millis(30));
+            service.forces_soon().expect("hint");
+            thread::sleep(Duration::from_millis(30));
+        }
+        let forces: Vec<_> = (0..N).map(|i| force(i, step)).collect();
+        service.send_forces(step, 0.0, &forces).expect("forces");
+        sent.push((step, forces));
+    }
+    service.recv_states(&mut states).expect("last states");
+    service.stop(3, 0.0, false, "end of run").expect("stop");
+    let got = t.join().expect("adapter thread");
+    let bits = |v: &[(u64, Vec<HydroForce>)]| -> Vec<(u64, Vec<[u64; 3]>)> {
+        v.iter()
+            .map(|(s, f)| {
+                let f = f.iter().map(|f| [f.fx, f.fy, f.torque].map(f64::to_bits));
+                (*s, f.collect())
+            })
+            .collect()
+    };
+    assert_eq!(bits(&got), bits(&sent));
+}

@@ -38,7 +38,11 @@
 //! notifies after every message, so a sleeping receiver wakes within tens of microseconds.
 //! The spin is used only while it pays: a wait that spun in vain and had to sleep turns it
 //! off, and it is tried again after a run of quick sleeping waits (`SpinPolicy`): a peer
-//! that computes for milliseconds, or shares the core, is not robbed of CPU.
+//! that computes for milliseconds, or shares the core, is not robbed of CPU. A sender that
+//! knows a message is near sends a hint first (`Transport::hint_message_soon`, its own
+//! event id): a receiver it wakes polls for up to the spin time before it sleeps again, so
+//! its wake-up overlaps the sender's last work instead of following the message (under
+//! the same policy as the spin, so that on one core it does not hold the sender off).
 //! Each slice that expires with nothing received checks the peer (about 0.1 ms): its node
 //! `NodeState::Dead` (killed, crashed) gives [`TransportError::PeerDied`] after removing
 //! its stale resources (`try_remove_stale_resources`). A peer node that has vanished
@@ -92,6 +96,11 @@ use iceoryx2_bb_posix::signal::SignalHandler;
 
 use super::{copy_payload, AdapterRole, Role, RunId, ServiceRole, Side, Transport, TransportError};
 use crate::messages::{HandshakeReply, Hello, HydroForce, ParticleState, StepHeader};
+
+/// The wake-up event that follows every message sent.
+const MESSAGE_EVENT: EventId = EventId::new(0);
+/// The wake-up event of [`Transport::hint_message_soon`]: a message follows shortly.
+const HINT_EVENT: EventId = EventId::new(1);
 
 /// Tuning of an [`Ipc`] end; [`IpcConfig::default`] is what the binaries use.
 #[derive(Debug, Clone)]
@@ -261,6 +270,8 @@ pub struct Ipc<R: IpcRole> {
     _stop_in_svc: publish_subscribe::PortFactory<ipc::Service, StepHeader, ()>,
     _wake_in_svc: event::PortFactory<ipc::Service>,
     spin: SpinPolicy,
+    /// Whether a wake-up by the peer's hint polls before sleeping again.
+    hint_spin: SpinPolicy,
     /// The peer's node id and process id once seen; empty before.
     peer_nodes: Vec<(UniqueNodeId, Option<i32>)>,
     config: IpcConfig,
@@ -781,6 +792,7 @@ impl<R: IpcRole> Ipc<R> {
             _wake_in_svc: wake_in_svc,
             peer_nodes: Vec::new(),
             spin: SpinPolicy::new(),
+            hint_spin: SpinPolicy::new(),
             config: config.clone(),
             run_id: run_id.clone(),
             node,
@@ -907,11 +919,8 @@ impl<R: IpcRole> Ipc<R> {
             return Ok(x); // already there: says nothing about spinning
         }
         if self.spin.enabled {
-            while start.elapsed() < self.config.spin {
-                std::hint::spin_loop();
-                if let Some(x) = poll(self)? {
-                    return Ok(x); // the spin paid off: keep spinning
-                }
+            if let Some(x) = self.spin_on(&mut poll)? {
+                return Ok(x); // the spin paid off: keep spinning
             }
         }
         let got = self.block(start, timeout, poll);
@@ -921,31 +930,67 @@ impl<R: IpcRole> Ipc<R> {
         got
     }
 
-    /// The sleeping part of [`Ipc::wait_for`].
+    /// Polls for up to [`IpcConfig::spin`].
+    fn spin_on<X>(
+        &self,
+        poll: &mut impl FnMut(&Self) -> Result<Option<X>, TransportError>,
+    ) -> Result<Option<X>, TransportError> {
+        let start = Instant::now();
+        while start.elapsed() < self.config.spin {
+            std::hint::spin_loop();
+            if let Some(x) = poll(self)? {
+                return Ok(Some(x));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The sleeping part of [`Ipc::wait_for`]. A wake-up by the peer's
+    /// [`Transport::hint_message_soon`] polls for up to the spin time before sleeping
+    /// again, while such polls pay (`hint_spin`, the same policy as the wait's own spin):
+    /// where the peer needs this core to send the message (one core), a poll in vain
+    /// turns it off.
     fn block<X>(
         &mut self,
         start: Instant,
         timeout: Duration,
         mut poll: impl FnMut(&Self) -> Result<Option<X>, TransportError>,
     ) -> Result<X, TransportError> {
+        // When the last hint woke this end without a poll.
+        let mut hinted_at: Option<Instant> = None;
         loop {
             if termination_requested() {
                 return Err(TransportError::TerminationRequested);
             }
             let elapsed = start.elapsed();
             let expired = elapsed >= timeout;
-            let woke = if expired {
-                false
-            } else {
+            let (mut woke, mut hinted) = (false, false);
+            if !expired {
                 let slice = self.config.liveness_interval.min(timeout - elapsed);
-                match self.listener.timed_wait(|_| {}, slice) {
-                    Ok(n) => n > 0,
-                    Err(ListenerWaitError::InterruptSignal) => false,
+                match self.listener.timed_wait(
+                    |e| {
+                        woke = true;
+                        hinted |= e.id == HINT_EVENT;
+                    },
+                    slice,
+                ) {
+                    Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
                     Err(e) => return Err(ipc_err("wait on the wake-up event", e)),
                 }
-            };
+            }
             if let Some(x) = poll(self)? {
+                if let Some(at) = hinted_at {
+                    self.hint_spin.blocked(at.elapsed(), self.config.spin);
+                }
                 return Ok(x);
+            }
+            if hinted && self.hint_spin.enabled {
+                if let Some(x) = self.spin_on(&mut poll)? {
+                    return Ok(x);
+                }
+                self.hint_spin.blocked(self.config.spin, self.config.spin);
+            } else if hinted {
+                hinted_at = Some(Instant::now());
             }
             if !woke {
                 let peer = self.check_peer()?;
@@ -972,9 +1017,17 @@ impl<R: IpcRole> Ipc<R> {
         }
     }
 
+    /// Notifies the peer's listener with the hint's event id.
+    fn notify_hint(&self) -> Result<(), TransportError> {
+        self.notifier
+            .notify_with_custom_event_id(HINT_EVENT)
+            .map(|_| ())
+            .map_err(|e| ipc_err("notify the peer", e))
+    }
+
     fn notify(&self) -> Result<(), TransportError> {
         self.notifier
-            .notify()
+            .notify_with_custom_event_id(MESSAGE_EVENT)
             .map(|_| ())
             .map_err(|e| ipc_err("notify the peer", e))
     }
@@ -1082,6 +1135,10 @@ impl<R: IpcRole> Transport for Ipc<R> {
 
     fn termination_requested(&self) -> bool {
         termination_requested()
+    }
+
+    fn hint_message_soon(&mut self) -> Result<(), TransportError> {
+        self.notify_hint()
     }
 }
 

@@ -126,6 +126,14 @@ pub trait Transport {
     /// Whether this process was asked to terminate (SIGINT/SIGTERM for [`ipc`]). Once true
     /// it stays true; a blocked receive returns [`TransportError::TerminationRequested`].
     fn termination_requested(&self) -> bool;
+
+    /// Tells the peer that a step message follows shortly, so that a peer asleep in a
+    /// receive wakes while this side finishes it (for [`ipc`] a wake-up event of its own,
+    /// after which the peer polls for up to its spin time before it sleeps again). Only a
+    /// hint: no message, nothing the peer must answer. Default: nothing.
+    fn hint_message_soon(&mut self) -> Result<(), TransportError> {
+        Ok(())
+    }
 }
 
 /// Why a transport operation failed.
