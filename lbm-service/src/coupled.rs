@@ -63,16 +63,13 @@ pub enum CoupledError {
 #[derive(Debug, Clone, Serialize)]
 pub struct StepBreakdown {
     /// Fused stream–collide over the whole lattice, the partially saturated collision of
-    /// the covered cells included. On steps that neither scan the lattice nor write fields
-    /// the rows with covered cells go first, and the force summation and the sending of
-    /// the forces run while the other rows are updated: they lie inside this time.
+    /// the covered cells included.
     pub fluid_kernel_s: f64,
     /// Mapping the disks onto the lattice (solid fractions).
     pub particle_mapping_s: f64,
     /// Summing the per-cell forces into one force and torque per particle.
     pub force_summation_s: f64,
-    /// Waiting for the DEM adapter after the step: its sub-steps plus both message
-    /// transfers, less what ran while the kernel updated the rows without particles.
+    /// Waiting for the DEM adapter: its sub-steps plus both message transfers.
     pub dem_and_exchange_s: f64,
     /// Whole coupling step.
     pub total_s: f64,
@@ -167,17 +164,6 @@ pub fn disks_of(
         omega: s.omega * units.dt,
         radius: coupling.hydraulic_radius_factor * s.radius / units.h,
     }));
-}
-
-/// Lattice-unit `[fx, fy, torque]` per disk into SI forces and torques per unit depth.
-fn to_si(lattice: &[[f64; 3]], units: &LatticeUnits, forces: &mut [HydroForce]) {
-    for (f, l) in forces.iter_mut().zip(lattice) {
-        *f = HydroForce {
-            fx: units.force_to_si(l[0]),
-            fy: units.force_to_si(l[1]),
-            torque: units.torque_to_si(l[2]),
-        };
-    }
 }
 
 fn records(states: &[ParticleState], forces: &[HydroForce]) -> Vec<DiskRecord> {
@@ -372,40 +358,29 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         samples.remapped.push(map.remapped);
         samples.relisted.push(map.relisted);
         samples.map.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        fluid.collide_with_particles(&map, &disks);
+        samples.kernel.push(t.elapsed().as_secs_f64());
         done += 1;
         let is_series = done.is_multiple_of(scene.output.series_every_steps) || done == total;
         let is_check = is_series || done.is_multiple_of(fl.guards.check_every_steps);
         let is_vtk =
             scene.output.vtk_every_steps > 0 && done.is_multiple_of(scene.output.vtk_every_steps);
         if !is_check && !is_vtk {
-            // The forces go to the adapter while the rows without particles are updated, so
-            // that its sub-steps overlap the rest of the kernel.
-            let (sent, times) = fluid.step_with_particles_overlapped(
-                &map,
-                &disks,
-                &mut lattice_forces,
-                |lattice| {
-                    to_si(lattice, &units, &mut forces);
-                    svc.send_forces(info.step, info.time, &forces)
-                },
-            );
-            sent?;
-            samples.kernel.push(times.total.as_secs_f64());
-            samples.sum.push(times.sum.as_secs_f64());
-            wait_start = Instant::now();
-            if let Some(b) = &bar {
-                b.set_position(done);
-            }
-            continue;
+            // The adapter's wake-up then overlaps the summation and the conversion; on steps
+            // that also scan the lattice or write fields the forces come too late for it.
+            svc.forces_soon()?;
         }
-        // Steps that scan the lattice or write fields need the whole step first.
-        let t = Instant::now();
-        fluid.collide_with_particles(&map, &disks);
-        samples.kernel.push(t.elapsed().as_secs_f64());
         let t = Instant::now();
         fluid.particle_forces(&map, &mut lattice_forces);
         samples.sum.push(t.elapsed().as_secs_f64());
-        to_si(&lattice_forces, &units, &mut forces);
+        for (f, l) in forces.iter_mut().zip(&lattice_forces) {
+            *f = HydroForce {
+                fx: units.force_to_si(l[0]),
+                fy: units.force_to_si(l[1]),
+                torque: units.torque_to_si(l[2]),
+            };
+        }
         if is_check {
             match guard::scan(&fluid, done, fl.guards.max_mach) {
                 Ok(scan) if is_series => {

@@ -8,7 +8,7 @@ use crate::collision::Collide;
 use crate::collision::{Bgk, Mrt};
 use crate::lattice::{equilibrium, CX, CY, Q};
 use crate::psm::{self, Disk, ParticleMap};
-use crate::stream_collide::{self, Geometry, Part, Particles};
+use crate::stream_collide::{self, Geometry, Particles};
 use std::time::{Duration, Instant};
 
 /// The collision operator chosen by a scene.
@@ -49,38 +49,6 @@ pub struct Fluid {
     /// Per-span and per-cover force buffers of the coupled step, reused between steps.
     span_forces: Vec<[f64; 3]>,
     cover_forces: Vec<[f64; 3]>,
-}
-
-/// Times of [`Fluid::step_with_particles_overlapped`].
-#[derive(Debug, Clone, Copy)]
-pub struct OverlappedTimes {
-    /// Updating the rows with covered cells.
-    pub covered: Duration,
-    /// Summing the forces, while the other rows are updated.
-    pub sum: Duration,
-    /// The whole step, `meanwhile` included.
-    pub total: Duration,
-}
-
-/// The per-span and per-cover force slots sized for `map`, lent to the kernel with the map,
-/// the disks and the relaxation time τ.
-fn force_slots<'a>(
-    span_forces: &'a mut Vec<[f64; 3]>,
-    cover_forces: &'a mut Vec<[f64; 3]>,
-    map: &'a ParticleMap,
-    disks: &'a [Disk],
-    tau: f64,
-) -> Particles<'a> {
-    let (spans, covers) = (map.span_start(), map.cover_start());
-    span_forces.resize(spans.last().copied().unwrap_or(0), [0.0; 3]);
-    cover_forces.resize(covers.last().copied().unwrap_or(0), [0.0; 3]);
-    Particles {
-        map,
-        disks,
-        tau,
-        span_forces,
-        cover_forces,
-    }
 }
 
 /// Density and velocity of one node.
@@ -190,86 +158,21 @@ impl Fluid {
         psm::sum_forces(map, &self.span_forces, &self.cover_forces, out);
     }
 
-    /// [`Self::step_with_particles`] with the summation and `meanwhile` overlapping the
-    /// kernel: the rows where `map` has covered cells are updated first; then, while the
-    /// thread pool updates the other rows, the calling thread sums the forces into `out`
-    /// and runs `meanwhile` on them (the coupled run sends them to the DEM, whose sub-steps
-    /// then overlap the rest of the kernel). The step is the same as
-    /// `step_with_particles`'s, bit for bit. Returns `meanwhile`'s result and the times of
-    /// the covered rows, of the summation, and of the whole step.
-    pub fn step_with_particles_overlapped<R>(
-        &mut self,
-        map: &ParticleMap,
-        disks: &[Disk],
-        out: &mut [[f64; 3]],
-        meanwhile: impl FnOnce(&[[f64; 3]]) -> R,
-    ) -> (R, OverlappedTimes) {
-        match self.op {
-            Operator::Bgk(op) => self.overlapped(op, map, disks, out, meanwhile),
-            Operator::Mrt(op) => self.overlapped(op, map, disks, out, meanwhile),
-        }
-    }
-
-    fn overlapped<C: Collide, R>(
-        &mut self,
-        op: C,
-        map: &ParticleMap,
-        disks: &[Disk],
-        out: &mut [[f64; 3]],
-        meanwhile: impl FnOnce(&[[f64; 3]]) -> R,
-    ) -> (R, OverlappedTimes) {
-        let start = Instant::now();
-        let tau = self.tau();
-        let particles = force_slots(
-            &mut self.span_forces,
-            &mut self.cover_forces,
-            map,
-            disks,
-            tau,
-        );
-        let [fx, fy] = self.force;
-        let (geo, src, dst) = (&self.geo, &self.f, &mut self.scratch);
-        stream_collide::step_part(
-            geo,
-            op,
-            fx,
-            fy,
-            src,
-            dst,
-            Some(particles),
-            Part::Covered(map),
-        );
-        let covered = start.elapsed();
-        let mut sum = Duration::ZERO;
-        let (spans, covers) = (&self.span_forces, &self.cover_forces);
-        let result = rayon::in_place_scope(|s| {
-            s.spawn(|_| {
-                stream_collide::step_part(geo, op, fx, fy, src, dst, None, Part::Free(map))
-            });
-            let t = Instant::now();
-            psm::sum_forces(map, spans, covers, out);
-            sum = t.elapsed();
-            meanwhile(out)
-        });
-        std::mem::swap(&mut self.f, &mut self.scratch);
-        let times = OverlappedTimes {
-            covered,
-            sum,
-            total: start.elapsed(),
-        };
-        (result, times)
-    }
-
     fn coupled_step<C: Collide>(&mut self, op: C, map: &ParticleMap, disks: &[Disk]) {
         let [fx, fy] = self.force;
         let tau = self.tau();
-        let particles = force_slots(
-            &mut self.span_forces,
-            &mut self.cover_forces,
+        let (spans, covers) = (map.span_start(), map.cover_start());
+        self.span_forces
+            .resize(spans.last().copied().unwrap_or(0), [0.0; 3]);
+        self.cover_forces
+            .resize(covers.last().copied().unwrap_or(0), [0.0; 3]);
+        let particles = Particles {
             map,
             disks,
             tau,
-        );
+            span_forces: &mut self.span_forces,
+            cover_forces: &mut self.cover_forces,
+        };
         stream_collide::step_with(
             &self.geo,
             op,

@@ -164,28 +164,6 @@ pub fn step<C: Collide>(geo: &Geometry, op: C, fx: f64, fy: f64, src: &[f64], ds
     step_with(geo, op, fx, fy, src, dst, None);
 }
 
-/// Which rows a step updates; the others of `dst` are left as they are. A row's update
-/// reads `src` only, so the rows of one step may be updated in any order, in parts.
-#[derive(Debug, Clone, Copy)]
-pub enum Part<'a> {
-    /// Every row.
-    All,
-    /// The rows where the map has covered cells (spans or covers).
-    Covered(&'a ParticleMap),
-    /// The rows where it has none.
-    Free(&'a ParticleMap),
-}
-
-impl Part<'_> {
-    fn has(&self, y: usize) -> bool {
-        match self {
-            Part::All => true,
-            Part::Covered(map) => map.covers_row(y),
-            Part::Free(map) => !map.covers_row(y),
-        }
-    }
-}
-
 /// Splits `slots` into one slice per row, `start[y]..start[y + 1]`.
 fn per_row<'a, T>(mut slots: &'a mut [T], start: &[usize]) -> Vec<&'a mut [T]> {
     let mut rows = Vec::with_capacity(start.len().saturating_sub(1));
@@ -207,22 +185,6 @@ pub fn step_with<C: Collide>(
     src: &[f64],
     dst: &mut [f64],
     particles: Option<Particles>,
-) {
-    step_part(geo, op, fx, fy, src, dst, particles, Part::All);
-}
-
-/// [`step_with`] on the rows of `part` only (the covered rows of `part` need `particles`,
-/// whose force slots of other rows are left as they are).
-#[allow(clippy::too_many_arguments)]
-pub fn step_part<C: Collide>(
-    geo: &Geometry,
-    op: C,
-    fx: f64,
-    fy: f64,
-    src: &[f64],
-    dst: &mut [f64],
-    particles: Option<Particles>,
-    part: Part,
 ) {
     let nx = geo.nx;
     // One slice of span and cover forces per row (both are sorted row-major).
@@ -253,7 +215,6 @@ pub fn step_part<C: Collide>(
     dst.par_chunks_mut(Q * nx)
         .zip(rows.par_iter_mut())
         .enumerate()
-        .filter(|(y, _)| part.has(*y))
         .for_each(|(y, (row, (span_forces, cover_forces)))| {
             if geo.plain_row[y] && nx > 2 {
                 // Fluid runs between the spans, each span by the solid collision.

@@ -468,14 +468,6 @@ impl ParticleMap {
         self.rows.get(y).map_or(&[], |r| &r.spans)
     }
 
-    /// Whether row `y` has covered cells (spans or covers).
-    #[inline]
-    pub fn covers_row(&self, y: usize) -> bool {
-        self.rows
-            .get(y)
-            .is_some_and(|r| !r.spans.is_empty() || !r.covers.is_empty())
-    }
-
     /// The general-path covers of row `y`.
     #[inline]
     pub fn covers(&self, y: usize) -> &[Cover] {
