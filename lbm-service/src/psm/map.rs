@@ -99,6 +99,13 @@ impl Span {
 /// keeps rows of sparse particles from paying the solid term on long fluid stretches.
 pub const MAX_GAP: usize = 32;
 
+/// Whether span `next` (after `prev` in a row) is collided in the same run as `prev`: at
+/// most [`MAX_GAP`] cells after its end.
+#[inline]
+pub fn same_run(prev: &Span, next: &Span) -> bool {
+    next.x <= prev.x + prev.len + MAX_GAP
+}
+
 /// Solid fractions of a disk's bounding box, computed at one centre.
 #[derive(Debug, Clone, Default)]
 struct Footprint {
@@ -793,15 +800,15 @@ impl RowMap {
         // the kernel reads a run's fractions in place.
         let (block, old) = (&mut self.spare_eps, &self.eps);
         block.clear();
-        let mut end = 0;
-        for (k, s) in spans.iter_mut().enumerate() {
-            if k > 0 && s.x <= end + MAX_GAP {
-                block.resize(block.len() + (s.x - end), 0.0);
+        let mut prev: Option<Span> = None;
+        for s in spans.iter_mut() {
+            if let Some(p) = prev.filter(|p| same_run(p, s)) {
+                block.resize(block.len() + (s.x - (p.x + p.len)), 0.0);
             }
+            prev = Some(*s);
             let from = s.offset;
             s.offset = block.len();
             block.extend_from_slice(&old[from..from + s.len]);
-            end = s.x + s.len;
         }
         std::mem::swap(&mut self.eps, &mut self.spare_eps);
         self.covers.sort_unstable_by_key(|c| (c.node, c.particle));

@@ -16,13 +16,14 @@
 use std::cell::RefCell;
 use std::ops::Range;
 
-use super::map::{ParticleMap, Span, MAX_GAP};
+use super::map::{same_run, ParticleMap, Span};
 use super::{prefetch_all, weight, Disk};
 use crate::collision::Collide;
 use crate::lattice::{CX, CY, Q};
 use crate::stream_collide::Geometry;
 
-/// Consecutive runs of `spans` (sorted by x) whose gaps are at most [`MAX_GAP`] cells.
+/// Consecutive runs of `spans` (sorted by x) whose gaps are at most [`super::MAX_GAP`]
+/// cells (`map::same_run`).
 pub fn clusters(spans: &[Span]) -> impl Iterator<Item = Range<usize>> + '_ {
     let mut first = 0;
     std::iter::from_fn(move || {
@@ -30,9 +31,7 @@ pub fn clusters(spans: &[Span]) -> impl Iterator<Item = Range<usize>> + '_ {
             return None;
         }
         let mut last = first + 1;
-        while last < spans.len()
-            && spans[last].x <= spans[last - 1].x + spans[last - 1].len + MAX_GAP
-        {
+        while last < spans.len() && same_run(&spans[last - 1], &spans[last]) {
             last += 1;
         }
         let range = first..last;
