@@ -7,6 +7,7 @@ use crate::boundary::Edge;
 use crate::collision::Collide;
 use crate::collision::{Bgk, Mrt};
 use crate::lattice::{equilibrium, CX, CY, Q};
+use crate::populations::Populations;
 use crate::psm::{self, Disk, ParticleMap};
 use crate::stream_collide::{self, Geometry, Particles};
 use std::time::{Duration, Instant};
@@ -44,8 +45,8 @@ pub struct Fluid {
     /// Uniform body force density, lattice units.
     pub force: [f64; 2],
     /// Post-collision populations of the current step, layout `[y][i][x]`.
-    pub f: Vec<f64>,
-    scratch: Vec<f64>,
+    pub f: Populations,
+    scratch: Populations,
     /// Per-span and per-cover force buffers of the coupled step, reused between steps.
     span_forces: Vec<[f64; 3]>,
     cover_forces: Vec<[f64; 3]>,
@@ -66,7 +67,7 @@ impl Fluid {
     /// A fluid at rest (or at the given uniform lattice velocity) on `geo`.
     pub fn new(geo: Geometry, op: Operator, force: [f64; 2], u0: [f64; 2]) -> Self {
         let (nx, ny) = (geo.nx, geo.ny);
-        let mut f = vec![0.0; nx * ny * Q];
+        let mut f = Populations::filled(0.0, nx * ny * Q);
         let feq = equilibrium(1.0, u0[0], u0[1]);
         let zero = equilibrium(1.0, 0.0, 0.0);
         for y in 0..ny {

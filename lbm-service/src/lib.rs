@@ -13,6 +13,7 @@ pub mod lattice;
 pub mod momentum_balance;
 pub mod output;
 pub mod periodic_array;
+pub mod populations;
 pub mod probe;
 pub mod psm;
 pub mod run;
