@@ -114,7 +114,7 @@ struct Samples {
     step: Vec<f64>,
     /// Footprints recomputed, per step.
     remapped: Vec<usize>,
-    /// Rows listed again, per step.
+    /// Rows merged or listed again, per step.
     relisted: Vec<usize>,
 }
 

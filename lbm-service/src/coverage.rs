@@ -89,8 +89,7 @@ pub fn disk_cells(cx: f64, cy: f64, r: f64, i0: i64, i1: i64, j0: i64, j1: i64) 
 }
 
 /// Buffers of [`disk_cells_into`], kept between calls so that recomputing footprints in a
-/// long run allocates nothing (allocations on the worker threads grew and trimmed glibc's
-/// per-thread heaps page by page, a system call and a page fault per page, every step).
+/// long run allocates nothing.
 #[derive(Debug, Default)]
 pub struct LineScratch {
     a: Vec<f64>,
