@@ -203,7 +203,8 @@ enum Work {
     /// Nothing of it changed.
     #[default]
     Keep,
-    /// Copies the new fractions of its footprints recomputed with the same shape.
+    /// Copies the new fractions of its footprints recomputed over the same columns of
+    /// this row.
     Patch,
     /// Keeps the spans of the unchanged footprints, with their fractions, and lists the
     /// runs of the recomputed ones again (a row without covers).
@@ -283,9 +284,9 @@ pub struct ParticleMap {
     footprints: Vec<Footprint>,
     /// Per disk, where its footprint lies.
     extents: Vec<Extent>,
-    /// Disk indices by the x of their footprint's centre: listed in this order, a row's
-    /// runs come out sorted but where runs overlap or wrap (kept from step to step, so
-    /// re-sorting it is nearly free).
+    /// Disk indices by the x of their footprint's centre as of the last relisting: listed
+    /// in this order, a row's runs come out sorted but where runs overlap or wrap (kept
+    /// from step to step, so re-sorting it is nearly free).
     order: Vec<usize>,
     rows: Vec<RowMap>,
     /// `span_start[y]` spans lie in the rows below `y` (`ny + 1` entries).
@@ -363,9 +364,6 @@ impl ParticleMap {
         if self.order.len() != disks.len() {
             self.order = (0..disks.len()).collect();
         }
-        let extents = &self.extents;
-        self.order
-            .sort_by(|&a, &b| extents[a].x.total_cmp(&extents[b].x));
         self.list(geo, everything);
     }
 
@@ -411,31 +409,41 @@ impl ParticleMap {
                 .extend(rows.filter_map(|j| lattice_row(geo, j)).map(|y| (y, p)));
         }
         self.met.sort_unstable();
+        // Covers hold fractions scaled per cell, and runs that overlap: a row with covers
+        // of a changed footprint, or one to merge, is relisted.
+        let changes = &self.changes;
+        for (row, w) in self.rows.iter().zip(self.work.iter_mut()) {
+            let changed_cover = || {
+                row.covers
+                    .iter()
+                    .any(|c| changes[c.particle] != Change::None)
+            };
+            if (*w == Work::Patch && changed_cover())
+                || (*w == Work::Merge && !row.covers.is_empty())
+            {
+                *w = Work::Relist;
+            }
+        }
+        // Only relisting takes the disks in order of x: kept from step to step, so that
+        // sorting it again is nearly free, and sorted only when needed.
+        if self.work.contains(&Work::Relist) {
+            let extents = &self.extents;
+            self.order
+                .sort_by(|&a, &b| extents[a].x.total_cmp(&extents[b].x));
+        }
         // Bands of rows in parallel. A relisted row lists its runs from every footprint in
         // `order` (so a row's runs come in the same order whatever the banding); then rows
         // are sorted and classified.
         let band = geo.ny.div_ceil(4 * rayon::current_num_threads()).max(1);
         let (footprints, extents, order) = (&self.footprints, &self.extents, &self.order);
-        let (changes, met) = (&self.changes, &self.met);
+        let met = &self.met;
         self.rows
             .par_chunks_mut(band)
             .zip(self.work.par_chunks_mut(band))
             .enumerate()
             .for_each(|(k, (rows, work))| {
                 let y0 = k * band;
-                for (row, w) in rows.iter_mut().zip(work.iter_mut()) {
-                    // Covers hold fractions scaled per cell, and runs that overlap: a row
-                    // with covers of a changed footprint, or one to merge, is relisted.
-                    let changed_cover = || {
-                        row.covers
-                            .iter()
-                            .any(|c| changes[c.particle] != Change::None)
-                    };
-                    if (*w == Work::Patch && changed_cover())
-                        || (*w == Work::Merge && !row.covers.is_empty())
-                    {
-                        *w = Work::Relist;
-                    }
+                for (row, w) in rows.iter_mut().zip(work.iter()) {
                     if *w == Work::Relist {
                         row.spans.clear();
                         row.eps.clear();
