@@ -99,11 +99,16 @@ impl Span {
 /// keeps rows of sparse particles from paying the solid term on long fluid stretches.
 pub const MAX_GAP: usize = 32;
 
-/// Whether span `next` (after `prev` in a row) is collided in the same run as `prev`: at
-/// most [`MAX_GAP`] cells after its end.
+/// At most this many spans are collided as one run, so that a cell's span within its run
+/// fits in a byte ([`ParticleMap::run_spans`]).
+pub const MAX_RUN_SPANS: usize = 256;
+
+/// Whether span `next` (after `prev` in a row) is collided in the same run as `prev`, the
+/// run holding `spans` spans so far: at most [`MAX_GAP`] cells after its end, and the run
+/// not yet full ([`MAX_RUN_SPANS`]).
 #[inline]
-pub fn same_run(prev: &Span, next: &Span) -> bool {
-    next.x <= prev.x + prev.len + MAX_GAP
+pub fn same_run(prev: &Span, next: &Span, spans: usize) -> bool {
+    next.x <= prev.x + prev.len + MAX_GAP && spans < MAX_RUN_SPANS
 }
 
 /// Solid fractions of a disk's bounding box, computed at one centre.
@@ -271,6 +276,9 @@ pub struct RowMap {
     /// `build`, each run of spans that the kernel collides together lies contiguous, its
     /// gaps as zeros ([`ParticleMap::run_eps`]).
     eps: Vec<f64>,
+    /// Per cell of `eps` after `build`, the index of its span within its run (a gap cell
+    /// takes the span before it).
+    run_span: Vec<u8>,
     /// Per run while building: whether it goes to the general path.
     general: Vec<bool>,
     /// The spans and fractions of before while merging.
@@ -528,6 +536,16 @@ impl ParticleMap {
     pub fn run_eps(&self, y: usize, spans: &[Span]) -> &[f64] {
         match (spans.first(), spans.last()) {
             (Some(a), Some(b)) => &self.rows[y].eps[a.offset..b.offset + b.len],
+            _ => &[],
+        }
+    }
+
+    /// Per cell of [`Self::run_eps`]`(y, spans)`, the index in `spans` of the cell's span
+    /// (a gap cell: of the span before it).
+    #[inline]
+    pub fn run_spans(&self, y: usize, spans: &[Span]) -> &[u8] {
+        match (spans.first(), spans.last()) {
+            (Some(a), Some(b)) => &self.rows[y].run_span[a.offset..b.offset + b.len],
             _ => &[],
         }
     }
@@ -806,17 +824,26 @@ impl RowMap {
         // The block in the kernel's order: the spans of each run (`span::clusters`: gaps of
         // at most `MAX_GAP` cells) one after the other with their gaps as zeros, so that
         // the kernel reads a run's fractions in place.
-        let (block, old) = (&mut self.spare_eps, &self.eps);
+        let (block, old, index) = (&mut self.spare_eps, &self.eps, &mut self.run_span);
         block.clear();
+        index.clear();
         let mut prev: Option<Span> = None;
+        let mut in_run = 0;
         for s in spans.iter_mut() {
-            if let Some(p) = prev.filter(|p| same_run(p, s)) {
-                block.resize(block.len() + (s.x - (p.x + p.len)), 0.0);
+            match prev.filter(|p| same_run(p, s, in_run)) {
+                Some(p) => {
+                    let gap = s.x - (p.x + p.len);
+                    block.resize(block.len() + gap, 0.0);
+                    index.resize(index.len() + gap, (in_run - 1) as u8);
+                }
+                None => in_run = 0,
             }
             prev = Some(*s);
             let from = s.offset;
             s.offset = block.len();
             block.extend_from_slice(&old[from..from + s.len]);
+            index.resize(index.len() + s.len, in_run as u8);
+            in_run += 1;
         }
         std::mem::swap(&mut self.eps, &mut self.spare_eps);
         self.covers.sort_unstable_by_key(|c| (c.node, c.particle));
@@ -942,15 +969,27 @@ mod tests {
         assert_eq!(map.remapped, 1);
     }
 
-    /// Row by row: the spans (all but their place in the row's block), their fractions
-    /// and the covers.
-    type Rows = Vec<(Vec<(usize, usize, usize, i64, i64)>, Vec<f64>, Vec<Cover>)>;
+    /// The kernel's view of a run: its fractions and each cell's span.
+    type Run = (Vec<f64>, Vec<u8>);
+
+    /// Row by row: the spans (all but their place in the row's block), their fractions,
+    /// the covers and the runs.
+    type Rows = Vec<(
+        Vec<(usize, usize, usize, i64, i64)>,
+        Vec<f64>,
+        Vec<Cover>,
+        Vec<Run>,
+    )>;
 
     fn rows(map: &ParticleMap, ny: usize) -> Rows {
         (0..ny)
             .map(|y| {
                 let spans = map.spans(y);
                 let eps = spans.iter().flat_map(|s| map.span_eps(y, s)).copied();
+                let runs = crate::psm::clusters(spans).map(|c| {
+                    let run = &spans[c];
+                    (map.run_eps(y, run).to_vec(), map.run_spans(y, run).to_vec())
+                });
                 (
                     spans
                         .iter()
@@ -958,6 +997,7 @@ mod tests {
                         .collect(),
                     eps.collect(),
                     map.covers(y).to_vec(),
+                    runs.collect(),
                 )
             })
             .collect()

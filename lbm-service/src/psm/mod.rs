@@ -26,7 +26,7 @@
 mod map;
 mod span;
 
-pub use map::{Cover, ParticleMap, Span, MAX_GAP};
+pub use map::{Cover, ParticleMap, Span, MAX_GAP, MAX_RUN_SPANS};
 pub use span::{clusters, collide_spans, prefetch_eps};
 
 use crate::collision::Collide;

@@ -5,10 +5,14 @@
 //! straight-line pass over the run: the populations are pulled from equal-length shifted
 //! row slices (no per-link boundary tests, as in the kernel's fast path), the fluid
 //! collision is computed for every cell and weighted by `1 − B` (zero in fully covered
-//! cells, one in the gaps) rather than branched on, the solid fraction and the solid
-//! velocity come from per-cell arrays, and the momentum exchanged in each cell is written
-//! to an array that the caller sums per disk, so the cell loop carries no reduction and
-//! the compiler vectorises it over the whole run rather than over one disk's few cells.
+//! cells, one in the gaps) rather than branched on, the solid fraction comes from the
+//! map's block of the run, the solid velocity from the rigid motion of the cell's span
+//! (one byte per cell tells which, `ParticleMap::run_spans`; three values per span, read
+//! by vector gathers), and the momentum exchanged in each cell is written to an array that
+//! the caller sums per disk, so the cell loop carries no reduction and the compiler
+//! vectorises it over the whole run rather than over one disk's few cells. Writing each
+//! span's solid velocities into per-cell arrays instead, a short loop per span, cost more
+//! than the gathers (S10 benchmark, docs/benchmarks.md).
 //!
 //! The cell update is the operator's [`Collide::collide_partial`] (for MRT one moment
 //! transform for the fluid and solid terms together).
@@ -16,14 +20,14 @@
 use std::cell::RefCell;
 use std::ops::Range;
 
-use super::map::{same_run, ParticleMap, Span};
+use super::map::{same_run, ParticleMap, Span, MAX_RUN_SPANS};
 use super::{prefetch_all, weight, Disk};
 use crate::collision::Collide;
 use crate::lattice::{CX, CY, Q};
 use crate::stream_collide::Geometry;
 
 /// Consecutive runs of `spans` (sorted by x) whose gaps are at most [`super::MAX_GAP`]
-/// cells (`map::same_run`).
+/// cells, each of at most [`super::MAX_RUN_SPANS`] spans (`map::same_run`).
 pub fn clusters(spans: &[Span]) -> impl Iterator<Item = Range<usize>> + '_ {
     let mut first = 0;
     std::iter::from_fn(move || {
@@ -31,7 +35,7 @@ pub fn clusters(spans: &[Span]) -> impl Iterator<Item = Range<usize>> + '_ {
             return None;
         }
         let mut last = first + 1;
-        while last < spans.len() && same_run(&spans[last - 1], &spans[last]) {
+        while last < spans.len() && same_run(&spans[last - 1], &spans[last], last - first) {
             last += 1;
         }
         let range = first..last;
@@ -47,9 +51,35 @@ pub fn prefetch_eps(map: &ParticleMap, y: usize) {
     prefetch_all(map.row_eps(y));
 }
 
+/// The solid velocity of each span of a run, indexed by the span's position in the run
+/// (`ParticleMap::run_spans`): at cell `k` of the run, `u_s = (ux[j], uy[j] + omega[j]·k)`
+/// for its span `j`, the rigid motion `u_s = v + ω × r` along the row.
+pub struct RunMotion {
+    /// `v_x − ω r_y`, constant along the span.
+    pub ux: [f64; MAX_RUN_SPANS],
+    /// `v_y + ω r_x` extrapolated to the run's first cell.
+    pub uy: [f64; MAX_RUN_SPANS],
+    /// ω.
+    pub omega: [f64; MAX_RUN_SPANS],
+}
+
+/// Per-thread arrays of one run: the spans' motion and the exchanged momentum per cell.
+struct Scratch {
+    motion: RunMotion,
+    px: Vec<f64>,
+    py: Vec<f64>,
+}
+
 thread_local! {
-    /// Per-thread per-cell arrays of one run: u_s (x, y), exchanged momentum (x, y).
-    static SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+    static SCRATCH: RefCell<Box<Scratch>> = RefCell::new(Box::new(Scratch {
+        motion: RunMotion {
+            ux: [0.0; MAX_RUN_SPANS],
+            uy: [0.0; MAX_RUN_SPANS],
+            omega: [0.0; MAX_RUN_SPANS],
+        },
+        px: Vec::new(),
+        py: Vec::new(),
+    }));
 }
 
 /// Collides the cells of a cluster of `spans` of row `y` and the gaps between them, and
@@ -72,36 +102,32 @@ pub fn collide_spans<C: Collide>(
     let a = spans[0].x;
     let b = spans.last().map_or(a, |s| s.x + s.len);
     let n = b - a;
-    // The map lays out a run's fractions contiguous, zero in the gaps.
+    // The map lays out a run's fractions contiguous, zero in the gaps, and tells each
+    // cell's span.
     let eps = map.run_eps(y, spans);
+    let span_of = map.run_spans(y, spans);
     debug_assert_eq!(eps.len(), n);
+    debug_assert!(spans.len() <= MAX_RUN_SPANS);
     SCRATCH.with_borrow_mut(|scratch| {
-        // Span cells are written below; gap cells keep whatever finite solid velocity the
-        // scratch holds (zero or an earlier run's), which B = 0 multiplies away exactly.
-        if scratch.len() < 4 * n {
-            scratch.resize(4 * n, 0.0);
+        let Scratch { motion, px, py } = &mut **scratch;
+        if px.len() < n {
+            px.resize(n, 0.0);
+            py.resize(n, 0.0);
         }
-        let (usx, rest) = scratch.split_at_mut(n);
-        let (usy, rest) = rest.split_at_mut(n);
-        let (px, rest) = rest.split_at_mut(n);
-        let py = &mut rest[..n];
-        for s in spans {
+        for (j, s) in spans.iter().enumerate() {
             let d = &disks[s.particle];
             let [rx0, ry] = s.arm(d);
-            let at = s.x - a;
-            usx[at..at + s.len].fill(d.vx - d.omega * ry);
-            for (c, v) in usy[at..at + s.len].iter_mut().enumerate() {
-                *v = d.vy + d.omega * (rx0 + c as f64);
-            }
+            motion.ux[j] = d.vx - d.omega * ry;
+            motion.uy[j] = d.vy + d.omega * (rx0 - (s.x - a) as f64);
+            motion.omega[j] = d.omega;
         }
         let cells = RunCells {
             eps,
-            usx,
-            usy,
+            span_of,
             px,
             py,
         };
-        collide_run(op, force, tau, geo, src, row, y, a, cells);
+        collide_run(op, force, tau, geo, src, row, y, a, motion, cells);
         for (s, out) in spans.iter().zip(forces.iter_mut()) {
             let [rx0, ry] = s.arm(&disks[s.particle]);
             let cells = s.x - a..s.x - a + s.len;
@@ -141,10 +167,8 @@ fn span_sums(mx: &[f64], my: &[f64]) -> [f64; 3] {
 pub struct RunCells<'a> {
     /// Solid fraction ε (0 in gaps).
     pub eps: &'a [f64],
-    /// Solid velocity, x.
-    pub usx: &'a [f64],
-    /// Solid velocity, y.
-    pub usy: &'a [f64],
+    /// The cell's span in the run.
+    pub span_of: &'a [u8],
     /// Receives `Σ_i Ω_i^s c_i`, x: the momentum the solid term gives the cell.
     pub px: &'a mut [f64],
     /// Same, y.
@@ -153,8 +177,14 @@ pub struct RunCells<'a> {
 
 /// Collides cells `a..a + n` of row `y` (`n` the length of `cells`) from the streamed
 /// populations of `src` into the row's post-collision populations `row` by
-/// [`Collide::collide_partial`] (a gap cell, B = 0, is bit for bit the fluid update).
+/// [`Collide::collide_partial`] (a gap cell, B = 0, is bit for bit the fluid update), the
+/// solid velocity of each cell from its span's `motion`.
+///
+/// Not inlined: `motion` must reach the loop as a reference argument of its own, which the
+/// compiler knows no store of the loop can change; without that knowledge (inlined into
+/// the caller) it cannot vectorise the indexed loads of `motion`.
 #[allow(clippy::too_many_arguments)]
+#[inline(never)]
 pub fn collide_run<C: Collide>(
     op: C,
     force: [f64; 2],
@@ -164,6 +194,7 @@ pub fn collide_run<C: Collide>(
     row: &mut [f64],
     y: usize,
     a: usize,
+    motion: &RunMotion,
     cells: RunCells,
 ) {
     let (nx, n) = (geo.nx, cells.eps.len());
@@ -177,15 +208,16 @@ pub fn collide_run<C: Collide>(
         std::array::from_fn(|_| rows.next().expect("a row has nine population arrays"));
     let RunCells {
         eps,
-        usx,
-        usy,
+        span_of,
         px,
         py,
     } = cells;
-    let (usx, usy, px, py) = (&usx[..n], &usy[..n], &mut px[..n], &mut py[..n]);
+    let (span_of, px, py) = (&span_of[..n], &mut px[..n], &mut py[..n]);
     for k in 0..n {
         let mut out: [f64; Q] = std::array::from_fn(|i| s[i][k]);
-        let [mx, my] = op.collide_partial(&mut out, force, weight(eps[k], tau), [usx[k], usy[k]]);
+        let j = span_of[k] as usize;
+        let us = [motion.ux[j], motion.uy[j] + motion.omega[j] * k as f64];
+        let [mx, my] = op.collide_partial(&mut out, force, weight(eps[k], tau), us);
         d0[k] = out[0];
         d1[k] = out[1];
         d2[k] = out[2];
@@ -274,6 +306,25 @@ mod tests {
             })
         });
         assert!(inside_a_run, "the walled case must put covers inside a run");
+        // One row of 300 small moving, spinning disks a few cells apart: more spans than
+        // one run holds (`MAX_RUN_SPANS`), so the row's runs are cut by count.
+        let long = Geometry::open(1300, 12, Edge::Periodic, Edge::Wall);
+        let disks: Vec<Disk> = (0..300)
+            .map(|k| Disk {
+                x: 3.0 + 4.3 * k as f64,
+                y: 5.6,
+                vx: 0.01 * ((k % 7) as f64 - 3.0),
+                vy: -0.002 * (k % 5) as f64,
+                omega: 0.001 * ((k % 3) as f64 - 1.0),
+                radius: 1.4,
+            })
+            .collect();
+        let map = ParticleMap::new(&long, &disks, SolidFraction::Exact);
+        let longest = (0..long.ny)
+            .flat_map(|y| crate::psm::clusters(map.spans(y)).map(|c| c.len()))
+            .max();
+        assert_eq!(longest, Some(crate::psm::MAX_RUN_SPANS));
+        compare(&long, &disks, 600);
     }
 
     fn compare(geo: &Geometry, disks: &[Disk], min_spans: usize) {
