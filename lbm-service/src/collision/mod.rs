@@ -11,6 +11,19 @@ use crate::lattice::Q;
 pub use bgk::Bgk;
 pub use mrt::Mrt;
 
+/// `a·b + c` in one fused multiply–add where the target has the instruction (rounded
+/// once), else as a product and a sum (rounded twice): a library `fma` would cost far more
+/// than the second rounding. In the MRT collision it shortens the covered-cell loop, which
+/// is bound by its arithmetic rather than by memory (S10 benchmark, docs/benchmarks.md).
+#[inline(always)]
+pub fn fma(a: f64, b: f64, c: f64) -> f64 {
+    if cfg!(any(target_feature = "fma", target_arch = "aarch64")) {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
 /// A collision operator at one node. Implementations are small `Copy` values holding their
 /// relaxation rates so the fluid kernel can be monomorphised over them.
 pub trait Collide: Copy + Send + Sync {

@@ -13,7 +13,7 @@
 //! u_xF_y + u_yF_x)`, `u = (j + F/2)/ρ`. The viscosity is `ν = c_s² (1/s_ν − ½)`, paper
 //! Eq. (10) with `τ = 1/s_ν`. Both transforms are written out by hand (no 9×9 product).
 
-use super::Collide;
+use super::{fma, Collide};
 use crate::lattice::Q;
 
 /// MRT relaxation rates.
@@ -94,24 +94,24 @@ impl Mrt {
     fn relax(&self, m: &Moments, fx: f64, fy: f64) -> (Change, f64, f64) {
         let rho = m.rho;
         let inv = 1.0 / rho;
-        let ux = (m.jx + 0.5 * fx) * inv;
-        let uy = (m.jy + 0.5 * fy) * inv;
+        let ux = fma(0.5, fx, m.jx) * inv;
+        let uy = fma(0.5, fy, m.jy) * inv;
         let (rux, ruy) = (rho * ux, rho * uy);
-        let ru2 = rux * ux + ruy * uy;
-        let uf = ux * fx + uy * fy;
+        let ru2 = fma(rux, ux, ruy * uy);
+        let uf = fma(ux, fx, uy * fy);
 
         // The momentum changes by exactly F.
-        let de = (-self.s_e * (m.e + 2.0 * rho - 3.0 * ru2) + (1.0 - 0.5 * self.s_e) * 6.0 * uf)
-            * INV_36;
-        let deps = (-self.s_eps * (m.eps - rho + 3.0 * ru2) - (1.0 - 0.5 * self.s_eps) * 6.0 * uf)
-            * INV_36;
+        let ke = (1.0 - 0.5 * self.s_e) * 6.0;
+        let de = fma(-self.s_e, fma(-3.0, ru2, fma(2.0, rho, m.e)), ke * uf) * INV_36;
+        let keps = (1.0 - 0.5 * self.s_eps) * 6.0;
+        let deps = fma(-self.s_eps, fma(3.0, ru2, m.eps - rho), -(keps * uf)) * INV_36;
         let kq = 1.0 - 0.5 * self.s_q;
-        let dqx = (-self.s_q * (m.qx + rux) - kq * fx) * INV_12;
-        let dqy = (-self.s_q * (m.qy + ruy) - kq * fy) * INV_12;
+        let dqx = fma(-self.s_q, m.qx + rux, -(kq * fx)) * INV_12;
+        let dqy = fma(-self.s_q, m.qy + ruy, -(kq * fy)) * INV_12;
         let kn = 1.0 - 0.5 * self.s_nu;
-        let dpxx =
-            (-self.s_nu * (m.pxx - (rux * ux - ruy * uy)) + kn * 2.0 * (ux * fx - uy * fy)) / 4.0;
-        let dpxy = (-self.s_nu * (m.pxy - rux * uy) + kn * (ux * fy + uy * fx)) / 4.0;
+        let pxx_eq = fma(rux, ux, -(ruy * uy));
+        let dpxx = fma(-self.s_nu, m.pxx - pxx_eq, kn * 2.0 * fma(ux, fx, -(uy * fy))) * 0.25;
+        let dpxy = fma(-self.s_nu, m.pxy - rux * uy, kn * fma(ux, fy, uy * fx)) * 0.25;
         let djx = fx * INV_6;
         let djy = fy * INV_6;
         ([de, deps, djx, dqx, djy, dqy, dpxx, dpxy], ux, uy)
@@ -159,20 +159,20 @@ impl Collide for Mrt {
         let (fluid, ux, uy) = self.relax(&m, force[0], force[1]);
         let [vx, vy] = us;
         let rho = m.rho;
-        let de = 3.0 * rho * ((vx * vx + vy * vy) - (ux * ux + uy * uy)) * INV_36;
+        let de = rho * (fma(vx, vx, vy * vy) - fma(ux, ux, uy * uy)) * INV_12;
         let (sx, sy) = (rho * (vx + ux), rho * (vy + uy));
-        let (jx, jy) = (sx - 2.0 * m.jx, sy - 2.0 * m.jy);
+        let (jx, jy) = (fma(-2.0, m.jx, sx), fma(-2.0, m.jy, sy));
         let solid: Change = [
             de,
             -de,
             jx * INV_6,
-            (-sx - 2.0 * m.qx) * INV_12,
+            fma(-2.0, m.qx, -sx) * INV_12,
             jy * INV_6,
-            (-sy - 2.0 * m.qy) * INV_12,
-            rho * ((vx * vx - vy * vy) - (ux * ux - uy * uy)) / 4.0,
-            rho * (vx * vy - ux * uy) / 4.0,
+            fma(-2.0, m.qy, -sy) * INV_12,
+            rho * (fma(vx, vx, -(vy * vy)) - fma(ux, ux, -(uy * uy))) * 0.25,
+            rho * fma(vx, vy, -(ux * uy)) * 0.25,
         ];
-        let d: Change = std::array::from_fn(|k| (1.0 - b) * fluid[k] + b * solid[k]);
+        let d: Change = std::array::from_fn(|k| fma(b, solid[k], (1.0 - b) * fluid[k]));
         add_change(f, &d);
         [b * jx, b * jy]
     }
