@@ -67,16 +67,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             [a.cos() * drift, a.sin() * drift]
         })
         .collect();
+    let mut fluid = Fluid::from_scene(fl);
+    let mut fluid_only = fluid.clone();
+    let tau = fluid.tau();
     let mut map = ParticleMap::default();
-    map.update(&geo, &disks, coupling.solid_fraction, tolerance);
+    map.update(&geo, &disks, coupling.solid_fraction, tolerance, tau);
     for (k, d) in disks.iter_mut().enumerate() {
         let stagger = (k as f64 * golden * 7.0).fract() * 30.0;
         d.x += moves[k][0] * stagger;
         d.y += moves[k][1] * stagger;
     }
-    map.update(&geo, &disks, coupling.solid_fraction, tolerance);
-    let mut fluid = Fluid::from_scene(fl);
-    let mut fluid_only = fluid.clone();
+    map.update(&geo, &disks, coupling.solid_fraction, tolerance, tau);
     let mut forces = vec![[0.0; 3]; disks.len()];
     let mut parts: [Vec<f64>; 4] = Default::default();
     let (mut remapped, mut relisted) = (0, 0);
@@ -86,7 +87,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             d.y += m[1];
         }
         let t = Instant::now();
-        map.update(&geo, &disks, coupling.solid_fraction, tolerance);
+        map.update(&geo, &disks, coupling.solid_fraction, tolerance, tau);
         parts[0].push(t.elapsed().as_secs_f64());
         remapped += map.remapped;
         relisted += map.relisted;

@@ -110,7 +110,11 @@ impl Mrt {
         let dqy = fma(-self.s_q, m.qy + ruy, -(kq * fy)) * INV_12;
         let kn = 1.0 - 0.5 * self.s_nu;
         let pxx_eq = fma(rux, ux, -(ruy * uy));
-        let dpxx = fma(-self.s_nu, m.pxx - pxx_eq, kn * 2.0 * fma(ux, fx, -(uy * fy))) * 0.25;
+        let dpxx = fma(
+            -self.s_nu,
+            m.pxx - pxx_eq,
+            kn * 2.0 * fma(ux, fx, -(uy * fy)),
+        ) * 0.25;
         let dpxy = fma(-self.s_nu, m.pxy - rux * uy, kn * fma(ux, fy, uy * fx)) * 0.25;
         let djx = fx * INV_6;
         let djy = fy * INV_6;
