@@ -5,10 +5,14 @@
 //! cargo run --release -p lbm-service --example psm_bench [-- STEPS]
 //! ```
 //!
-//! Each step moves the disks, maps them (`ParticleMap::update`), runs the coupled fluid
-//! step (kernel with the covered cells, then the force summation) and, on a second copy
-//! of the lattice, the fluid-only step; the two kernels alternate step by step, so that
-//! their ratio holds even while the shared host's memory speed drifts. Every disk drifts
+//! Each step moves the disks, maps them (`ParticleMap::update`) and runs the coupled fluid
+//! step (kernel with the covered cells, then the force summation); blocks of
+//! [`BLOCK`] such steps alternate with blocks of as many fluid-only steps of the same
+//! lattice, so that the kernels' ratio holds while the shared host's memory speed drifts.
+//! The fluid-only steps run on the same arrays: stepping a second copy of the lattice in
+//! turn with the first made both kernels slower (fluid-only 4.3 → 5.5–5.8 ms, two lattices
+//! of 160 MB each instead of one), and the memory-bound fluid-only kernel more so than
+//! the coupled one, whose covered runs are bound by their arithmetic. Every disk drifts
 //! by `δ/30` per step in its own direction (δ the scene's remap tolerance), with
 //! staggered starts, so that about 3 % of the footprints are recomputed per step, as in
 //! the coupled run (2.8 %). Prints the median [min, max] time of each part and the share
@@ -21,6 +25,9 @@ use lbm::bench::median;
 use lbm::fluid::Fluid;
 use lbm::psm::{Disk, ParticleMap};
 use protocol::scene::Scene;
+
+/// Steps per block of coupled or fluid-only steps.
+const BLOCK: usize = 10;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let steps: usize = match std::env::args().nth(1) {
@@ -68,7 +75,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         })
         .collect();
     let mut fluid = Fluid::from_scene(fl);
-    let mut fluid_only = fluid.clone();
     let tau = fluid.tau();
     let mut map = ParticleMap::default();
     map.update(&geo, &disks, coupling.solid_fraction, tolerance, tau);
@@ -94,9 +100,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (kernel, sum) = fluid.step_with_particles(&map, &disks, &mut forces);
         parts[1].push(kernel.as_secs_f64());
         parts[2].push(sum.as_secs_f64());
-        let t = Instant::now();
-        fluid_only.step();
-        parts[3].push(t.elapsed().as_secs_f64());
+        if parts[1].len().is_multiple_of(BLOCK) {
+            for _ in 0..BLOCK {
+                let t = Instant::now();
+                fluid.step();
+                parts[3].push(t.elapsed().as_secs_f64());
+            }
+        }
     }
     println!(
         "{} disks on {} x {}, {} threads, {steps} steps, footprints recomputed {:.1} %/step, \
