@@ -354,7 +354,6 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
             &disks,
             coupling.solid_fraction,
             coupling.remap_tolerance_cells,
-            fluid.tau(),
         );
         samples.remapped.push(map.remapped);
         samples.relisted.push(map.relisted);

@@ -161,13 +161,7 @@ impl Fluid {
 
     fn coupled_step<C: Collide>(&mut self, op: C, map: &ParticleMap, disks: &[Disk]) {
         let [fx, fy] = self.force;
-        assert!(
-            map.tau() == self.tau(),
-            "the particle map's weights are for τ = {}, the fluid's τ is {} (pass the fluid's \
-             τ to ParticleMap::update)",
-            map.tau(),
-            self.tau()
-        );
+        let tau = self.tau();
         let (spans, covers) = (map.span_start(), map.cover_start());
         self.span_forces
             .resize(spans.last().copied().unwrap_or(0), [0.0; 3]);
@@ -176,6 +170,7 @@ impl Fluid {
         let particles = Particles {
             map,
             disks,
+            tau,
             span_forces: &mut self.span_forces,
             cover_forces: &mut self.cover_forces,
         };

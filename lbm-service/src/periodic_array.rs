@@ -58,7 +58,7 @@ pub fn run(r_over_h: f64, c: f64, k: f64, method: SolidFraction, tau: f64, tol: 
         radius: k * r_over_h,
         ..Disk::default()
     }];
-    let map = ParticleMap::new(&fluid.geo, &disks, method, fluid.tau());
+    let map = ParticleMap::new(&fluid.geo, &disks, method);
     let force = g * (l * l) as f64;
     let nu = (tau - 0.5) / 3.0;
     let superficial = |f: &Fluid| {

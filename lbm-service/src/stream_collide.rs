@@ -143,14 +143,16 @@ pub enum Link {
     Side(Edge),
 }
 
-/// Particles seen by one step: the map of covered cells (with the Noble–Torczynski
-/// weights of its relaxation time), the disks, and one `[fx, fy, torque]` slot per span
-/// and per cover to fill.
+/// Particles seen by one step: the map of covered cells, the disks, the relaxation time of
+/// the Noble–Torczynski weight, and one `[fx, fy, torque]` slot per span and per cover to
+/// fill.
 pub struct Particles<'a> {
     /// Covered cells.
     pub map: &'a ParticleMap,
     /// The disks (lattice units).
     pub disks: &'a [Disk],
+    /// Relaxation time τ.
+    pub tau: f64,
     /// Receives the force and torque of each span of `map`.
     pub span_forces: &'a mut [[f64; 3]],
     /// Receives the force and torque of each cover of `map`.
@@ -197,7 +199,7 @@ pub fn step_with<C: Collide>(
             (
                 Some(p.map),
                 p.disks,
-                p.map.tau(),
+                p.tau,
                 spans.into_iter().zip(covers).collect(),
             )
         }
@@ -218,12 +220,13 @@ pub fn step_with<C: Collide>(
                 // Fluid runs between the spans, each span by the solid collision.
                 let mut x = 1;
                 if let Some(map) = map {
-                    psm::prefetch_weights(map, y + 1);
+                    psm::prefetch_eps(map, y + 1);
                     let spans = map.spans(y);
                     for c in psm::clusters(spans) {
                         let cols = psm::collide_spans(
                             op,
                             [fx, fy],
+                            tau,
                             geo,
                             src,
                             row,

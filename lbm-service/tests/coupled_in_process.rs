@@ -131,7 +131,6 @@ fn stub_adapter_receives_the_forces_the_fluid_computed() {
         &fluid.geo,
         &disks,
         protocol::scene::coupling::SolidFraction::Exact,
-        fluid.tau(),
     );
     let mut out_l = [[0.0; 3]];
     for (n, got) in received.iter().enumerate() {

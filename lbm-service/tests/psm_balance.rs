@@ -73,7 +73,7 @@ fn periodic_box_conserves_total_momentum() {
     let mut worst_step: f64 = 0.0;
     let mut prev = start;
     for _ in 0..2000 {
-        let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact, fluid.tau());
+        let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact);
         fluid.step_with_particles(&map, &disks, &mut out);
         for (k, d) in disks.iter_mut().enumerate() {
             d.vx += out[k][0] / mass[k];
@@ -112,7 +112,7 @@ fn fixed_disk_in_channel_balances_body_force() {
         omega: 0.0,
         radius: 6.0,
     }];
-    let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact, fluid.tau());
+    let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact);
     let input = body_force_input(&fluid.geo, fluid.force, &map, tau)[0];
     let mut out = [[0.0; 3]];
     for _ in 0..40_000 {

@@ -30,13 +30,7 @@ fn dragged_disk(tolerance: f64, steps: usize) -> (Vec<f64>, usize) {
     let mut out = [[0.0; 3]];
     let (mut force, mut remapped) = (Vec::with_capacity(steps), 0);
     for _ in 0..steps {
-        map.update(
-            &fluid.geo,
-            &disk,
-            SolidFraction::Exact,
-            tolerance,
-            fluid.tau(),
-        );
+        map.update(&fluid.geo, &disk, SolidFraction::Exact, tolerance);
         remapped += map.remapped;
         fluid.step_with_particles(&map, &disk, &mut out);
         force.push(out[0][0]);

@@ -36,7 +36,7 @@ use std::cell::RefCell;
 use protocol::scene::coupling::SolidFraction;
 use rayon::prelude::*;
 
-use super::{prefetch, prefetch_all, weight, Disk};
+use super::{prefetch, prefetch_all, Disk};
 use crate::coverage::{disk_cells_into, LineScratch};
 use crate::stream_collide::Geometry;
 
@@ -276,9 +276,6 @@ pub struct RowMap {
     /// `build`, each run of spans that the kernel collides together lies contiguous, its
     /// gaps as zeros ([`ParticleMap::run_eps`]).
     eps: Vec<f64>,
-    /// Per cell of `eps`, its Noble–Torczynski weight `B(ε, τ)` (`psm::weight`) for the
-    /// map's τ: the kernel reads the weights, so that its loop over a run divides nothing.
-    weight: Vec<f64>,
     /// Per cell of `eps` after `build`, the index of its span within its run (a gap cell
     /// takes the span before it).
     run_span: Vec<u8>,
@@ -314,8 +311,6 @@ pub struct ParticleMap {
     recomputed: Vec<usize>,
     /// Solid-fraction method of the footprints.
     method: SolidFraction,
-    /// Relaxation time of the weights.
-    tau: f64,
     /// `(nx, ny)` of the lattice the rows were listed for.
     lattice: (usize, usize),
     /// Footprints recomputed by the last update.
@@ -326,36 +321,25 @@ pub struct ParticleMap {
 
 impl ParticleMap {
     /// Maps `disks` onto the lattice with the given solid-fraction method, every footprint
-    /// computed at the disks' current centres, with the weights of a fluid of relaxation
-    /// time `tau`.
-    pub fn new(geo: &Geometry, disks: &[Disk], method: SolidFraction, tau: f64) -> Self {
+    /// computed at the disks' current centres.
+    pub fn new(geo: &Geometry, disks: &[Disk], method: SolidFraction) -> Self {
         let mut map = ParticleMap::default();
-        map.update(geo, disks, method, 0.0, tau);
+        map.update(geo, disks, method, 0.0);
         map
-    }
-
-    /// The relaxation time τ of the cells' weights.
-    pub fn tau(&self) -> f64 {
-        self.tau
     }
 
     /// Maps `disks` again, recomputing only footprints whose disk moved by more than
     /// `tolerance` (lattice units) since they were computed, and only the rows those
     /// footprints meet. Static solid nodes are skipped; periodic sides wrap. A map belongs
-    /// to one lattice: another size, or another number of disks, lists every row again;
-    /// so does another relaxation time `tau` of the weights.
+    /// to one lattice: another size, or another number of disks, lists every row again.
     pub fn update(
         &mut self,
         geo: &Geometry,
         disks: &[Disk],
         method: SolidFraction,
         tolerance: f64,
-        tau: f64,
     ) {
-        let everything = self.footprints.len() != disks.len()
-            || self.lattice != (geo.nx, geo.ny)
-            || self.tau != tau;
-        self.tau = tau;
+        let everything = self.footprints.len() != disks.len() || self.lattice != (geo.nx, geo.ny);
         self.footprints.resize_with(disks.len(), Footprint::default);
         self.footprints.truncate(disks.len());
         self.extents.resize(disks.len(), Extent::default());
@@ -460,7 +444,6 @@ impl ParticleMap {
         // are sorted and classified.
         let band = geo.ny.div_ceil(4 * rayon::current_num_threads()).max(1);
         let (footprints, extents, order) = (&self.footprints, &self.extents, &self.order);
-        let tau = self.tau;
         let met = &self.met;
         self.rows
             .par_chunks_mut(band)
@@ -480,14 +463,14 @@ impl ParticleMap {
                 for (y, (row, w)) in (y0..).zip(rows.iter_mut().zip(work.iter())) {
                     match w {
                         Work::Keep => {}
-                        Work::Patch => row.patch(footprints, changes, tau),
+                        Work::Patch => row.patch(footprints, changes),
                         Work::Merge => {
                             let at = met.partition_point(|&(r, _)| r < y);
                             let here = met[at..].iter().take_while(|&&(r, _)| r == y);
                             row.merge(geo, y, footprints, changes, here.map(|&(_, p)| p));
-                            row.build(geo, y, tau);
+                            row.build(geo, y);
                         }
-                        Work::Relist => row.build(geo, y, tau),
+                        Work::Relist => row.build(geo, y),
                     }
                 }
             });
@@ -540,25 +523,25 @@ impl ParticleMap {
         &self.rows[y].eps[s.offset..s.offset + s.len]
     }
 
-    /// The weights of all runs of row `y`, one block.
+    /// The solid fractions of all runs of row `y`, one block.
     #[inline]
-    pub fn row_weights(&self, y: usize) -> &[f64] {
-        self.rows.get(y).map_or(&[], |r| &r.weight)
+    pub fn row_eps(&self, y: usize) -> &[f64] {
+        self.rows.get(y).map_or(&[], |r| &r.eps)
     }
 
-    /// The Noble–Torczynski weights `B(ε, τ)` of the cells from the first of `spans`
-    /// (consecutive spans of row `y` collided as one run, `span::clusters`) to the end of
-    /// the last, zero in the gaps.
+    /// The solid fractions of the cells from the first of `spans` (consecutive spans of
+    /// row `y` at most [`MAX_GAP`] cells apart, `span::clusters`) to the end of the last,
+    /// zero in the gaps.
     #[inline]
-    pub fn run_weights(&self, y: usize, spans: &[Span]) -> &[f64] {
+    pub fn run_eps(&self, y: usize, spans: &[Span]) -> &[f64] {
         match (spans.first(), spans.last()) {
-            (Some(a), Some(b)) => &self.rows[y].weight[a.offset..b.offset + b.len],
+            (Some(a), Some(b)) => &self.rows[y].eps[a.offset..b.offset + b.len],
             _ => &[],
         }
     }
 
-    /// Per cell of [`Self::run_weights`]`(y, spans)`, the index in `spans` of the cell's
-    /// span (a gap cell: of the span before it).
+    /// Per cell of [`Self::run_eps`]`(y, spans)`, the index in `spans` of the cell's span
+    /// (a gap cell: of the span before it).
     #[inline]
     pub fn run_spans(&self, y: usize, spans: &[Span]) -> &[u8] {
         match (spans.first(), spans.last()) {
@@ -774,27 +757,21 @@ impl RowMap {
         }
     }
 
-    /// Copies into place the fractions (and weights for relaxation time `tau`) of the
-    /// row's spans whose footprint was recomputed (over the same columns of this row, or
-    /// the row would be listed again).
-    fn patch(&mut self, footprints: &[Footprint], changes: &[Change], tau: f64) {
+    /// Copies into place the fractions of the row's spans whose footprint was recomputed
+    /// (over the same columns of this row, or the row would be listed again).
+    fn patch(&mut self, footprints: &[Footprint], changes: &[Change]) {
         for s in &self.spans {
             if changes[s.particle] != Change::None {
                 let fp = &footprints[s.particle];
                 let from = (s.row - fp.j0) as usize * fp.width + (s.col - fp.i0) as usize;
-                let cells = s.offset..s.offset + s.len;
-                self.eps[cells.clone()].copy_from_slice(&fp.eps[from..from + s.len]);
-                for (b, &e) in self.weight[cells.clone()].iter_mut().zip(&self.eps[cells]) {
-                    *b = weight(e, tau);
-                }
+                self.eps[s.offset..s.offset + s.len].copy_from_slice(&fp.eps[from..from + s.len]);
             }
         }
     }
 
     /// Sorts the row's runs and keeps as spans those of interior cells of a plain row that
-    /// overlap no other run; every other run becomes per-cell covers. Lays out the spans'
-    /// fractions, weights (for relaxation time `tau`) and span indices in the kernel's runs.
-    fn build(&mut self, geo: &Geometry, y: usize, tau: f64) {
+    /// overlap no other run; every other run becomes per-cell covers.
+    fn build(&mut self, geo: &Geometry, y: usize) {
         let nx = geo.nx;
         self.covers.clear();
         let spans = &mut self.spans;
@@ -869,8 +846,6 @@ impl RowMap {
             in_run += 1;
         }
         std::mem::swap(&mut self.eps, &mut self.spare_eps);
-        self.weight.clear();
-        self.weight.extend(self.eps.iter().map(|&e| weight(e, tau)));
         self.covers.sort_unstable_by_key(|c| (c.node, c.particle));
         // Several disks overlapping one cell: scale their fractions to sum ≤ 1.
         for cell in self.covers.chunk_by_mut(|a, b| a.node == b.node) {
@@ -911,7 +886,7 @@ mod tests {
             disk(58.2, 25.1, 5.3),
             disk(30.0, 20.0, 3.0),
         ];
-        let map = ParticleMap::new(&geo, &disks, SolidFraction::Exact, 0.8);
+        let map = ParticleMap::new(&geo, &disks, SolidFraction::Exact);
         let area: f64 = disks
             .iter()
             .map(|d| std::f64::consts::PI * d.radius * d.radius)
@@ -929,7 +904,7 @@ mod tests {
 
         // Two overlapping disks: their shared cells are covers, fractions sum to ≤ 1.
         let overlap = [disk(20.0, 20.0, 5.0), disk(27.5, 20.0, 5.0)];
-        let map = ParticleMap::new(&geo, &overlap, SolidFraction::Exact, 0.8);
+        let map = ParticleMap::new(&geo, &overlap, SolidFraction::Exact);
         let mut per_node = std::collections::HashMap::new();
         for (node, _, e) in map.cells(geo.nx) {
             *per_node.entry(node).or_insert(0.0) += e;
@@ -949,7 +924,7 @@ mod tests {
             disk(21.3, 1.2, 3.7),
             disk(30.5, 22.0, 5.1),
         ];
-        let map = ParticleMap::new(&geo, &disks, SolidFraction::Exact, 0.8);
+        let map = ParticleMap::new(&geo, &disks, SolidFraction::Exact);
         let mut seen = std::collections::HashSet::new();
         let mut area = [0.0; 3];
         for (node, p, e) in map.cells(geo.nx) {
@@ -969,35 +944,6 @@ mod tests {
         }
     }
 
-    /// Each run cell's weight is `B(ε, τ)` of its fraction, for the τ of the last update:
-    /// another τ, the disks unmoved, changes every weight.
-    #[test]
-    fn weights_follow_the_relaxation_time() {
-        let geo = Geometry::open(50, 44, Edge::Periodic, Edge::Periodic);
-        let disks = [disk(20.3, 20.9, 5.2), disk(32.6, 21.4, 4.1)];
-        let mut map = ParticleMap::new(&geo, &disks, SolidFraction::Exact, 0.8);
-        for tau in [0.8, 1.7] {
-            map.update(&geo, &disks, SolidFraction::Exact, 1e-2, tau);
-            assert_eq!(map.tau(), tau);
-            let mut cells = 0;
-            for y in 0..geo.ny {
-                let spans = map.spans(y);
-                for c in crate::psm::clusters(spans) {
-                    let run = &spans[c];
-                    let b = map.run_weights(y, run);
-                    for s in run {
-                        let at = s.offset - run[0].offset;
-                        for (k, &e) in map.span_eps(y, s).iter().enumerate() {
-                            assert_eq!(b[at + k], weight(e, tau), "row {y}, τ = {tau}");
-                            cells += 1;
-                        }
-                    }
-                }
-            }
-            assert!(cells > 100, "{cells} span cells");
-        }
-    }
-
     /// With a tolerance δ a footprint is kept while its disk stays within δ of where it was
     /// computed, then recomputed; the lever arms always follow the current centre.
     #[test]
@@ -1005,25 +951,25 @@ mod tests {
         let geo = channel(40, 40);
         let mut d = [disk(20.2, 20.3, 6.0)];
         let mut map = ParticleMap::default();
-        map.update(&geo, &d, SolidFraction::Exact, 1e-3, 0.8);
+        map.update(&geo, &d, SolidFraction::Exact, 1e-3);
         assert_eq!(map.remapped, 1);
         d[0].x += 6e-4;
-        map.update(&geo, &d, SolidFraction::Exact, 1e-3, 0.8);
+        map.update(&geo, &d, SolidFraction::Exact, 1e-3);
         assert_eq!(map.remapped, 0);
         let s = map.spans(20)[0];
         assert_eq!(s.arm(&d[0])[0], s.x as f64 + 0.5 - d[0].x);
         d[0].x += 6e-4;
-        map.update(&geo, &d, SolidFraction::Exact, 1e-3, 0.8);
+        map.update(&geo, &d, SolidFraction::Exact, 1e-3);
         assert_eq!(map.remapped, 1);
         // δ = 0: any motion recomputes; none keeps.
-        map.update(&geo, &d, SolidFraction::Exact, 0.0, 0.8);
+        map.update(&geo, &d, SolidFraction::Exact, 0.0);
         assert_eq!(map.remapped, 0);
         d[0].y += 1e-12;
-        map.update(&geo, &d, SolidFraction::Exact, 0.0, 0.8);
+        map.update(&geo, &d, SolidFraction::Exact, 0.0);
         assert_eq!(map.remapped, 1);
     }
 
-    /// The kernel's view of a run: its weights and each cell's span.
+    /// The kernel's view of a run: its fractions and each cell's span.
     type Run = (Vec<f64>, Vec<u8>);
 
     /// Row by row: the spans (all but their place in the row's block), their fractions,
@@ -1042,10 +988,7 @@ mod tests {
                 let eps = spans.iter().flat_map(|s| map.span_eps(y, s)).copied();
                 let runs = crate::psm::clusters(spans).map(|c| {
                     let run = &spans[c];
-                    (
-                        map.run_weights(y, run).to_vec(),
-                        map.run_spans(y, run).to_vec(),
-                    )
+                    (map.run_eps(y, run).to_vec(), map.run_spans(y, run).to_vec())
                 });
                 (
                     spans
@@ -1112,7 +1055,7 @@ mod tests {
                         d.y = d.y.clamp(-2.0, 72.0);
                     }
                 }
-                map.update(&geo, &disks, SolidFraction::Exact, 1e-2, 0.8);
+                map.update(&geo, &disks, SolidFraction::Exact, 1e-2);
                 if step > 0 {
                     for w in &map.work {
                         seen[*w as usize] += 1;

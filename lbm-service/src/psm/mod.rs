@@ -27,7 +27,7 @@ mod map;
 mod span;
 
 pub use map::{Cover, ParticleMap, Span, MAX_GAP, MAX_RUN_SPANS};
-pub use span::{clusters, collide_spans, prefetch_weights};
+pub use span::{clusters, collide_spans, prefetch_eps};
 
 use crate::collision::Collide;
 use crate::lattice::{equilibrium, CX, CY, OPP, Q};

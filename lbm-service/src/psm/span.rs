@@ -21,7 +21,7 @@ use std::cell::RefCell;
 use std::ops::Range;
 
 use super::map::{same_run, ParticleMap, Span, MAX_RUN_SPANS};
-use super::{prefetch_all, Disk};
+use super::{prefetch_all, weight, Disk};
 use crate::collision::Collide;
 use crate::lattice::{CX, CY, Q};
 use crate::stream_collide::Geometry;
@@ -44,11 +44,11 @@ pub fn clusters(spans: &[Span]) -> impl Iterator<Item = Range<usize>> + '_ {
     })
 }
 
-/// Asks the caches to fetch the weights of row `y` ahead of its update (one block per
-/// row, `ParticleMap::row_weights`): waiting for them line by line costs a visible part
-/// of the covered-cell update (S10 benchmark).
-pub fn prefetch_weights(map: &ParticleMap, y: usize) {
-    prefetch_all(map.row_weights(y));
+/// Asks the caches to fetch the solid fractions of row `y` ahead of its update (one
+/// block per row, `ParticleMap::row_eps`): waiting for them line by line costs a visible
+/// part of the covered-cell update (S10 benchmark).
+pub fn prefetch_eps(map: &ParticleMap, y: usize) {
+    prefetch_all(map.row_eps(y));
 }
 
 /// The solid velocity of each span of a run, indexed by the span's position in the run
@@ -89,6 +89,7 @@ thread_local! {
 pub fn collide_spans<C: Collide>(
     op: C,
     force: [f64; 2],
+    tau: f64,
     geo: &Geometry,
     src: &[f64],
     row: &mut [f64],
@@ -101,11 +102,11 @@ pub fn collide_spans<C: Collide>(
     let a = spans[0].x;
     let b = spans.last().map_or(a, |s| s.x + s.len);
     let n = b - a;
-    // The map lays out a run's weights contiguous, zero in the gaps, and tells each
+    // The map lays out a run's fractions contiguous, zero in the gaps, and tells each
     // cell's span.
-    let weight = map.run_weights(y, spans);
+    let eps = map.run_eps(y, spans);
     let span_of = map.run_spans(y, spans);
-    debug_assert_eq!(weight.len(), n);
+    debug_assert_eq!(eps.len(), n);
     debug_assert!(spans.len() <= MAX_RUN_SPANS);
     SCRATCH.with_borrow_mut(|scratch| {
         let Scratch { motion, px, py } = &mut **scratch;
@@ -121,12 +122,12 @@ pub fn collide_spans<C: Collide>(
             motion.omega[j] = d.omega;
         }
         let cells = RunCells {
-            weight,
+            eps,
             span_of,
             px,
             py,
         };
-        collide_run(op, force, geo, src, row, y, a, motion, cells);
+        collide_run(op, force, tau, geo, src, row, y, a, motion, cells);
         for (s, out) in spans.iter().zip(forces.iter_mut()) {
             let [rx0, ry] = s.arm(&disks[s.particle]);
             let cells = s.x - a..s.x - a + s.len;
@@ -164,8 +165,8 @@ fn span_sums(mx: &[f64], my: &[f64]) -> [f64; 3] {
 
 /// Per-cell inputs and outputs of one run, all of the run's length.
 pub struct RunCells<'a> {
-    /// Noble–Torczynski weight B (0 in gaps).
-    pub weight: &'a [f64],
+    /// Solid fraction ε (0 in gaps).
+    pub eps: &'a [f64],
     /// The cell's span in the run.
     pub span_of: &'a [u8],
     /// Receives `Σ_i Ω_i^s c_i`, x: the momentum the solid term gives the cell.
@@ -187,6 +188,7 @@ pub struct RunCells<'a> {
 pub fn collide_run<C: Collide>(
     op: C,
     force: [f64; 2],
+    tau: f64,
     geo: &Geometry,
     src: &[f64],
     row: &mut [f64],
@@ -195,7 +197,7 @@ pub fn collide_run<C: Collide>(
     motion: &RunMotion,
     cells: RunCells,
 ) {
-    let (nx, n) = (geo.nx, cells.weight.len());
+    let (nx, n) = (geo.nx, cells.eps.len());
     let s: [&[f64]; Q] = std::array::from_fn(|i| {
         let sy = (y as isize - CY[i] as isize) as usize;
         let at = (geo.idx(a, sy, i) as isize - CX[i] as isize) as usize;
@@ -205,7 +207,7 @@ pub fn collide_run<C: Collide>(
     let [d0, d1, d2, d3, d4, d5, d6, d7, d8]: [&mut [f64]; Q] =
         std::array::from_fn(|_| rows.next().expect("a row has nine population arrays"));
     let RunCells {
-        weight,
+        eps,
         span_of,
         px,
         py,
@@ -215,7 +217,7 @@ pub fn collide_run<C: Collide>(
         let mut out: [f64; Q] = std::array::from_fn(|i| s[i][k]);
         let j = span_of[k] as usize;
         let us = [motion.ux[j], motion.uy[j] + motion.omega[j] * k as f64];
-        let [mx, my] = op.collide_partial(&mut out, force, weight[k], us);
+        let [mx, my] = op.collide_partial(&mut out, force, weight(eps[k], tau), us);
         d0[k] = out[0];
         d1[k] = out[1];
         d2[k] = out[2];
@@ -293,7 +295,7 @@ mod tests {
             disk(9.0, 15.0, 0.0, 0.003, 3.0),
         ];
         compare(&walled, &disks, 5);
-        let map = ParticleMap::new(&walled, &disks, SolidFraction::Exact, 0.7);
+        let map = ParticleMap::new(&walled, &disks, SolidFraction::Exact);
         let inside_a_run = (0..walled.ny).any(|y| {
             let spans = map.spans(y);
             map.covers(y).iter().any(|c| {
@@ -317,7 +319,7 @@ mod tests {
                 radius: 1.4,
             })
             .collect();
-        let map = ParticleMap::new(&long, &disks, SolidFraction::Exact, 0.7);
+        let map = ParticleMap::new(&long, &disks, SolidFraction::Exact);
         let longest = (0..long.ny)
             .flat_map(|y| crate::psm::clusters(map.spans(y)).map(|c| c.len()))
             .max();
@@ -338,7 +340,7 @@ mod tests {
                 }
             }
         }
-        let map = ParticleMap::new(geo, disks, SolidFraction::Exact, 0.7);
+        let map = ParticleMap::new(geo, disks, SolidFraction::Exact);
         assert!(
             map.all_spans().count() > min_spans,
             "the disks make spans: {} spans, {} covers",
@@ -353,6 +355,7 @@ mod tests {
         let particles = Particles {
             map: &map,
             disks,
+            tau,
             span_forces: &mut span_forces,
             cover_forces: &mut cover_forces,
         };
