@@ -54,13 +54,13 @@ pub fn prefetch_eps(map: &ParticleMap, y: usize) {
 /// The solid velocity of each span of a run, indexed by the span's position in the run
 /// (`ParticleMap::run_spans`): at cell `k` of the run, `u_s = (ux[j], uy[j] + omega[j]·k)`
 /// for its span `j`, the rigid motion `u_s = v + ω × r` along the row.
-pub struct RunMotion {
+struct RunMotion {
     /// `v_x − ω r_y`, constant along the span.
-    pub ux: [f64; MAX_RUN_SPANS],
+    ux: [f64; MAX_RUN_SPANS],
     /// `v_y + ω r_x` extrapolated to the run's first cell.
-    pub uy: [f64; MAX_RUN_SPANS],
+    uy: [f64; MAX_RUN_SPANS],
     /// ω.
-    pub omega: [f64; MAX_RUN_SPANS],
+    omega: [f64; MAX_RUN_SPANS],
 }
 
 /// Per-thread arrays of one run: the spans' motion and the exchanged momentum per cell.
@@ -164,15 +164,15 @@ fn span_sums(mx: &[f64], my: &[f64]) -> [f64; 3] {
 }
 
 /// Per-cell inputs and outputs of one run, all of the run's length.
-pub struct RunCells<'a> {
+struct RunCells<'a> {
     /// Solid fraction ε (0 in gaps).
-    pub eps: &'a [f64],
+    eps: &'a [f64],
     /// The cell's span in the run.
-    pub span_of: &'a [u8],
+    span_of: &'a [u8],
     /// Receives `Σ_i Ω_i^s c_i`, x: the momentum the solid term gives the cell.
-    pub px: &'a mut [f64],
+    px: &'a mut [f64],
     /// Same, y.
-    pub py: &'a mut [f64],
+    py: &'a mut [f64],
 }
 
 /// Collides cells `a..a + n` of row `y` (`n` the length of `cells`) from the streamed
@@ -185,7 +185,7 @@ pub struct RunCells<'a> {
 /// the caller) it cannot vectorise the indexed loads of `motion`.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
-pub fn collide_run<C: Collide>(
+fn collide_run<C: Collide>(
     op: C,
     force: [f64; 2],
     tau: f64,
