@@ -15,6 +15,7 @@ use protocol::units::LatticeUnits;
 use serde::Serialize;
 
 use crate::fluid::Fluid;
+use crate::fluidization::control::{FluidizationSummary, Injection};
 use crate::guard::{self, Divergence};
 use crate::momentum_balance::{body_force_input, wall_force};
 use crate::output::atomic::{self, Appender, WriteError};
@@ -102,6 +103,10 @@ pub struct CoupledSummary {
     pub dem_backend: String,
     /// Where a coupling step spends its time.
     pub step_breakdown: StepBreakdown,
+    /// Scenes with `[fluidization]`: the regime, `H_0`, `t_0`, `V_0`, the final fluidized
+    /// height and why the run stopped.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub fluidization: Option<FluidizationSummary>,
 }
 
 /// Per-step samples of the parts of a coupling step, seconds.
@@ -258,7 +263,13 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     })?;
     let mut fluid = Fluid::from_scene(fl);
     let n_nodes = fl.nodes_x * fl.nodes_y;
+    let mut injection = Injection::of_scene(scene);
+    // Without `[fluidization]` the run lasts `run`'s steps; with it, the controller decides.
     let total = scene.run.total_steps(units.dt);
+    let is_last = |done: u64, injection: &Option<Injection>| match injection {
+        Some(inj) => inj.stop_reason().is_some(),
+        None => done == total,
+    };
     let mut states = vec![ParticleState::default(); particle_count];
     let mut forces = vec![HydroForce::default(); particle_count];
     let mut lattice_forces = vec![[0.0; 3]; particle_count];
@@ -277,7 +288,10 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
             "step,time_s,id,x,y,vx,vy,omega,fx,fy,torque",
         )?)
     };
-    let bar = progress_bar(opts.progress, total);
+    let bar = progress_bar(
+        opts.progress,
+        injection.as_ref().map_or(total, Injection::max_steps),
+    );
     let cell_mass = units.rho * units.h * units.h;
     let mut samples = Samples::default();
     let t0 = Instant::now();
@@ -322,7 +336,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                 series.line(&format!("{row},{:e},{:e},{pending_balance}", p[0], p[1]))?;
             }
             if let Some(tr) = tracks.as_mut() {
-                if done.is_multiple_of(scene.output.track_every()) || done == total {
+                if done.is_multiple_of(scene.output.track_every()) || is_last(done, &injection) {
                     // Particles after `done` DEM coupling steps, moved by `forces`.
                     for &id in &scene.output.track_particles {
                         let (s, f) = (&states[id], &forces[id]);
@@ -343,7 +357,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
             }
         }
         step_start = Instant::now();
-        if done == total {
+        if done > 0 && is_last(done, &injection) {
             svc.stop(info.step, info.time, false, "end of run")?;
             break;
         }
@@ -358,11 +372,20 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         samples.remapped.push(map.remapped);
         samples.relisted.push(map.relisted);
         samples.map.push(t.elapsed().as_secs_f64());
+        if let Some(inj) = &injection {
+            let k = inj.strength(done);
+            let [ux, uy] = inj.velocity;
+            fluid.set_bottom_velocity(inj.columns.clone(), k * ux, k * uy);
+        }
         let t = Instant::now();
         fluid.collide_with_particles(&map, &disks);
         samples.kernel.push(t.elapsed().as_secs_f64());
         done += 1;
-        let is_series = done.is_multiple_of(scene.output.series_every_steps) || done == total;
+        if let Some(inj) = injection.as_mut() {
+            inj.observe(done, &map, &states, out)?;
+        }
+        let is_series =
+            done.is_multiple_of(scene.output.series_every_steps) || is_last(done, &injection);
         let is_check = is_series || done.is_multiple_of(fl.guards.check_every_steps);
         let is_vtk =
             scene.output.vtk_every_steps > 0 && done.is_multiple_of(scene.output.vtk_every_steps);
@@ -458,6 +481,14 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     } else if let Some(CoupledError::Diverged(_)) = &failure {
         status = Status::Diverged;
     }
+    let fluidization = match injection {
+        Some(inj) => Some(inj.finish(
+            done,
+            failure.is_some() || status == Status::Interrupted,
+            out,
+        )?),
+        None => None,
+    };
     let summary = CoupledSummary {
         fluid: Summary {
             error: failure.as_ref().map(|e| e.to_string()),
@@ -466,6 +497,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         particles: particle_count,
         dem_backend: peer.backend,
         step_breakdown: samples.breakdown(fl.nodes_y, n_nodes, particle_count, fluid_only),
+        fluidization,
     };
     let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
     atomic::write(&out.join("summary.json"), |w| {

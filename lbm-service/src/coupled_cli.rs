@@ -7,7 +7,7 @@ use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
-use lbm::coupled::run_coupled;
+use lbm::coupled::{run_coupled, CoupledSummary};
 use lbm::run::RunOptions;
 use protocol::coupling::{ServiceSide, Timeouts};
 use protocol::messages::scene_hash;
@@ -98,14 +98,22 @@ fn reap(mut child: Child) -> Option<std::process::ExitStatus> {
     child.wait().ok()
 }
 
-/// Runs a coupled scene; returns the summary's short description.
+/// The one-line description of a finished coupled run.
+pub fn describe(s: &CoupledSummary) -> String {
+    format!(
+        "{:?} after {} coupling steps ({:.3e} s simulated), {} particles, DEM backend {}, in {:.1} s",
+        s.fluid.status, s.fluid.steps, s.fluid.simulated_time_s, s.particles, s.dem_backend, s.fluid.wall_time_s
+    )
+}
+
+/// Runs a coupled scene; returns its summary.
 pub fn run(
     scene: &Scene,
     scene_path: &Path,
     out: PathBuf,
     quiet: bool,
     args: &CoupledArgs,
-) -> Result<String, String> {
+) -> Result<CoupledSummary, String> {
     let bytes = std::fs::read(scene_path)
         .map_err(|e| format!("cannot read {}: {e}", scene_path.display()))?;
     let hash = scene_hash(&bytes);
@@ -187,10 +195,7 @@ pub fn run(
                     return Err(format!("the DEM adapter exited with {st} after the run"));
                 }
             }
-            Ok(format!(
-                "{:?} after {} coupling steps ({:.3e} s simulated), {} particles, DEM backend {}, in {:.1} s",
-                s.fluid.status, s.fluid.steps, s.fluid.simulated_time_s, s.particles, s.dem_backend, s.fluid.wall_time_s
-            ))
+            Ok(s)
         }
         Err(e) => Err(e.to_string()),
     }

@@ -118,6 +118,16 @@ impl Fluid {
         std::mem::swap(&mut self.f, &mut self.scratch);
     }
 
+    /// Sets the Zou–He velocity of the bottom side's velocity nodes in `columns` (an
+    /// injection aperture) to `(ux, uy)`, lattice units; other conditions are left alone.
+    pub fn set_bottom_velocity(&mut self, columns: std::ops::Range<usize>, ux: f64, uy: f64) {
+        for e in &mut self.geo.bottom[columns] {
+            if let Edge::Velocity { .. } = e {
+                *e = Edge::Velocity { ux, uy };
+            }
+        }
+    }
+
     /// Relaxation time τ of the operator (`1/s_ν` for MRT).
     pub fn tau(&self) -> f64 {
         match self.op {

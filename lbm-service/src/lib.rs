@@ -8,6 +8,7 @@ pub mod collision;
 pub mod coupled;
 pub mod coverage;
 pub mod fluid;
+pub mod fluidization;
 pub mod guard;
 pub mod lattice;
 pub mod momentum_balance;

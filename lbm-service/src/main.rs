@@ -9,12 +9,15 @@ use protocol::scene::Scene;
 
 mod bench_cli;
 mod coupled_cli;
+mod fluidize_cli;
 mod stability_cli;
 mod study_cli;
 
-/// The scene run when `lbm-service run` is given none: the Re 100 lid-driven cavity.
-const DEFAULT_SCENE: &str = include_str!("../../scenarios/cavity/re100.toml");
-const DEFAULT_SCENE_NAME: &str = "scenarios/cavity/re100.toml (built in)";
+/// The scene run when `lbm-service run` is given none: the chimney demo, written with its
+/// packing into the output directory and run from there.
+const DEFAULT_SCENE: &str = include_str!("../../scenarios/fluidization/demo.toml");
+const DEFAULT_PACKING: &str = include_str!("../../scenarios/packings/demo.txt");
+const DEFAULT_SCENE_NAME: &str = "scenarios/fluidization/demo.toml (built in)";
 
 #[derive(Parser)]
 #[command(
@@ -46,6 +49,10 @@ enum Command {
         #[command(flatten)]
         coupled: coupled_cli::CoupledArgs,
     },
+    /// Write and run one of the paper's injection scenes (sample S1–S10, parameter set A–K).
+    Fluidize(fluidize_cli::FluidizeArgs),
+    /// Chimney analysis of a fluidization run directory (finished or interrupted).
+    Analyze(fluidize_cli::AnalyzeArgs),
     /// Validate a scene and print the derived lattice parameters.
     Check {
         /// Scene file (TOML).
@@ -133,29 +140,27 @@ fn run(
     quiet: bool,
     coupled: coupled_cli::CoupledArgs,
 ) -> Result<(), String> {
-    let (scene, name, stem) = match &scene_path {
+    let (path, out) = match scene_path {
         Some(p) => {
             let stem = p
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "run".into());
-            (load(p)?, p.display().to_string(), stem)
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(stem));
+            (p, out)
         }
-        None => (
-            Scene::from_toml_str(DEFAULT_SCENE, Path::new("re100.toml"))
-                .map_err(|e| e.to_string())?,
-            DEFAULT_SCENE_NAME.to_string(),
-            "default".to_string(),
-        ),
+        None => {
+            let dir = out.unwrap_or_else(|| PathBuf::from("out").join("default"));
+            let text = DEFAULT_SCENE.replace("../packings/demo.txt", "packing.txt");
+            let path = fluidize_cli::write_run_scene(&dir, &text, DEFAULT_PACKING)?;
+            eprintln!("{DEFAULT_SCENE_NAME} written to {}", path.display());
+            (path, dir)
+        }
     };
-    let out = out.unwrap_or_else(|| PathBuf::from("out").join(stem));
-    eprintln!("running {name} → {}", out.display());
-    if let (Some(path), true) = (&scene_path, scene.fluid.is_some() && scene.dem.is_some()) {
-        let line = pool(threads)?
-            .install(|| coupled_cli::run(&scene, path, out.clone(), quiet, &coupled))?;
-        eprintln!("{line}");
-        print_results(&scene, &out, true);
-        return Ok(());
+    let scene = load(&path)?;
+    eprintln!("running {} → {}", path.display(), out.display());
+    if scene.fluid.is_some() && scene.dem.is_some() {
+        return run_coupled_scene(&scene, &path, out, threads, quiet, &coupled);
     }
     if scene.fluid.is_none() {
         return Err(
@@ -175,6 +180,25 @@ fn run(
         summary.status, summary.steps, summary.simulated_time_s, summary.wall_time_s, summary.mlups
     );
     print_results(&scene, &out, false);
+    Ok(())
+}
+
+/// Runs a coupled scene file and reports its results.
+fn run_coupled_scene(
+    scene: &Scene,
+    path: &Path,
+    out: PathBuf,
+    threads: Option<usize>,
+    quiet: bool,
+    coupled: &coupled_cli::CoupledArgs,
+) -> Result<(), String> {
+    let summary =
+        pool(threads)?.install(|| coupled_cli::run(scene, path, out.clone(), quiet, coupled))?;
+    eprintln!("{}", coupled_cli::describe(&summary));
+    print_results(scene, &out, true);
+    if let Some(f) = &summary.fluidization {
+        fluidize_cli::print_fluidization(f);
+    }
     Ok(())
 }
 
@@ -206,6 +230,10 @@ fn print_results(scene: &Scene, out: &Path, coupled: bool) {
     if !scene.probe.is_empty() {
         eprintln!("  probes/*.csv           line probes");
     }
+    if scene.fluidization.is_some() {
+        eprintln!("  space_time.csv         void fraction of the ROI's rows over time");
+        eprintln!("  fluidized_height.csv   fluidized height H_f over time");
+    }
     eprintln!("  summary.json           steps, wall time, MLUPS and more");
 }
 
@@ -219,6 +247,8 @@ fn main() -> ExitCode {
             quiet,
             coupled,
         } => run(scene, out, threads, quiet, coupled),
+        Command::Fluidize(args) => fluidize_cli::fluidize(&args),
+        Command::Analyze(args) => fluidize_cli::analyze_cmd(&args),
         Command::Check { scene } => check(&scene),
         Command::Bench(args) => bench_cli::bench(&args),
         Command::Stability(args) => stability_cli::stability(&args),

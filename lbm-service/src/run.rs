@@ -271,9 +271,13 @@ pub fn start_output(scene: &Scene, out: &Path) -> Result<(), WriteError> {
         source,
     })?;
     let resolved = toml::to_string_pretty(scene).unwrap_or_default();
-    atomic::write(&out.join("scene.toml"), |w| {
-        std::io::Write::write_all(w, resolved.as_bytes())
-    })
+    let path = out.join("scene.toml");
+    // A run of the resolved scene in its own directory (`fluidize`, a rerun) leaves the
+    // file alone: the DEM adapter may be reading it.
+    if std::fs::read_to_string(&path).is_ok_and(|t| t == resolved) {
+        return Ok(());
+    }
+    atomic::write(&path, |w| std::io::Write::write_all(w, resolved.as_bytes()))
 }
 
 /// Runs the fluid of `scene` and writes its outputs into `opts.out`.

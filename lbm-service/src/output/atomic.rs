@@ -73,6 +73,15 @@ impl Appender {
         })
     }
 
+    /// Hands the lines so far to the operating system, so that a killed run keeps them in
+    /// `NAME.partial`.
+    pub fn flush(&mut self) -> Result<(), WriteError> {
+        self.w.flush().map_err(|source| WriteError {
+            path: self.path.clone(),
+            source,
+        })
+    }
+
     /// Flushes and gives the file its final name.
     pub fn finish(mut self) -> Result<(), WriteError> {
         let err = |source| WriteError {

@@ -495,6 +495,16 @@ impl OutputSection {
 }
 
 impl FluidSection {
+    /// The injection aperture of a fluidization scene: the last bottom patch with a
+    /// velocity condition (later patches override earlier ones).
+    pub fn injection_patch(&self) -> Option<&Patch> {
+        self.boundaries
+            .patch
+            .iter()
+            .rev()
+            .find(|p| p.side == Side::Bottom && matches!(p.condition, Condition::Velocity { .. }))
+    }
+
     /// Width and height of the domain.
     pub fn size_m(&self) -> [f64; 2] {
         [

@@ -9,6 +9,7 @@ pub mod coupling;
 pub mod dem;
 pub mod error;
 pub mod fluid;
+pub mod fluidization;
 
 use std::path::{Path, PathBuf};
 
@@ -34,6 +35,10 @@ pub struct Scene {
     /// How the fluid sees the particles (scenes with both `[fluid]` and `[dem]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coupling: Option<coupling::CouplingSection>,
+    /// A localized-fluidization run: settling, injection through the bottom aperture,
+    /// and the analysis of the fluidized zone (scenes with `[fluid]` and `[dem]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fluidization: Option<fluidization::FluidizationSection>,
     /// Line probes sampled at the end of a fluid run.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub probe: Vec<fluid::Probe>,
@@ -96,6 +101,31 @@ impl Scene {
         }
         if let Some(dem) = &self.dem {
             dem.validate(base_dir)?;
+        }
+        if let Some(fz) = &self.fluidization {
+            fz.validate()?;
+            let fluid = match (&self.fluid, &self.dem) {
+                (Some(f), Some(_)) => f,
+                _ => {
+                    return Err(SceneError::invalid(
+                        "fluidization",
+                        "present",
+                        "a fluidization run needs both a [fluid] and a [dem] table",
+                        "add the missing table, or remove [fluidization]",
+                    ))
+                }
+            };
+            if fluid.injection_patch().is_none() {
+                return Err(SceneError::invalid(
+                    "fluidization",
+                    "present",
+                    "a fluidization run injects through an aperture: a \
+                     [[fluid.boundaries.patch]] with `side = \"bottom\"` and a velocity \
+                     condition, none of which the scene has",
+                    "add the aperture patch, e.g. `side = \"bottom\", from_m = …, to_m = …, \
+                     condition = { kind = \"velocity\", velocity_m_s = [0.0, 0.1] }`",
+                ));
+            }
         }
         self.output.validate()
     }

@@ -1,0 +1,334 @@
+//! The course of a fluidization run, step by step: settling with the aperture closed,
+//! the switch-on of the injection (`t = 0`, optionally ramped), the ROI's void-fraction
+//! profiles every `sample_every_s` written to `space_time.csv`, the fluidized height
+//! followed as they come, and the stop (`run.duration_s` after `t = 0`, or earlier by
+//! `until`). The coupled run loop asks it what the aperture's velocity is and whether to
+//! stop; it never touches the lattice itself.
+
+use std::ops::Range;
+use std::path::Path;
+
+use protocol::messages::ParticleState;
+use protocol::scene::fluidization::{FluidizationSection, Until};
+use protocol::scene::Scene;
+use serde::Serialize;
+
+use super::detect::{analyze, is_steady, Analysis, Detector, Regime};
+use super::record::{self, SpaceTimeWriter};
+use super::roi::Roi;
+use crate::output::atomic::WriteError;
+use crate::psm::ParticleMap;
+
+/// Why a fluidization run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// `run.duration_s` after `t = 0` was reached.
+    Duration,
+    /// `until = "chimney"`: the fluidized zone reached the surface.
+    Chimney,
+    /// `until = "steady"`: the fluidized height was steady over the window.
+    Steady,
+    /// Interrupted (Ctrl-C, SIGTERM) or failed before the end.
+    Interrupted,
+}
+
+/// The fluidization part of `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FluidizationSummary {
+    /// The final state (`static`, `fluidized_cavity`, `fluidized_chimney`); null when
+    /// the injection never started.
+    pub regime: Option<Regime>,
+    /// Bed height above the aperture at `t = 0`, m.
+    pub h0_m: Option<f64>,
+    /// Time at which the fluidized zone reached the surface, s after `t = 0`.
+    pub t0_s: Option<f64>,
+    /// Mean growth rate `H_0 / t_0` (paper Eq. 36), m/s.
+    pub v0_m_s: Option<f64>,
+    /// Final fluidized height (median over the last `steady_window_s`), m.
+    pub fluidized_height_m: Option<f64>,
+    /// Median void fraction of the bed in the ROI at `t = 0`.
+    pub bulk_void_fraction: Option<f64>,
+    /// Injection velocity `U`, m/s.
+    pub injection_velocity_m_s: f64,
+    /// The aperture `[from, to]` along the bottom, m.
+    pub aperture_m: [f64; 2],
+    /// Simulated time of the settling phase, s.
+    pub settle_time_s: f64,
+    /// Whether the bed met the settling criterion (false: `settle.max_duration_s` ran out).
+    pub settled: bool,
+    /// Simulated time after `t = 0`, s.
+    pub injection_time_s: f64,
+    /// What `until` asked for.
+    pub until: &'static str,
+    /// Why the run stopped.
+    pub stop_reason: StopReason,
+    /// `run.duration_s` minus the simulated injection time when `until` stopped the run
+    /// early, else 0, s.
+    pub simulated_time_saved_s: f64,
+    /// ROI profiles recorded.
+    pub samples: usize,
+}
+
+/// The two phases of the run.
+#[derive(Debug)]
+enum Phase {
+    Settling,
+    Injecting {
+        switch_step: u64,
+        detector: Box<Detector>,
+        roi: Roi,
+        writer: SpaceTimeWriter,
+        times: Vec<f64>,
+        heights: Vec<f64>,
+        profiles: Vec<Vec<f64>>,
+    },
+}
+
+/// Drives a fluidization run; see the module doc.
+#[derive(Debug)]
+pub struct Injection {
+    section: FluidizationSection,
+    /// Aperture columns of the lattice.
+    pub columns: Range<usize>,
+    /// Lattice injection velocity `[ux, uy]` at full strength.
+    pub velocity: [f64; 2],
+    u_si: f64,
+    aperture_m: [f64; 2],
+    dt: f64,
+    h: f64,
+    nx: usize,
+    ny: usize,
+    sample_steps: u64,
+    duration_steps: u64,
+    phase: Phase,
+    settle_steps: u64,
+    settled: bool,
+    stop: Option<StopReason>,
+}
+
+fn steps_of(seconds: f64, dt: f64) -> u64 {
+    ((seconds / dt).round() as u64).max(1)
+}
+
+impl Injection {
+    /// The controller of `scene`, or `None` for a scene without `[fluidization]`.
+    pub fn of_scene(scene: &Scene) -> Option<Self> {
+        let section = scene.fluidization.clone()?;
+        let fluid = scene.fluid.as_ref()?;
+        let patch = fluid.injection_patch()?;
+        let units = fluid.units();
+        let h = units.h;
+        let first = ((patch.from_m / h - 0.5).ceil().max(0.0)) as usize;
+        let last = ((patch.to_m / h - 0.5).floor() as usize).min(fluid.nodes_x - 1);
+        let v = match patch.condition {
+            protocol::scene::fluid::Condition::Velocity { velocity_m_s, .. } => velocity_m_s,
+            _ => return None,
+        };
+        Some(Injection {
+            sample_steps: steps_of(section.sample_every_s, units.dt),
+            duration_steps: scene.run.total_steps(units.dt),
+            section,
+            columns: first..last + 1,
+            velocity: v.map(|c| units.velocity_to_lattice(c)),
+            u_si: v[0].hypot(v[1]),
+            aperture_m: [patch.from_m, patch.to_m],
+            dt: units.dt,
+            h,
+            nx: fluid.nodes_x,
+            ny: fluid.nodes_y,
+            phase: Phase::Settling,
+            settle_steps: 0,
+            settled: false,
+            stop: None,
+        })
+    }
+
+    /// Upper bound of the run's steps (settling at its longest), for the progress bar.
+    pub fn max_steps(&self) -> u64 {
+        steps_of(self.section.settle.max_duration_s, self.dt) + self.duration_steps
+    }
+
+    /// Share of the injection velocity applied in the step after `done` steps: 0 while
+    /// settling, then the ramp up to 1.
+    pub fn strength(&self, done: u64) -> f64 {
+        match &self.phase {
+            Phase::Settling => 0.0,
+            Phase::Injecting { switch_step, .. } => {
+                let ramp = self.section.ramp_s;
+                if ramp <= 0.0 {
+                    1.0
+                } else {
+                    (((done - switch_step + 1) as f64 * self.dt) / ramp).min(1.0)
+                }
+            }
+        }
+    }
+
+    /// Whether the run should stop after `done` steps.
+    pub fn stop_reason(&self) -> Option<StopReason> {
+        self.stop
+    }
+
+    /// Called after each coupling step with the map of that step and the particle states
+    /// it used; settles, switches on, samples the ROI and decides on the stop.
+    pub fn observe(
+        &mut self,
+        done: u64,
+        map: &ParticleMap,
+        states: &[ParticleState],
+        out: &Path,
+    ) -> Result<(), WriteError> {
+        match &mut self.phase {
+            Phase::Settling => {
+                if !done.is_multiple_of(self.sample_steps) {
+                    return Ok(());
+                }
+                let elapsed = done as f64 * self.dt;
+                let s = &self.section.settle;
+                let mean_speed = states.iter().map(|p| p.vx.hypot(p.vy)).sum::<f64>()
+                    / states.len().max(1) as f64;
+                let settled = elapsed >= s.min_duration_s && mean_speed < s.mean_speed_m_s;
+                if settled || elapsed >= s.max_duration_s {
+                    self.settled = settled;
+                    self.switch_on(done, map, out)?;
+                }
+            }
+            Phase::Injecting {
+                switch_step,
+                detector,
+                roi,
+                writer,
+                times,
+                heights,
+                profiles,
+            } => {
+                let n = done - *switch_step;
+                if n.is_multiple_of(self.sample_steps) {
+                    let t = n as f64 * self.dt;
+                    let p = roi.void_profile(map, self.nx);
+                    writer.sample(t, &p)?;
+                    let hf = detector.height(&p);
+                    times.push(t);
+                    heights.push(hf);
+                    profiles.push(p);
+                    let d = self.section.mean_diameter_m;
+                    self.stop = match self.section.until {
+                        Until::Chimney if detector.reached_surface(hf) => Some(StopReason::Chimney),
+                        Until::Steady
+                            if is_steady(times, heights, self.section.steady_window_s, d) =>
+                        {
+                            Some(StopReason::Steady)
+                        }
+                        _ => None,
+                    };
+                }
+                if self.stop.is_none() && n >= self.duration_steps {
+                    self.stop = Some(StopReason::Duration);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `t = 0`: measures the bed in the full-height column above the aperture, fixes the
+    /// ROI, and records its first profile.
+    fn switch_on(&mut self, done: u64, map: &ParticleMap, out: &Path) -> Result<(), WriteError> {
+        self.settle_steps = done;
+        let full = Roi {
+            columns: self.columns.clone(),
+            rows: self.ny,
+        }
+        .void_profile(map, self.nx);
+        let fz = &self.section;
+        let (d, rise) = (fz.mean_diameter_m, fz.void_fraction_rise);
+        let rows = Detector::new(&full, self.h, d, rise).roi_rows(fz.roi_height_factor);
+        let roi = Roi {
+            columns: self.columns.clone(),
+            rows: if rows == 0 { self.ny } else { rows },
+        };
+        // H_0 and the reference profile from the stored rows, as `analyze` will see them.
+        let first = full[..roi.rows].to_vec();
+        let detector = Box::new(Detector::new(&first, self.h, d, rise));
+        let mut writer = SpaceTimeWriter::create(out, roi.rows)?;
+        writer.sample(0.0, &first)?;
+        self.phase = Phase::Injecting {
+            switch_step: done,
+            detector,
+            roi,
+            writer,
+            times: vec![0.0],
+            heights: vec![0.0],
+            profiles: vec![first],
+        };
+        Ok(())
+    }
+
+    /// Ends the run: closes `space_time.csv`, writes `fluidized_height.csv`, and returns
+    /// the summary. `done` is the number of steps run; `interrupted` when the run did not
+    /// end by its own criteria.
+    pub fn finish(
+        self,
+        done: u64,
+        interrupted: bool,
+        out: &Path,
+    ) -> Result<FluidizationSummary, WriteError> {
+        let stop = if interrupted {
+            StopReason::Interrupted
+        } else {
+            self.stop.unwrap_or(StopReason::Interrupted)
+        };
+        let mut summary = FluidizationSummary {
+            regime: None,
+            h0_m: None,
+            t0_s: None,
+            v0_m_s: None,
+            fluidized_height_m: None,
+            bulk_void_fraction: None,
+            injection_velocity_m_s: self.u_si,
+            aperture_m: self.aperture_m,
+            settle_time_s: done as f64 * self.dt,
+            settled: self.settled,
+            injection_time_s: 0.0,
+            until: self.section.until.name(),
+            stop_reason: stop,
+            simulated_time_saved_s: 0.0,
+            samples: 0,
+        };
+        if let Phase::Injecting {
+            switch_step,
+            detector,
+            writer,
+            times,
+            profiles,
+            ..
+        } = self.phase
+        {
+            writer.finish()?;
+            let a = analyze(&detector, &times, &profiles, self.section.steady_window_s);
+            record::write_heights(out, &times, &a.fluidized_height_m)?;
+            let injected = (done - switch_step) as f64 * self.dt;
+            summary.settle_time_s = switch_step as f64 * self.dt;
+            summary.injection_time_s = injected;
+            if matches!(stop, StopReason::Chimney | StopReason::Steady) {
+                summary.simulated_time_saved_s =
+                    (self.duration_steps as f64 * self.dt - injected).max(0.0);
+            }
+            summary.samples = times.len();
+            summary.fill(&a);
+        }
+        Ok(summary)
+    }
+}
+
+impl FluidizationSummary {
+    /// Copies the analysis into the summary.
+    pub fn fill(&mut self, a: &Analysis) {
+        self.regime = Some(a.regime);
+        self.h0_m = Some(a.h0_m);
+        self.t0_s = a.t0_s;
+        self.v0_m_s = a.v0_m_s;
+        self.fluidized_height_m = Some(a.final_fluidized_height_m);
+        self.bulk_void_fraction = Some(a.bulk_void_fraction);
+    }
+}

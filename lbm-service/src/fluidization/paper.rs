@@ -1,0 +1,335 @@
+//! The paper's injection scenes (Ngoma et al. 2018, Sec. III A): samples S1–S10 of Table I
+//! (the packings of `scenarios/packings/`), parameter sets A–K of Table II
+//! (`scenarios/fluidization/parameter_sets.csv`, read once from there at build time), and
+//! the configuration of Sec. III A: lattice 1385 × 801, h = 0.16 mm, c = 10 m/s,
+//! N_sub = 2, k_n = 1e5 N/m over the disk thickness d, K_t = k_n N_sub Δt, μ = 0.3,
+//! e = 0.2, R_h = 0.8 R, an aperture of `di_cells` lattice spacings centred in the bottom
+//! wall with the injection velocity U, no-slip side walls and a pressure outlet on top.
+
+/// Table II as published.
+const PARAMETER_SETS: &str = include_str!("../../../scenarios/fluidization/parameter_sets.csv");
+
+/// The packings S1–S10 (`dem-adapter deposit scenarios/packings/Sk.toml`).
+const SAMPLES: [(&str, &str); 10] = [
+    ("S1", include_str!("../../../scenarios/packings/S1.txt")),
+    ("S2", include_str!("../../../scenarios/packings/S2.txt")),
+    ("S3", include_str!("../../../scenarios/packings/S3.txt")),
+    ("S4", include_str!("../../../scenarios/packings/S4.txt")),
+    ("S5", include_str!("../../../scenarios/packings/S5.txt")),
+    ("S6", include_str!("../../../scenarios/packings/S6.txt")),
+    ("S7", include_str!("../../../scenarios/packings/S7.txt")),
+    ("S8", include_str!("../../../scenarios/packings/S8.txt")),
+    ("S9", include_str!("../../../scenarios/packings/S9.txt")),
+    ("S10", include_str!("../../../scenarios/packings/S10.txt")),
+];
+
+/// Lattice of the paper's domain.
+pub const NODES: [usize; 2] = [1385, 801];
+/// Lattice spacing h, m.
+pub const SPACING_M: f64 = 0.16e-3;
+/// Lattice speed c, m/s.
+pub const LATTICE_SPEED_M_S: f64 = 10.0;
+/// Fluid density, kg/m³ (every set).
+pub const FLUID_DENSITY: f64 = 1000.0;
+/// Diameter of the grains of the packings S1–S10, m.
+pub const PACKING_DIAMETER_M: f64 = 2.0e-3;
+
+/// One row of Table II.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParameterSet {
+    /// Letter A–K.
+    pub name: char,
+    /// Kinematic viscosity ν_f, m²/s.
+    pub viscosity_m2_s: f64,
+    /// Grain density ρ_g, kg/m³.
+    pub grain_density_kg_m3: f64,
+    /// Gravity g, m/s².
+    pub gravity_m_s2: f64,
+    /// Mean diameter d, m.
+    pub mean_diameter_m: f64,
+}
+
+/// Table II, parsed from its data file.
+pub fn parameter_sets() -> Vec<ParameterSet> {
+    PARAMETER_SETS
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("set,") && !l.trim().is_empty())
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let num = |k: usize| f.get(k)?.trim().parse::<f64>().ok();
+            Some(ParameterSet {
+                name: f.first()?.trim().chars().next()?,
+                viscosity_m2_s: num(1)?,
+                grain_density_kg_m3: num(2)?,
+                gravity_m_s2: num(3)?,
+                mean_diameter_m: num(4)?,
+            })
+        })
+        .collect()
+}
+
+/// What `lbm-service fluidize` asks for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Request {
+    /// Sample name, S1–S10.
+    pub sample: String,
+    /// Parameter set letter, A–K.
+    pub params: String,
+    /// Injection velocity U, m/s.
+    pub velocity_m_s: f64,
+    /// Simulated time after the switch-on, s.
+    pub duration_s: f64,
+    /// Aperture width in lattice spacings.
+    pub di_cells: usize,
+    /// `until` of the `[fluidization]` table.
+    pub until: protocol::scene::fluidization::Until,
+}
+
+/// A scene of the paper ready to be written: its TOML text and the packing file it loads
+/// (`packing.txt` next to it).
+#[derive(Debug, Clone)]
+pub struct PaperScene {
+    /// The scene file's text.
+    pub toml: String,
+    /// The packing file's text.
+    pub packing: &'static str,
+}
+
+/// Builds the scene of `req`, or says which argument is wrong and what is allowed.
+pub fn scene(req: &Request) -> Result<PaperScene, String> {
+    let packing = SAMPLES
+        .iter()
+        .find(|(n, _)| n.eq_ignore_ascii_case(&req.sample))
+        .map(|(_, p)| *p)
+        .ok_or_else(|| {
+            format!(
+                "--sample {}: not a sample of Table I; choose S1 … S10",
+                req.sample
+            )
+        })?;
+    let sets = parameter_sets();
+    let set = sets
+        .iter()
+        .find(|s| {
+            req.params.len() == 1
+                && s.name
+                    .eq_ignore_ascii_case(&req.params.chars().next().unwrap_or(' '))
+        })
+        .ok_or_else(|| {
+            format!(
+                "--params {}: not a set of Table II; choose A … K",
+                req.params
+            )
+        })?;
+    if set.mean_diameter_m != PACKING_DIAMETER_M {
+        return Err(format!(
+            "--params {}: set {} has d = {} mm, but the packings S1–S10 are of d = {} mm \
+             grains; a packing of d = 4 mm to the same H_0 is not available yet \
+             (docs/fluidization.md, \"Set K\"); choose another set",
+            req.params,
+            set.name,
+            set.mean_diameter_m * 1e3,
+            PACKING_DIAMETER_M * 1e3
+        ));
+    }
+    if !(req.velocity_m_s.is_finite() && req.velocity_m_s > 0.0) {
+        return Err(format!(
+            "--velocity {}: must be a positive injection velocity in m/s, e.g. 0.2",
+            req.velocity_m_s
+        ));
+    }
+    if !(req.duration_s.is_finite() && req.duration_s > 0.0) {
+        return Err(format!(
+            "--duration {}: must be a positive simulated time in s, e.g. 10",
+            req.duration_s
+        ));
+    }
+    let [nx, ny] = NODES;
+    if req.di_cells == 0 || req.di_cells > nx {
+        return Err(format!(
+            "--di-cells {}: the aperture must be 1 … {nx} lattice spacings wide (paper: 50)",
+            req.di_cells
+        ));
+    }
+    let h = SPACING_M;
+    let first = (nx - req.di_cells) / 2;
+    let (from, to) = (first as f64 * h, (first + req.di_cells) as f64 * h);
+    let dt = h / LATTICE_SPEED_M_S;
+    let d = set.mean_diameter_m;
+    // Paper Sec. III A: k_n = 1e5 N/m and K_t = k_n N_sub Δt for a disk of thickness d.
+    let k_n = 1e5 / d;
+    let k_t = k_n * 2.0 * dt;
+    let toml = format!(
+        r#"# Localized fluidization (Ngoma et al. 2018, Sec. III A): sample {sample}, parameter set {set}
+# (Table II: nu = {nu:e} m2/s, rho_g = {rho_g} kg/m3, g = {g} m/s2, d = {d_mm} mm), U = {u} m/s
+# through an aperture of {di} h = {di_mm:.2} mm. Written by `lbm-service fluidize`; rerun with
+#   lbm-service run scene.toml --out .
+title = "Fluidization {sample} set {set} U = {u} m/s"
+
+[run]
+duration_s = {duration}
+
+[fluid]
+nodes_x = {nx}
+nodes_y = {ny}
+spacing_m = {h:e}
+lattice_speed_m_s = {c}
+density_kg_m3 = {rho_f}
+viscosity_m2_s = {nu:e}
+
+[fluid.boundaries]
+left = {{ kind = "wall" }}
+right = {{ kind = "wall" }}
+bottom = {{ kind = "wall" }}
+top = {{ kind = "pressure", pressure_pa = 0.0 }}
+
+[[fluid.boundaries.patch]]
+side = "bottom"
+from_m = {from:e}
+to_m = {to:e}
+condition = {{ kind = "velocity", velocity_m_s = [0.0, {u:e}], profile = "uniform" }}
+
+[dem]
+density_kg_m3 = {rho_g}
+gravity_m_s2 = [0.0, {minus_g}]
+substeps = 2
+time_step_factor = 0.2
+packing_file = "packing.txt"
+
+[dem.contact]
+normal_stiffness_n_m2 = {k_n:e}
+restitution = 0.2
+friction = 0.3
+tangential_regularization_n_s_m2 = {k_t:e}
+
+[dem.container]
+width_m = {width:e}
+height_m = {height:e}
+
+[coupling]
+hydraulic_radius_factor = 0.8
+peer_timeout_s = 10.0
+
+[fluidization]
+mean_diameter_m = {d:e}
+until = "{until}"
+
+[output]
+series_every_steps = 625
+png = true
+"#,
+        sample = req.sample.to_uppercase(),
+        set = set.name,
+        nu = set.viscosity_m2_s,
+        rho_g = set.grain_density_kg_m3,
+        g = set.gravity_m_s2,
+        minus_g = -set.gravity_m_s2,
+        d_mm = d * 1e3,
+        u = req.velocity_m_s,
+        di = req.di_cells,
+        di_mm = req.di_cells as f64 * h * 1e3,
+        duration = req.duration_s,
+        c = LATTICE_SPEED_M_S,
+        rho_f = FLUID_DENSITY,
+        width = nx as f64 * h,
+        height = ny as f64 * h,
+        until = req.until.name(),
+    );
+    Ok(PaperScene { toml, packing })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::scene::fluidization::Until;
+    use protocol::scene::Scene;
+
+    fn request() -> Request {
+        Request {
+            sample: "S10".into(),
+            params: "I".into(),
+            velocity_m_s: 0.2,
+            duration_s: 10.0,
+            di_cells: 50,
+            until: Until::Chimney,
+        }
+    }
+
+    #[test]
+    fn table_ii_has_eleven_sets_as_published() {
+        let sets = parameter_sets();
+        assert_eq!(sets.len(), 11);
+        let a = sets[0];
+        assert_eq!(
+            (a.name, a.viscosity_m2_s, a.grain_density_kg_m3),
+            ('A', 5e-5, 2500.0)
+        );
+        let i = sets.iter().find(|s| s.name == 'I').expect("set I");
+        assert_eq!(i.viscosity_m2_s, 2e-6);
+        assert_eq!(sets[10].mean_diameter_m, 4e-3);
+    }
+
+    #[test]
+    fn the_scene_is_valid_with_the_paper_lattice_and_aperture() {
+        let s = scene(&request()).expect("scene");
+        let parsed = Scene::from_toml_str(&s.toml, std::path::Path::new("x/scene.toml"));
+        // The packing file is not next to this made-up path: only that may fail.
+        if let Err(e) = &parsed {
+            assert!(e.to_string().contains("packing"), "{e}");
+        }
+        let text: toml::Value = toml::from_str(&s.toml).expect("toml");
+        let patch = &text["fluid"]["boundaries"]["patch"][0];
+        let (from, to) = (
+            patch["from_m"].as_float().expect("from"),
+            patch["to_m"].as_float().expect("to"),
+        );
+        assert!(((to - from) / SPACING_M - 50.0).abs() < 1e-9);
+        assert!(((from + to) / 2.0 - 1385.0 * SPACING_M / 2.0).abs() <= SPACING_M);
+        assert!(s.packing.contains("count: 5000"));
+    }
+
+    #[test]
+    fn bad_arguments_are_named_with_the_choices() {
+        let cases = [
+            (
+                Request {
+                    sample: "S11".into(),
+                    ..request()
+                },
+                "S1 … S10",
+            ),
+            (
+                Request {
+                    params: "Z".into(),
+                    ..request()
+                },
+                "A … K",
+            ),
+            (
+                Request {
+                    params: "K".into(),
+                    ..request()
+                },
+                "Set K",
+            ),
+            (
+                Request {
+                    velocity_m_s: -1.0,
+                    ..request()
+                },
+                "--velocity",
+            ),
+            (
+                Request {
+                    di_cells: 0,
+                    ..request()
+                },
+                "--di-cells",
+            ),
+        ];
+        for (req, needle) in cases {
+            let msg = scene(&req).expect_err("refused");
+            assert!(msg.contains(needle), "{needle}: {msg}");
+        }
+    }
+}
