@@ -272,9 +272,13 @@ pub fn start_output(scene: &Scene, out: &Path) -> Result<(), WriteError> {
     })?;
     let resolved = toml::to_string_pretty(scene).unwrap_or_default();
     let path = out.join("scene.toml");
-    // A run of the resolved scene in its own directory (`fluidize`, a rerun) leaves the
-    // file alone: the DEM adapter may be reading it.
-    if std::fs::read_to_string(&path).is_ok_and(|t| t == resolved) {
+    // A run of a scene file kept in its own output directory (`fluidize`, a rerun) leaves
+    // that file alone: it holds the same scene, and the DEM adapter reads it.
+    let same = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| toml::from_str::<Scene>(&t).ok())
+        .is_some_and(|s| &s == scene);
+    if same {
         return Ok(());
     }
     atomic::write(&path, |w| std::io::Write::write_all(w, resolved.as_bytes()))
