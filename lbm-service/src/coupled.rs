@@ -373,9 +373,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         samples.relisted.push(map.relisted);
         samples.map.push(t.elapsed().as_secs_f64());
         if let Some(inj) = &injection {
-            let k = inj.strength(done);
-            let [ux, uy] = inj.velocity;
-            fluid.set_bottom_velocity(inj.columns.clone(), k * ux, k * uy);
+            inj.apply(done, &mut fluid);
         }
         let t = Instant::now();
         fluid.collide_with_particles(&map, &disks);

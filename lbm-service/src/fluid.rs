@@ -1,8 +1,9 @@
 //! The fluid state of one lattice and its construction from a scene.
 
-use protocol::scene::fluid::{Collision, Condition, FluidSection, Obstacle, Profile, Side};
+use protocol::scene::fluid::{Collision, Condition, FluidSection, Profile, Side};
 use protocol::units::LatticeUnits;
 
+use crate::boundary::inlet::InletNodes;
 use crate::boundary::Edge;
 use crate::collision::Collide;
 use crate::collision::{Bgk, Mrt};
@@ -44,6 +45,8 @@ pub struct Fluid {
     pub op: Operator,
     /// Uniform body force density, lattice units.
     pub force: [f64; 2],
+    /// Nodes held at a velocity after every step (`[[fluid.inlet]]`).
+    pub inlets: Vec<InletNodes>,
     /// Post-collision populations of the current step, layout `[y][i][x]`.
     pub f: Populations,
     scratch: Populations,
@@ -83,6 +86,7 @@ impl Fluid {
             geo,
             op,
             force,
+            inlets: Vec::new(),
             f,
             scratch,
             span_forces: Vec::new(),
@@ -101,7 +105,11 @@ impl Fluid {
         let u0 = fluid
             .initial_velocity_m_s
             .map(|u| units.velocity_to_lattice(u));
-        Fluid::new(geo, op, force, u0)
+        let inlets = inlets_from_scene(fluid, &units, &geo);
+        Fluid {
+            inlets,
+            ..Fluid::new(geo, op, force, u0)
+        }
     }
 
     /// Advances one time step.
@@ -116,6 +124,15 @@ impl Fluid {
             }
         }
         std::mem::swap(&mut self.f, &mut self.scratch);
+        self.impose_inlets();
+    }
+
+    /// Holds the inlets' nodes at their velocity (after the step, so that the stored
+    /// post-collision populations stream the inlet's momentum out).
+    fn impose_inlets(&mut self) {
+        for inlet in &self.inlets {
+            inlet.impose(&self.geo, &mut self.f);
+        }
     }
 
     /// Sets the Zou–He velocity of the bottom side's velocity nodes in `columns` (an
@@ -194,6 +211,7 @@ impl Fluid {
             Some(particles),
         );
         std::mem::swap(&mut self.f, &mut self.scratch);
+        self.impose_inlets();
     }
 
     /// Total fluid momentum `Σ_nodes Σ_i c_i f_i` of the stored populations, lattice units.
@@ -288,6 +306,33 @@ fn edge_of(c: &Condition, units: &LatticeUnits, s: f64, a: f64, b: f64) -> Edge 
     }
 }
 
+/// The velocity nodes of a scene's `[[fluid.inlet]]` rectangles: the fluid nodes whose
+/// centre lies inside.
+fn inlets_from_scene(
+    fluid: &FluidSection,
+    units: &LatticeUnits,
+    geo: &Geometry,
+) -> Vec<InletNodes> {
+    let h = fluid.spacing_m;
+    fluid
+        .inlet
+        .iter()
+        .map(|inlet| {
+            let nodes = (0..geo.ny)
+                .flat_map(|y| (0..geo.nx).map(move |x| (x, y)))
+                .filter(|&(x, y)| {
+                    !geo.solid[y * geo.nx + x]
+                        && inlet.contains([(x as f64 + 0.5) * h, (y as f64 + 0.5) * h])
+                })
+                .collect();
+            InletNodes {
+                nodes,
+                u: units.velocity_to_lattice(inlet.velocity_m_s[1]),
+            }
+        })
+        .collect()
+}
+
 /// Builds the solid mask and the per-node side conditions of a scene.
 pub fn geometry_from_scene(fluid: &FluidSection, units: &LatticeUnits) -> Geometry {
     let (nx, ny, h) = (fluid.nodes_x, fluid.nodes_y, fluid.spacing_m);
@@ -314,14 +359,7 @@ pub fn geometry_from_scene(fluid: &FluidSection, units: &LatticeUnits) -> Geomet
     for y in 0..ny {
         for x in 0..nx {
             let (px, py) = (centre(x), centre(y));
-            solid[y * nx + x] = fluid.obstacle.iter().any(|o| match *o {
-                Obstacle::Circle { center_m, radius_m } => {
-                    (px - center_m[0]).hypot(py - center_m[1]) <= radius_m
-                }
-                Obstacle::Rectangle { min_m, max_m } => {
-                    px >= min_m[0] && px <= max_m[0] && py >= min_m[1] && py <= max_m[1]
-                }
-            });
+            solid[y * nx + x] = fluid.obstacle.iter().any(|o| o.contains([px, py]));
         }
     }
     Geometry::new(

@@ -35,6 +35,15 @@ impl From<UntilArg> for Until {
     }
 }
 
+/// `--closure` on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ClosureArg {
+    /// The paper's: top and bottom periodic, the aperture the only passage.
+    Periodic,
+    /// A pressure outlet on top.
+    Outlet,
+}
+
 /// Arguments of `lbm-service fluidize`.
 #[derive(Args, Debug, Clone)]
 pub struct FluidizeArgs {
@@ -56,6 +65,9 @@ pub struct FluidizeArgs {
     /// Stop before the duration: once the chimney reaches the surface, or once steady.
     #[arg(long, value_enum, default_value_t = UntilArg::Duration)]
     until: UntilArg,
+    /// How the domain is closed above and below.
+    #[arg(long, value_enum, default_value_t = ClosureArg::Periodic)]
+    closure: ClosureArg,
     /// Run directory (created): the resolved scene, its packing, and every result.
     #[arg(long)]
     out: PathBuf,
@@ -82,6 +94,10 @@ fn write_scene(args: &FluidizeArgs) -> Result<PathBuf, String> {
         duration_s: args.duration,
         di_cells: args.di_cells,
         until: args.until.into(),
+        closure: match args.closure {
+            ClosureArg::Periodic => paper::Closure::Periodic,
+            ClosureArg::Outlet => paper::Closure::Outlet,
+        },
     };
     let made = paper::scene(&req)?;
     write_run_scene(&args.out, &made.toml, made.packing)

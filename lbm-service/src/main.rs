@@ -119,6 +119,9 @@ fn check(path: &Path) -> Result<(), String> {
                 report(format!("patch[{k}] peak"), v);
             }
         }
+        for (k, inlet) in f.inlet.iter().enumerate() {
+            report(format!("inlet[{k}]"), inlet.velocity_m_s);
+        }
         if vmax > 0.0 {
             println!(
                 "  Re               {:.6}  (peak prescribed speed × domain width / ν)",

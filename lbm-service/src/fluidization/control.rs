@@ -9,6 +9,7 @@ use std::ops::Range;
 use std::path::Path;
 
 use protocol::messages::ParticleState;
+use protocol::scene::fluid::ApertureSource;
 use protocol::scene::fluidization::{FluidizationSection, Until};
 use protocol::scene::Scene;
 use serde::Serialize;
@@ -16,6 +17,7 @@ use serde::Serialize;
 use super::detect::{analyze, is_steady, Analysis, Detector, Regime};
 use super::record::{self, SpaceTimeWriter};
 use super::roi::Roi;
+use crate::fluid::Fluid;
 use crate::output::atomic::WriteError;
 use crate::psm::ParticleMap;
 
@@ -93,6 +95,7 @@ pub struct Injection {
     pub columns: Range<usize>,
     /// Lattice injection velocity `[ux, uy]` at full strength.
     pub velocity: [f64; 2],
+    source: ApertureSource,
     u_si: f64,
     aperture_m: [f64; 2],
     dt: f64,
@@ -116,15 +119,12 @@ impl Injection {
     pub fn of_scene(scene: &Scene) -> Option<Self> {
         let section = scene.fluidization.clone()?;
         let fluid = scene.fluid.as_ref()?;
-        let patch = fluid.injection_patch()?;
+        let aperture = fluid.aperture()?;
         let units = fluid.units();
         let h = units.h;
-        let first = ((patch.from_m / h - 0.5).ceil().max(0.0)) as usize;
-        let last = ((patch.to_m / h - 0.5).floor() as usize).min(fluid.nodes_x - 1);
-        let v = match patch.condition {
-            protocol::scene::fluid::Condition::Velocity { velocity_m_s, .. } => velocity_m_s,
-            _ => return None,
-        };
+        let first = ((aperture.from_m / h - 0.5).ceil().max(0.0)) as usize;
+        let last = ((aperture.to_m / h - 0.5).floor() as usize).min(fluid.nodes_x - 1);
+        let v = aperture.velocity_m_s;
         Some(Injection {
             sample_steps: steps_of(section.sample_every_s, units.dt),
             duration_steps: scene.run.total_steps(units.dt),
@@ -132,7 +132,8 @@ impl Injection {
             columns: first..last + 1,
             velocity: v.map(|c| units.velocity_to_lattice(c)),
             u_si: v[0].hypot(v[1]),
-            aperture_m: [patch.from_m, patch.to_m],
+            aperture_m: [aperture.from_m, aperture.to_m],
+            source: aperture.source,
             dt: units.dt,
             h,
             nx: fluid.nodes_x,
@@ -160,6 +161,22 @@ impl Injection {
                     1.0
                 } else {
                     (((done - switch_step + 1) as f64 * self.dt) / ramp).min(1.0)
+                }
+            }
+        }
+    }
+
+    /// Sets the aperture's velocity for the step after `done` steps: the Zou–He velocity of
+    /// the bottom patch, or the velocity of the inlet's nodes (periodic closure).
+    pub fn apply(&self, done: u64, fluid: &mut Fluid) {
+        let k = self.strength(done);
+        let [ux, uy] = self.velocity.map(|c| k * c);
+        // An inlet is vertical (`fluid.inlet` refuses a horizontal component).
+        match self.source {
+            ApertureSource::BottomPatch => fluid.set_bottom_velocity(self.columns.clone(), ux, uy),
+            ApertureSource::Inlet(i) => {
+                if let Some(inlet) = fluid.inlets.get_mut(i) {
+                    inlet.u = uy;
                 }
             }
         }

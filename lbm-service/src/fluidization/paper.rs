@@ -4,7 +4,8 @@
 //! the configuration of Sec. III A: lattice 1385 × 801, h = 0.16 mm, c = 10 m/s,
 //! N_sub = 2, k_n = 1e5 N/m over the disk thickness d, K_t = k_n N_sub Δt, μ = 0.3,
 //! e = 0.2, R_h = 0.8 R, an aperture of `di_cells` lattice spacings centred in the bottom
-//! wall with the injection velocity U, no-slip side walls and a pressure outlet on top.
+//! wall with the injection velocity U, no-slip side walls, and either of two closures
+//! ([`Closure`]).
 
 /// Table II as published.
 const PARAMETER_SETS: &str = include_str!("../../../scenarios/fluidization/parameter_sets.csv");
@@ -68,6 +69,67 @@ pub fn parameter_sets() -> Vec<ParameterSet> {
         .collect()
 }
 
+/// How the domain is closed above and below.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Closure {
+    /// The paper's: top and bottom periodic; the bottom wall is the lattice's top row of
+    /// solid nodes (across the periodic seam it lies just below y = 0), its aperture a row
+    /// of velocity nodes (`[[fluid.inlet]]`), the only passage: the fluid that leaves at
+    /// the top re-enters through the aperture.
+    Periodic,
+    /// A Zou–He pressure outlet on top, the bottom a wall with a Zou–He velocity segment.
+    Outlet,
+}
+
+impl Closure {
+    /// The `[fluid.boundaries]` and aperture tables of a lattice `nx × ny` of spacing `h`
+    /// with the aperture `[from, to]` (m) at velocity `u` (m/s).
+    fn tables(self, nx: usize, ny: usize, h: f64, from: f64, to: f64, u: f64) -> String {
+        let (width, height, wall) = (nx as f64 * h, ny as f64 * h, (ny - 1) as f64 * h);
+        match self {
+            Closure::Periodic => format!(
+                r#"[fluid.boundaries]
+left = {{ kind = "wall" }}
+right = {{ kind = "wall" }}
+bottom = {{ kind = "periodic" }}
+top = {{ kind = "periodic" }}
+
+# The bottom wall: the top row of nodes, which the periodic seam puts just below y = 0.
+[[fluid.obstacle]]
+shape = "rectangle"
+min_m = [0.0, {wall:e}]
+max_m = [{from:e}, {height:e}]
+
+[[fluid.obstacle]]
+shape = "rectangle"
+min_m = [{to:e}, {wall:e}]
+max_m = [{width:e}, {height:e}]
+
+# The aperture in it, held at the injection velocity.
+[[fluid.inlet]]
+min_m = [{from:e}, {wall:e}]
+max_m = [{to:e}, {height:e}]
+velocity_m_s = [0.0, {u:e}]
+"#
+            ),
+            Closure::Outlet => format!(
+                r#"[fluid.boundaries]
+left = {{ kind = "wall" }}
+right = {{ kind = "wall" }}
+bottom = {{ kind = "wall" }}
+top = {{ kind = "pressure", pressure_pa = 0.0 }}
+
+[[fluid.boundaries.patch]]
+side = "bottom"
+from_m = {from:e}
+to_m = {to:e}
+condition = {{ kind = "velocity", velocity_m_s = [0.0, {u:e}], profile = "uniform" }}
+"#
+            ),
+        }
+    }
+}
+
 /// What `lbm-service fluidize` asks for.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Request {
@@ -83,6 +145,8 @@ pub struct Request {
     pub di_cells: usize,
     /// `until` of the `[fluidization]` table.
     pub until: protocol::scene::fluidization::Until,
+    /// How the domain is closed.
+    pub closure: Closure,
 }
 
 /// A scene of the paper ready to be written: its TOML text and the packing file it loads
@@ -177,18 +241,7 @@ lattice_speed_m_s = {c}
 density_kg_m3 = {rho_f}
 viscosity_m2_s = {nu:e}
 
-[fluid.boundaries]
-left = {{ kind = "wall" }}
-right = {{ kind = "wall" }}
-bottom = {{ kind = "wall" }}
-top = {{ kind = "pressure", pressure_pa = 0.0 }}
-
-[[fluid.boundaries.patch]]
-side = "bottom"
-from_m = {from:e}
-to_m = {to:e}
-condition = {{ kind = "velocity", velocity_m_s = [0.0, {u:e}], profile = "uniform" }}
-
+{closure}
 [dem]
 density_kg_m3 = {rho_g}
 gravity_m_s2 = [0.0, {minus_g}]
@@ -234,6 +287,7 @@ png = true
         width = nx as f64 * h,
         height = ny as f64 * h,
         until = req.until.name(),
+        closure = req.closure.tables(nx, ny, h, from, to, req.velocity_m_s),
     );
     Ok(PaperScene { toml, packing })
 }
@@ -241,6 +295,7 @@ png = true
 #[cfg(test)]
 mod tests {
     use super::*;
+    use protocol::scene::fluid::ApertureSource;
     use protocol::scene::fluidization::Until;
     use protocol::scene::Scene;
 
@@ -252,6 +307,7 @@ mod tests {
             duration_s: 10.0,
             di_cells: 50,
             until: Until::Chimney,
+            closure: Closure::Periodic,
         }
     }
 
@@ -270,22 +326,30 @@ mod tests {
     }
 
     #[test]
-    fn the_scene_is_valid_with_the_paper_lattice_and_aperture() {
-        let s = scene(&request()).expect("scene");
-        let parsed = Scene::from_toml_str(&s.toml, std::path::Path::new("x/scene.toml"));
-        // The packing file is not next to this made-up path: only that may fail.
-        if let Err(e) = &parsed {
-            assert!(e.to_string().contains("packing"), "{e}");
+    fn both_closures_give_valid_scenes_with_the_paper_lattice_and_aperture() {
+        let dir = std::env::temp_dir().join(format!("chimney-paper-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        for (closure, source) in [
+            (Closure::Periodic, ApertureSource::Inlet(0)),
+            (Closure::Outlet, ApertureSource::BottomPatch),
+        ] {
+            let s = scene(&Request {
+                closure,
+                ..request()
+            })
+            .expect("scene");
+            std::fs::write(dir.join("packing.txt"), s.packing).expect("packing");
+            let parsed = Scene::from_toml_str(&s.toml, &dir.join("scene.toml")).expect("valid");
+            let fluid = parsed.fluid.expect("fluid");
+            assert_eq!([fluid.nodes_x, fluid.nodes_y], NODES);
+            let a = fluid.aperture().expect("aperture");
+            assert_eq!(a.source, source);
+            assert!(((a.to_m - a.from_m) / SPACING_M - 50.0).abs() < 1e-9);
+            assert!(((a.from_m + a.to_m) / 2.0 - 1385.0 * SPACING_M / 2.0).abs() <= SPACING_M);
+            assert_eq!(a.velocity_m_s, [0.0, 0.2]);
+            assert!(s.packing.contains("count: 5000"));
         }
-        let text: toml::Value = toml::from_str(&s.toml).expect("toml");
-        let patch = &text["fluid"]["boundaries"]["patch"][0];
-        let (from, to) = (
-            patch["from_m"].as_float().expect("from"),
-            patch["to_m"].as_float().expect("to"),
-        );
-        assert!(((to - from) / SPACING_M - 50.0).abs() < 1e-9);
-        assert!(((from + to) / 2.0 - 1385.0 * SPACING_M / 2.0).abs() <= SPACING_M);
-        assert!(s.packing.contains("count: 5000"));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -198,6 +198,9 @@ pub struct FluidSection {
     /// Static solid obstacles.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub obstacle: Vec<Obstacle>,
+    /// Rectangles of nodes held at a velocity (the aperture of a periodic domain).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inlet: Vec<super::inlet::Inlet>,
     /// Divergence guards.
     #[serde(default)]
     pub guards: Guards,
@@ -398,6 +401,43 @@ pub enum Obstacle {
     },
 }
 
+/// Where a fluidization scene's aperture is and how its velocity is imposed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aperture {
+    /// Start along x, m.
+    pub from_m: f64,
+    /// End along x, m.
+    pub to_m: f64,
+    /// Injection velocity, m/s.
+    pub velocity_m_s: [f64; 2],
+    /// The scene element that holds it.
+    pub source: ApertureSource,
+}
+
+/// The scene element of an [`Aperture`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ApertureSource {
+    /// `[[fluid.inlet]]` number k.
+    Inlet(usize),
+    /// A bottom `[[fluid.boundaries.patch]]` with a Zou–He velocity condition.
+    BottomPatch,
+}
+
+impl Obstacle {
+    /// Whether the point `p` (m) lies inside (boundary included); a node is solid when its
+    /// centre does.
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        match *self {
+            Obstacle::Circle { center_m, radius_m } => {
+                (p[0] - center_m[0]).hypot(p[1] - center_m[1]) <= radius_m
+            }
+            Obstacle::Rectangle { min_m, max_m } => {
+                (0..2).all(|c| p[c] >= min_m[c] && p[c] <= max_m[c])
+            }
+        }
+    }
+}
+
 /// `[[probe]]`: velocity and density sampled along a line at the end of the run, written
 /// as `probes/<name>.csv` with header `x,y,ux,uy,rho` (SI; coordinates from the lower-left
 /// corner of the domain). Bilinear interpolation between node centres.
@@ -495,14 +535,49 @@ impl OutputSection {
 }
 
 impl FluidSection {
-    /// The injection aperture of a fluidization scene: the last bottom patch with a
-    /// velocity condition (later patches override earlier ones).
-    pub fn injection_patch(&self) -> Option<&Patch> {
+    /// The injection aperture of a fluidization scene: the last `[[fluid.inlet]]` (the
+    /// periodic closure), else the last bottom patch with a velocity condition (the closure
+    /// with an outlet; later patches override earlier ones).
+    pub fn aperture(&self) -> Option<Aperture> {
+        if let Some((k, inlet)) = self.inlet.iter().enumerate().next_back() {
+            return Some(Aperture {
+                from_m: inlet.min_m[0],
+                to_m: inlet.max_m[0],
+                velocity_m_s: inlet.velocity_m_s,
+                source: ApertureSource::Inlet(k),
+            });
+        }
         self.boundaries
             .patch
             .iter()
             .rev()
-            .find(|p| p.side == Side::Bottom && matches!(p.condition, Condition::Velocity { .. }))
+            .find_map(|p| match p.condition {
+                Condition::Velocity { velocity_m_s, .. } if p.side == Side::Bottom => {
+                    Some(Aperture {
+                        from_m: p.from_m,
+                        to_m: p.to_m,
+                        velocity_m_s,
+                        source: ApertureSource::BottomPatch,
+                    })
+                }
+                _ => None,
+            })
+    }
+
+    /// Whether some node centre `((i + ½) h, (j + ½) h)` lies in `inlet` and in no obstacle.
+    fn has_fluid_node_in(&self, inlet: &super::inlet::Inlet) -> bool {
+        let h = self.spacing_m;
+        let nodes = |lo: f64, hi: f64, n: usize| {
+            let first = ((lo / h - 0.5).ceil().max(0.0)) as usize;
+            let last = ((hi / h - 0.5).floor()).min(n as f64 - 1.0);
+            (first..).take_while(move |&k| (k as f64) <= last)
+        };
+        nodes(inlet.min_m[0], inlet.max_m[0], self.nodes_x).any(|i| {
+            nodes(inlet.min_m[1], inlet.max_m[1], self.nodes_y).any(|j| {
+                let p = [(i as f64 + 0.5) * h, (j as f64 + 0.5) * h];
+                !self.obstacle.iter().any(|o| o.contains(p))
+            })
+        })
     }
 
     /// Width and height of the domain.
@@ -575,6 +650,21 @@ impl FluidSection {
             &units,
         )?;
         self.validate_obstacles()?;
+        for (k, inlet) in self.inlet.iter().enumerate() {
+            let key = format!("fluid.inlet[{k}]");
+            inlet.validate(&key)?;
+            self.validate_velocity(&format!("{key}.velocity_m_s"), inlet.velocity_m_s, &units)?;
+            if !self.has_fluid_node_in(inlet) {
+                return Err(SceneError::invalid(
+                    key,
+                    format!("{:?} … {:?}", inlet.min_m, inlet.max_m),
+                    "holds no fluid node centre (an obstacle covers it, or it lies outside \
+                     the lattice or between node centres)",
+                    "enlarge the rectangle to cover at least one node centre (k + ½) h, \
+                     outside every obstacle",
+                ));
+            }
+        }
         self.validate_probes(probes)
     }
 

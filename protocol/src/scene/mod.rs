@@ -10,6 +10,7 @@ pub mod dem;
 pub mod error;
 pub mod fluid;
 pub mod fluidization;
+pub mod inlet;
 
 use std::path::{Path, PathBuf};
 
@@ -115,15 +116,16 @@ impl Scene {
                     ))
                 }
             };
-            if fluid.injection_patch().is_none() {
+            if fluid.aperture().is_none() {
                 return Err(SceneError::invalid(
                     "fluidization",
                     "present",
-                    "a fluidization run injects through an aperture: a \
-                     [[fluid.boundaries.patch]] with `side = \"bottom\"` and a velocity \
-                     condition, none of which the scene has",
-                    "add the aperture patch, e.g. `side = \"bottom\", from_m = …, to_m = …, \
-                     condition = { kind = \"velocity\", velocity_m_s = [0.0, 0.1] }`",
+                    "a fluidization run injects through an aperture: a [[fluid.inlet]] \
+                     (periodic domain) or a [[fluid.boundaries.patch]] with \
+                     `side = \"bottom\"` and a velocity condition, none of which the scene has",
+                    "add the aperture, e.g. a bottom patch `from_m = …, to_m = …, \
+                     condition = { kind = \"velocity\", velocity_m_s = [0.0, 0.1] }` \
+                     (docs/fluidization.md)",
                 ));
             }
         }
