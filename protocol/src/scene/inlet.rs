@@ -43,7 +43,8 @@ impl Inlet {
                 ));
             }
         }
-        if self.velocity_m_s[0] != 0.0 || !(self.velocity_m_s[1] >= 0.0) {
+        let upwards = self.velocity_m_s[1].is_finite() && self.velocity_m_s[1] >= 0.0;
+        if self.velocity_m_s[0] != 0.0 || !upwards {
             return Err(SceneError::invalid(
                 format!("{key}.velocity_m_s"),
                 format!("{:?}", self.velocity_m_s),
