@@ -3,6 +3,7 @@
 //! protocol (`serve`, normally started by `lbm-service run`).
 
 mod bench;
+mod rest;
 mod stability;
 
 use std::io::{IsTerminal, Write};
@@ -81,6 +82,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Sweep the time step factor λ and the stiffness k_n; print where the integration blows up.
     Stability(stability::StabilityArgs),
+    /// Run a settled packing at rest and measure its kinetic-energy floor and its creep.
+    Rest(rest::RestArgs),
 }
 
 type AnyError = Box<dyn std::error::Error>;
@@ -441,6 +444,7 @@ fn main() {
         } => serve_cmd(scene, run_id, backend),
         Command::Bench(a) => bench::run(a),
         Command::Stability(a) => stability::run(a),
+        Command::Rest(a) => rest::run(a),
     };
     if let Err(e) = r {
         eprintln!("dem-adapter: error: {e}");
