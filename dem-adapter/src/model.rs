@@ -494,6 +494,8 @@ impl Dem {
             velocity: self.vel[k],
             omega: self.omega[k],
             radius: self.radius[k],
+            inv_mass: self.inv_mass[k],
+            inv_inertia: self.inv_inertia[k],
         }
     }
 
@@ -505,6 +507,7 @@ impl Dem {
             *t = 0.0;
         }
         let law = self.params.law;
+        let dt = self.params.dt;
         let limit = self.params.max_overlap_fraction;
         let mut contacts = 0usize;
         let mut wall_contacts = 0usize;
@@ -527,7 +530,7 @@ impl Dem {
             let inv = 1.0 / d;
             let n = [dx * inv, dy * inv];
             let delta = rs - d;
-            let f = law.disk_disk(n, delta, c.gamma, self.kin(i), self.kin(j));
+            let f = law.disk_disk(n, delta, c.gamma, dt, self.kin(i), self.kin(j));
             self.force[i][0] += f.force_on_i[0];
             self.force[i][1] += f.force_on_i[1];
             self.force[j][0] -= f.force_on_i[0];
@@ -549,7 +552,7 @@ impl Dem {
             let Some((n, delta)) = wall.geometry(self.pos[i], self.radius[i]) else {
                 continue;
             };
-            let f = law.disk_wall(n, delta, c.gamma, self.kin(i));
+            let f = law.disk_wall(n, delta, c.gamma, dt, self.kin(i));
             self.force[i][0] += f.force_on_i[0];
             self.force[i][1] += f.force_on_i[1];
             self.torque[i] += f.torque_i;
@@ -584,6 +587,7 @@ impl Dem {
     /// current state with the velocities the last evaluation used).
     pub fn contacts(&self) -> Vec<ContactRecord> {
         let law = self.params.law;
+        let dt = self.params.dt;
         let mut out = Vec::new();
         for c in &self.pairs {
             let (i, j) = (c.i as usize, c.j as usize);
@@ -599,7 +603,7 @@ impl Dem {
                     wall: false,
                     normal: n,
                     overlap: delta,
-                    force: law.disk_disk(n, delta, c.gamma, self.kin(i), self.kin(j)),
+                    force: law.disk_disk(n, delta, c.gamma, dt, self.kin(i), self.kin(j)),
                 });
             }
         }
@@ -614,7 +618,7 @@ impl Dem {
                     wall: true,
                     normal: n,
                     overlap: delta,
-                    force: law.disk_wall(n, delta, c.gamma, self.kin(i)),
+                    force: law.disk_wall(n, delta, c.gamma, dt, self.kin(i)),
                 });
             }
         }
