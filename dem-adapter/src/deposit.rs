@@ -16,11 +16,12 @@
 //!   instead: over a window of `rest_window_s` that starts after the free-fall time, the
 //!   disk centres have moved by less than `f · d` on average (a mean, not a maximum: the
 //!   law has no rolling resistance, so a lone disk may keep rolling on the free surface). With the paper's contact parameters
-//!   (docs/dem.md, "Units") `K_t Δt_D` exceeds the tangential mass of a contact, so the
-//!   explicit velocity-Verlet step overshoots the viscous branch of Eq. (19) and the
-//!   friction chatters at the Coulomb bound `±μ F_n`: the contacts hold, the bed is frozen,
-//!   but the kinetic energy keeps a noise floor that grows with the normal forces (the bed
-//!   depth), so no kinetic-energy threshold fits every sample.
+//!   (docs/dem.md, "Units") `K_t Δt_D` exceeds the tangential mass of a contact; the
+//!   viscous branch of Eq. (19) is a backward-Euler step per contact
+//!   (`contact::regularized_coulomb`), but the contacts that share a disk still overshoot
+//!   together, so part of the friction still chatters at the Coulomb bound `±μ F_n` and
+//!   the kinetic energy keeps a floor that grows with the normal forces (the bed depth):
+//!   no kinetic-energy threshold fits every sample.
 
 use protocol::scene::dem::DepositSection;
 

@@ -188,8 +188,9 @@ pub struct DepositSection {
     /// Displacement rest criterion, replacing the kinetic-energy one when set: at rest
     /// when the disk centres have moved, on average, by less than this fraction of `d`
     /// over the last `rest_window_s`. Meant for the paper's stiff friction (`K_t Δt_D` above the pair's
-    /// tangential mass), whose explicit integration chatters at the Coulomb bound: the
-    /// kinetic energy then keeps a noise floor while the bed no longer moves.
+    /// tangential mass): even with its viscous branch integrated implicitly per contact, the
+    /// contacts that share a disk still overshoot together, and the kinetic energy keeps a
+    /// floor that grows with the bed depth (docs/dem.md, "Units").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rest_max_displacement_fraction: Option<f64>,
     /// Window of the displacement criterion (s); default 0.05.
