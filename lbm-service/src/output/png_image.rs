@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use super::atomic::{self, WriteError};
-use super::colormap::viridis;
+use figures::viridis;
 
 /// An RGB picture under construction.
 #[derive(Debug, Clone)]

@@ -1,5 +1,6 @@
 //! The viridis colour map (van der Walt & Smith, matplotlib), as 9 anchors interpolated
-//! linearly: perceptually uniform and readable in grey scale.
+//! linearly: perceptually uniform and readable in grey scale. The one implementation in the
+//! workspace; the fluid service and the DEM adapter colour through it.
 
 const ANCHORS: [[f64; 3]; 9] = [
     [68.0, 1.0, 84.0],
@@ -21,4 +22,18 @@ pub fn viridis(t: f64) -> [u8; 3] {
     let w = s - k as f64;
     let c = |j: usize| (ANCHORS[k][j] * (1.0 - w) + ANCHORS[k + 1][j] * w).round() as u8;
     [c(0), c(1), c(2)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ends_are_the_anchors_and_out_of_range_values_clamp() {
+        assert_eq!(viridis(0.0), [68, 1, 84]);
+        assert_eq!(viridis(1.0), [253, 231, 37]);
+        assert_eq!(viridis(-3.0), viridis(0.0));
+        assert_eq!(viridis(7.0), viridis(1.0));
+        assert_eq!(viridis(f64::NAN), viridis(0.0));
+    }
 }
