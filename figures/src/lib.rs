@@ -20,12 +20,14 @@ mod error;
 mod field_map;
 mod layout;
 mod raster;
+mod space_time;
 #[cfg(test)]
 mod testing;
 
 pub use colormap::viridis;
 pub use error::FigureError;
 pub use field_map::{field_map, FieldMap};
+pub use space_time::{space_time, SpaceTime, SPACE_TIME_SIZE_PX};
 
 /// A disk drawn over a figure, in mm; `value` colours it where the figure fills disks.
 #[derive(Debug, Clone, Copy, PartialEq)]
