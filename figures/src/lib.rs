@@ -18,7 +18,9 @@ pub mod colormap;
 mod colour_bar;
 mod error;
 mod field_map;
+mod force_network;
 mod layout;
+mod packing;
 mod raster;
 mod space_time;
 #[cfg(test)]
@@ -27,6 +29,8 @@ mod testing;
 pub use colormap::viridis;
 pub use error::FigureError;
 pub use field_map::{field_map, FieldMap};
+pub use force_network::{force_network, ForceNetwork};
+pub use packing::{packing, Packing};
 pub use space_time::{space_time, SpaceTime, SPACE_TIME_SIZE_PX};
 
 /// A disk drawn over a figure, in mm; `value` colours it where the figure fills disks.
