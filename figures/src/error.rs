@@ -45,4 +45,22 @@ pub enum FigureError {
         #[source]
         source: png::EncodingError,
     },
+    /// A frame of an animation could not be read as PNG.
+    #[error("cannot read the frame {path}: {source}")]
+    Frame {
+        /// The frame.
+        path: PathBuf,
+        /// The decoder's reason.
+        #[source]
+        source: png::DecodingError,
+    },
+    /// The GIF encoder failed.
+    #[error("cannot encode {path} as GIF: {source}")]
+    Gif {
+        /// The file.
+        path: PathBuf,
+        /// The encoder's reason.
+        #[source]
+        source: gif::EncodingError,
+    },
 }

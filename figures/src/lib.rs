@@ -13,6 +13,7 @@
 //! the plotting area's pixels directly (nearest cell), so a 1385 × 801 field costs one pass
 //! over the picture rather than one rectangle per cell.
 
+mod animate;
 mod canvas;
 pub mod colormap;
 mod colour_bar;
@@ -26,6 +27,7 @@ mod space_time;
 #[cfg(test)]
 mod testing;
 
+pub use animate::animate;
 pub use colormap::viridis;
 pub use error::FigureError;
 pub use field_map::{field_map, FieldMap};
