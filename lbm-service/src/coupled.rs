@@ -46,6 +46,9 @@ pub enum CoupledError {
     /// An output file could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
+    /// The picture could not be drawn or written.
+    #[error(transparent)]
+    Figure(#[from] figures::FigureError),
     /// The scene lacks a table a coupled run needs.
     #[error("a coupled run needs both [fluid] and [dem] tables")]
     NotCoupled,
@@ -453,7 +456,9 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         write_particles_csv(&out.join("particles_final.csv"), &states, &forces)?;
         write_probes(scene, &fluid, &units, &out.join("probes"))?;
         if scene.output.png {
-            write_picture(&fluid, &disks, &out.join("velocity.png"))?;
+            let time_s = done as f64 * units.dt;
+            let picture = out.join("velocity.png");
+            write_picture(&fluid, &units, &disks, &scene.title, time_s, &picture)?;
         }
     } else if let Some(CoupledError::Diverged(_)) = &failure {
         status = Status::Diverged;

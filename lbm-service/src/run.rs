@@ -13,7 +13,6 @@ use serde::Serialize;
 use crate::fluid::Fluid;
 use crate::guard::{self, Divergence};
 use crate::output::atomic::{self, Appender, WriteError};
-use crate::output::png_image::Picture;
 use crate::output::vti::{self, Field};
 use crate::probe;
 
@@ -26,6 +25,9 @@ pub enum RunError {
     /// An output file could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
+    /// The picture could not be drawn or written.
+    #[error(transparent)]
+    Figure(#[from] figures::FigureError),
     /// The scene has no fluid to run.
     #[error("the scene has no [fluid] table; a fluid run needs one")]
     NoFluid,
@@ -206,27 +208,59 @@ pub fn write_fields(
     vti::write(path, nx, ny, units.h, &fields)
 }
 
-/// Writes `velocity.png`, the velocity magnitude scaled to its maximum, with the outlines
-/// of `disks` (lattice units) drawn over it.
+/// Writes `velocity.png`: the velocity magnitude (m/s) of the fluid at `time_s` on the
+/// lattice, axes in mm, wall nodes grey, with the outlines of `disks` (lattice units) drawn
+/// over it; the colour bar runs from 0 to the largest speed.
 pub fn write_picture(
     fluid: &Fluid,
+    units: &LatticeUnits,
     disks: &[crate::psm::Disk],
+    title: &str,
+    time_s: f64,
     path: &Path,
-) -> Result<(), WriteError> {
+) -> Result<(), figures::FigureError> {
     let (nx, ny) = (fluid.geo.nx, fluid.geo.ny);
     let speed: Vec<f64> = (0..nx * ny)
         .map(|k| {
             let s = fluid.node(k % nx, k / nx);
-            s.ux.hypot(s.uy)
+            units.velocity_to_si(s.ux.hypot(s.uy))
         })
         .collect();
-    let max = speed.iter().cloned().fold(0.0, f64::max);
-    let mut picture = Picture::of_field(&speed, nx, ny, max, &fluid.geo.solid);
-    for d in disks {
-        picture.circle(nx, ny, d.x, d.y, d.radius);
-    }
-    picture.save(path)
+    let max = speed.iter().copied().fold(0.0, f64::max);
+    let mm = units.h * 1e3;
+    let disks: Vec<figures::Disk> = disks
+        .iter()
+        .map(|d| figures::Disk {
+            x_mm: d.x * mm,
+            y_mm: d.y * mm,
+            r_mm: d.radius * mm,
+            value: None,
+        })
+        .collect();
+    figures::field_map(
+        path,
+        &figures::FieldMap {
+            title,
+            time_s: Some(time_s),
+            nx,
+            ny,
+            cell_mm: mm,
+            values: &speed,
+            mask: &fluid.geo.solid,
+            bar: figures::ColourBar {
+                label: "velocity magnitude (m/s)",
+                min: 0.0,
+                max,
+            },
+            disks: &disks,
+            disks_bar: None,
+            width_px: PICTURE_WIDTH_PX,
+        },
+    )
 }
+
+/// Width of `velocity.png` (pixels).
+pub const PICTURE_WIDTH_PX: u32 = 1200;
 
 pub(crate) fn write_probes(
     scene: &Scene,
@@ -360,7 +394,9 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
         write_fields(&fluid, &units, None, &out.join("fluid_final.vti"))?;
         write_probes(scene, &fluid, &units, &out.join("probes"))?;
         if out_cfg.png {
-            write_picture(&fluid, &[], &out.join("velocity.png"))?;
+            let time_s = step as f64 * units.dt;
+            let picture = out.join("velocity.png");
+            write_picture(&fluid, &units, &[], &scene.title, time_s, &picture)?;
         }
     }
     let cav = cavity(fl);

@@ -2,6 +2,5 @@
 //! complete, so a crash never leaves a half-written file that looks complete.
 
 pub mod atomic;
-pub mod png_image;
 pub mod vti;
 pub mod vtp;
