@@ -37,6 +37,8 @@ pub(crate) struct Layout {
     pub height: u32,
     /// Size factor of text and margins (1 at 1000 px wide).
     pub scale: f64,
+    /// Centre line of the title band.
+    pub title_y: u32,
     /// The plotting area.
     pub plot: Rect,
     /// The colour strips of the bars, left to right.
@@ -52,6 +54,9 @@ const BOTTOM_PAD: f64 = 8.0;
 const BAR_GAP: f64 = 20.0;
 const BAR_STRIP: f64 = 22.0;
 const BAR_LABELS_W: f64 = 100.0;
+/// The shortest colour bar (unscaled): room for its ticks and its label, so a flat plot
+/// gets a bar taller than itself.
+const MIN_BAR_H: f64 = 260.0;
 /// The smallest plot side drawn, in pixels.
 const MIN_PLOT: u32 = 40;
 
@@ -80,10 +85,11 @@ impl Layout {
         }
         let above = px(TITLE_H, s);
         let below = px(X_LABELS_H, s) + px(BOTTOM_PAD, s);
+        let bar_h = if bars > 0 { px(MIN_BAR_H, s) } else { 0 };
         let (plot_h, height) = match height {
             Some(h) => {
                 let plot_h = h.saturating_sub(above + below);
-                if plot_h < MIN_PLOT {
+                if plot_h < MIN_PLOT.max(bar_h) {
                     return Err(format!("a height of {h} px leaves no room for the plot"));
                 }
                 (plot_h, h)
@@ -98,28 +104,32 @@ impl Layout {
                 if plot_h > 16 * width {
                     return Err(format!("the plotted region is {aspect} times taller than wide; a {plot_h} px tall plot is too large"));
                 }
-                (plot_h, above + plot_h + below)
+                (plot_h, above + plot_h.max(bar_h) + below)
             }
         };
+        // Plot and bars share a band between the title and the x labels, centred in it.
+        let band = height - above - below;
         let plot = Rect {
             x: px(Y_LABELS_W, s),
-            y: above,
+            y: above + (band - plot_h) / 2,
             w: plot_w,
             h: plot_h,
         };
+        let strip_h = plot_h.max(bar_h);
         let main_w = plot.x + plot.w + px(RIGHT_PAD, s);
         let strips = (0..bars as u32)
             .map(|i| Rect {
                 x: main_w + i * bar_w + px(BAR_GAP, s),
-                y: above,
+                y: above + (band - strip_h) / 2,
                 w: px(BAR_STRIP, s),
-                h: plot_h,
+                h: strip_h,
             })
             .collect();
         Ok(Layout {
             width,
             height,
             scale: s,
+            title_y: above / 2,
             plot,
             strips,
         })
@@ -224,7 +234,7 @@ impl Layout {
             let root = BitMapBackend::with_buffer(&mut canvas.rgb, (self.width, self.height))
                 .into_drawing_area();
             let drawn = (|| -> DrawResult<()> {
-                let centre = (self.plot.x + self.plot.w / 2, self.plot.y / 2);
+                let centre = (self.plot.x + self.plot.w / 2, self.title_y);
                 self.centred(&root, title, centre, self.title_px(), false)?;
                 body(&root)?;
                 root.present()?;
@@ -259,6 +269,15 @@ mod tests {
         assert!(l.strips[1].x + l.strips[1].w < l.width);
         assert_eq!(l.strips[0].y, l.plot.y);
         assert_eq!(l.strips[0].h, l.plot.h);
+    }
+
+    #[test]
+    fn a_flat_plot_gets_a_bar_taller_than_itself() {
+        let l = Layout::new(1600, 1, 0.07, None).unwrap();
+        let (p, b) = (l.plot, l.strips[0]);
+        assert!(b.h > 3 * p.h);
+        assert!(b.y < p.y && b.y + b.h > p.y + p.h);
+        assert!(b.y + b.h < l.height);
     }
 
     #[test]
