@@ -14,7 +14,8 @@ use protocol::scene::dem::DemBackend;
 use protocol::scene::Scene;
 
 use dem::deposit::{self, measure_dem};
-use dem::output::{picture, series, vtp, write_atomic};
+use dem::output::picture::{self, Colouring};
+use dem::output::{series, vtp, write_atomic};
 use dem::packing::Packing;
 use dem::setup::{self, Setup};
 use dem::Dem;
@@ -254,7 +255,15 @@ fn deposit_cmd(
     packing.write(out)?;
     if let Some(p) = png {
         let h = (report.bed_height_m * 1.25).max(10.0 * dep.mean_diameter_m);
-        picture::write_png(p, &packing.disks, width, h, 1600)?;
+        let time = Some(report.time_s);
+        picture::write_png(
+            p,
+            &s.title,
+            time,
+            &packing.disks,
+            Colouring::Radius,
+            [width, h],
+        )?;
     }
     println!(
         "{}: N = {}, H_0 = {:.2} mm, Φ_0 = {:.4}, settled after {} steps ({:.3} s simulated, {:.1} s wall, {})",
@@ -336,7 +345,16 @@ fn run_cmd(scene: &Path, out: &Path, backend: &Option<String>) -> Result<(), Any
             .collect();
         let top = dem.positions().iter().fold(0.0_f64, |a, p| a.max(p[1]));
         let h = (top + 2.0 * d_mean).min(dem_s.container.height_m);
-        picture::write_png(&out.join("packing.png"), &disks, width, h, 1600)?;
+        let colouring = Colouring::Speed(dem.velocities());
+        let path = out.join("packing.png");
+        picture::write_png(
+            &path,
+            &s.title,
+            Some(dem.time()),
+            &disks,
+            colouring,
+            [width, h],
+        )?;
     }
     let st = dem.stats();
     let summary = serde_json::json!({
