@@ -483,13 +483,11 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         }
     } else if let Some(CoupledError::Diverged(_)) = &failure {
         status = Status::Diverged;
+    } else {
+        status = Status::Failed;
     }
     let fluidization = match injection {
-        Some(inj) => Some(inj.finish(
-            done,
-            failure.is_some() || status == Status::Interrupted,
-            out,
-        )?),
+        Some(inj) => Some(inj.finish(done, status, out)?),
         None => None,
     };
     let summary = CoupledSummary {

@@ -45,6 +45,9 @@ pub enum Status {
     Diverged,
     /// SIGINT/SIGTERM stopped the run; the outputs so far are kept.
     Interrupted,
+    /// Another failure stopped the run (a peer died or hung, an output could not be
+    /// written): `error` says which; the outputs so far are kept.
+    Failed,
 }
 
 /// Contents of `summary.json`.

@@ -2,8 +2,8 @@
 //! (`scenarios/packings/mini.txt`, 40 mm wide, H_0 ≈ 14 mm, the paper's grains, contact
 //! law and resolution) over an 8 mm aperture, parameter set A of Table II.
 //!
-//! - Well below the chimney threshold the bed stays static; well above it a chimney
-//!   reaches the surface. The paper's S1–S10 thresholds for set A follow `U_c ≈ 0.8 s⁻¹ ·
+//! - Well below the chimney threshold the bed stays static (closed by a pressure outlet);
+//!   well above it a chimney reaches the surface (the paper's periodic closure). The paper's S1–S10 thresholds for set A follow `U_c ≈ 0.8 s⁻¹ ·
 //!   H_0` (Fig. 15a), about 0.011 m/s for this bed's height; 0.004 m/s (a third of it) and
 //!   0.1 m/s (nine times it) sit far enough on either side that the narrower bed's
 //!   different walls cannot move the threshold across them.
@@ -21,6 +21,8 @@ use chimney_tests::{binary, column, run_within, unique, Proc, Scratch};
 
 /// Lattice of the reduced scene.
 const NX: usize = 250;
+/// Lattice rows.
+const NY: usize = 160;
 /// Aperture columns (50 h centred).
 const APERTURE: std::ops::Range<usize> = 100..150;
 /// Lattice spacing, m.
@@ -28,22 +30,42 @@ const H: f64 = 1.6e-4;
 /// Grain diameter, m.
 const D: f64 = 2e-3;
 
-/// Writes the reduced scene with injection velocity `u` into `dir` (with its packing).
-fn scene(dir: &Path, u: f64, duration_s: f64, until: &str) -> std::path::PathBuf {
-    let packing = chimney_tests::workspace().join("scenarios/packings/mini.txt");
-    std::fs::copy(&packing, dir.join("packing.txt")).expect("copy packing");
-    let text = format!(
-        r#"title = "reduced fluidization, U = {u} m/s"
-[run]
-duration_s = {duration_s}
-[fluid]
-nodes_x = {NX}
-nodes_y = 160
-spacing_m = {H:e}
-lattice_speed_m_s = 10.0
-density_kg_m3 = 1000.0
-viscosity_m2_s = 5.0e-5
-[fluid.boundaries]
+/// How the reduced scene is closed (docs/fluidization.md, "Closure of the domain").
+#[derive(Clone, Copy)]
+enum Closure {
+    /// Top and bottom periodic, the aperture a `[[fluid.inlet]]` in the wall row.
+    Periodic,
+    /// A pressure outlet on top, the aperture a Zou–He bottom patch.
+    Outlet,
+}
+
+/// The `[fluid.boundaries]` and aperture tables of the reduced scene.
+fn closure_tables(closure: Closure, u: f64) -> String {
+    let (from, to) = (APERTURE.start as f64 * H, APERTURE.end as f64 * H);
+    let (wall, top, width) = ((NY - 1) as f64 * H, NY as f64 * H, NX as f64 * H);
+    match closure {
+        Closure::Periodic => format!(
+            r#"[fluid.boundaries]
+left = {{ kind = "wall" }}
+right = {{ kind = "wall" }}
+bottom = {{ kind = "periodic" }}
+top = {{ kind = "periodic" }}
+[[fluid.obstacle]]
+shape = "rectangle"
+min_m = [0.0, {wall:e}]
+max_m = [{from:e}, {top:e}]
+[[fluid.obstacle]]
+shape = "rectangle"
+min_m = [{to:e}, {wall:e}]
+max_m = [{width:e}, {top:e}]
+[[fluid.inlet]]
+min_m = [{from:e}, {wall:e}]
+max_m = [{to:e}, {top:e}]
+velocity_m_s = [0.0, {u:e}]
+"#
+        ),
+        Closure::Outlet => format!(
+            r#"[fluid.boundaries]
 left = {{ kind = "wall" }}
 right = {{ kind = "wall" }}
 bottom = {{ kind = "wall" }}
@@ -53,7 +75,27 @@ side = "bottom"
 from_m = {from:e}
 to_m = {to:e}
 condition = {{ kind = "velocity", velocity_m_s = [0.0, {u:e}] }}
-[dem]
+"#
+        ),
+    }
+}
+
+/// Writes the reduced scene with injection velocity `u` into `dir` (with its packing).
+fn scene(dir: &Path, closure: Closure, u: f64, duration_s: f64, until: &str) -> std::path::PathBuf {
+    let packing = chimney_tests::workspace().join("scenarios/packings/mini.txt");
+    std::fs::copy(&packing, dir.join("packing.txt")).expect("copy packing");
+    let text = format!(
+        r#"title = "reduced fluidization, U = {u} m/s"
+[run]
+duration_s = {duration_s}
+[fluid]
+nodes_x = {NX}
+nodes_y = {NY}
+spacing_m = {H:e}
+lattice_speed_m_s = 10.0
+density_kg_m3 = 1000.0
+viscosity_m2_s = 5.0e-5
+{tables}[dem]
 density_kg_m3 = 2500.0
 gravity_m_s2 = [0.0, -9.81]
 substeps = 2
@@ -68,7 +110,7 @@ tangential_regularization_n_s_m2 = 1600.0
 width_m = 0.04
 height_m = 0.0256
 [coupling]
-peer_timeout_s = 5.0
+peer_timeout_s = 10.0
 [fluidization]
 mean_diameter_m = {D:e}
 until = "{until}"
@@ -76,8 +118,7 @@ until = "{until}"
 series_every_steps = 625
 png = false
 "#,
-        from = APERTURE.start as f64 * H,
-        to = APERTURE.end as f64 * H,
+        tables = closure_tables(closure, u),
     );
     let path = dir.join("scene.toml");
     std::fs::write(&path, text).expect("scene");
@@ -135,7 +176,10 @@ fn vti_field(path: &Path, name: &str) -> Vec<f64> {
 #[test]
 fn chimney_reaches_the_surface_well_above_the_threshold() {
     let dir = Scratch::new("fz-chimney");
-    let s = run(&dir.0, &scene(&dir.0, 0.1, 0.5, "chimney"));
+    let s = run(
+        &dir.0,
+        &scene(&dir.0, Closure::Periodic, 0.1, 0.5, "chimney"),
+    );
     assert_eq!(s["regime"], "fluidized_chimney", "{s:#}");
     assert_eq!(s["stop_reason"], "chimney");
     let (h0, t0) = (
@@ -177,7 +221,10 @@ fn chimney_reaches_the_surface_well_above_the_threshold() {
 #[test]
 fn bed_stays_static_well_below_the_threshold() {
     let dir = Scratch::new("fz-static");
-    let s = run(&dir.0, &scene(&dir.0, 0.004, 0.2, "duration"));
+    let s = run(
+        &dir.0,
+        &scene(&dir.0, Closure::Outlet, 0.004, 0.2, "duration"),
+    );
     assert_eq!(s["regime"], "static", "{s:#}");
     assert!(s["t0_s"].is_null());
     assert_eq!(s["stop_reason"], "duration");
@@ -190,7 +237,7 @@ fn bed_stays_static_well_below_the_threshold() {
 #[test]
 fn analyze_reads_a_killed_run() {
     let dir = Scratch::new("fz-killed");
-    let path = scene(&dir.0, 0.1, 1.0, "duration");
+    let path = scene(&dir.0, Closure::Outlet, 0.1, 1.0, "duration");
     let id = unique("fz");
     let mut service = Proc::spawn(
         Command::new(binary("lbm-service"))
@@ -245,4 +292,46 @@ fn analyze_reads_a_killed_run() {
     );
     assert!(!status.success());
     assert!(text.contains("scene.toml"), "{text}");
+}
+
+/// Regression: a run whose DEM adapter died wrote `"status": "completed"` with the error
+/// beside it; the status now says that the run failed.
+#[test]
+fn summary_says_failed_when_the_adapter_dies() {
+    let dir = Scratch::new("fz-adapter-dies");
+    let path = scene(&dir.0, Closure::Outlet, 0.1, 1.0, "duration");
+    let id = unique("fz");
+    let mut service = Proc::spawn(
+        Command::new(binary("lbm-service"))
+            .arg("run")
+            .arg(&path)
+            .arg("--out")
+            .arg(&dir.0)
+            .arg("--quiet")
+            .args(["--dem", "connect", "--run-id", &id]),
+    );
+    let mut adapter = Proc::spawn(
+        Command::new(binary("dem-adapter"))
+            .arg("serve")
+            .arg(&path)
+            .args(["--run-id", &id]),
+    );
+    let partial = dir.join("space_time.csv.partial");
+    let t = std::time::Instant::now();
+    while std::fs::read_to_string(&partial).map_or(0, |s| s.lines().count()) < 3 {
+        assert!(t.elapsed() < Duration::from_secs(120), "no samples written");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    adapter.kill();
+    let (status, text) = service
+        .wait_for(Duration::from_secs(20))
+        .expect("the service ends when the adapter dies");
+    assert!(!status.success(), "{text}");
+    let s = summary(&dir.0);
+    assert_eq!(s["status"], "failed", "{s:#}");
+    assert_eq!(s["stop_reason"], "failed");
+    assert!(
+        s["error"].as_str().is_some_and(|e| e.contains("died")),
+        "{s:#}"
+    );
 }

@@ -20,6 +20,7 @@ use super::roi::Roi;
 use crate::fluid::Fluid;
 use crate::output::atomic::WriteError;
 use crate::psm::ParticleMap;
+use crate::run::Status;
 
 /// Why a fluidization run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -31,8 +32,10 @@ pub enum StopReason {
     Chimney,
     /// `until = "steady"`: the fluidized height was steady over the window.
     Steady,
-    /// Interrupted (Ctrl-C, SIGTERM) or failed before the end.
+    /// Interrupted (Ctrl-C, SIGTERM) before the end.
     Interrupted,
+    /// A failure ended the run before its end (`error` in `summary.json`).
+    Failed,
 }
 
 /// The fluidization part of `summary.json`.
@@ -282,18 +285,17 @@ impl Injection {
     }
 
     /// Ends the run: closes `space_time.csv`, writes `fluidized_height.csv`, and returns
-    /// the summary. `done` is the number of steps run; `interrupted` when the run did not
-    /// end by its own criteria.
+    /// the summary. `done` is the number of steps run, `status` how the run loop ended.
     pub fn finish(
         self,
         done: u64,
-        interrupted: bool,
+        status: Status,
         out: &Path,
     ) -> Result<FluidizationSummary, WriteError> {
-        let stop = if interrupted {
-            StopReason::Interrupted
-        } else {
-            self.stop.unwrap_or(StopReason::Interrupted)
+        let stop = match (status, self.stop) {
+            (Status::Interrupted, _) => StopReason::Interrupted,
+            (Status::Completed | Status::Converged, Some(reason)) => reason,
+            _ => StopReason::Failed,
         };
         let mut summary = FluidizationSummary {
             regime: None,
