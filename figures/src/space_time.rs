@@ -162,7 +162,17 @@ fn draw(root: &Root, layout: &Layout, fig: &SpaceTime) -> DrawResult<()> {
         let text = format!("t₀ = {t0:.2} s");
         let (tw, th) = root.estimate_text_size(&text, &label)?;
         let pad = (4.0 * layout.scale) as i32;
-        let (x, y) = (at.0 + 2 * pad, at.1 + 2 * pad);
+        // Right of the marker, or left of it when the label would leave the plot.
+        let right_edge = chart
+            .backend_coord(&(fig.times_s[fig.times_s.len() - 1], z.1))
+            .0;
+        let x = if at.0 + 3 * pad + tw as i32 > right_edge {
+            at.0 - 2 * pad - tw as i32
+        } else {
+            at.0 + 2 * pad
+        };
+        // At the foot of the marker, clear of the legend in the upper corner.
+        let y = chart.backend_coord(&(t0, z.0)).1 - 3 * pad - th as i32;
         root.draw(&Rectangle::new(
             [
                 (x - pad, y - pad),

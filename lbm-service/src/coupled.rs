@@ -50,6 +50,9 @@ pub enum CoupledError {
     /// The picture could not be drawn or written.
     #[error(transparent)]
     Figure(#[from] figures::FigureError),
+    /// An output of the fluidization analysis could not be written.
+    #[error(transparent)]
+    Fluidization(#[from] crate::fluidization::control::OutputError),
     /// The scene lacks a table a coupled run needs.
     #[error("a coupled run needs both [fluid] and [dem] tables")]
     NotCoupled,
@@ -106,11 +109,19 @@ pub struct CoupledSummary {
     pub dem_backend: String,
     /// Where a coupling step spends its time.
     pub step_breakdown: StepBreakdown,
+    /// Wall time of the fluidization analysis over the run (ROI profiles, detection,
+    /// `space_time.csv`), s.
+    pub analysis_wall_s: f64,
+    /// Wall time of the frames and the animation, s.
+    pub pictures_wall_s: f64,
     /// Scenes with `[fluidization]`: the regime, `H_0`, `t_0`, `V_0`, the final fluidized
     /// height and why the run stopped.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub fluidization: Option<FluidizationSummary>,
 }
+
+/// Delay between the frames of `animation.gif`.
+const ANIMATION_DELAY_MS: u16 = 100;
 
 /// Per-step samples of the parts of a coupling step, seconds.
 #[derive(Debug, Default)]
@@ -124,6 +135,10 @@ struct Samples {
     remapped: Vec<usize>,
     /// Rows merged or listed again, per step.
     relisted: Vec<usize>,
+    /// Total time in the fluidization analysis (ROI profiles, detection, `space_time.csv`).
+    analysis: f64,
+    /// Total time drawing frames.
+    pictures: f64,
 }
 
 impl Samples {
@@ -172,6 +187,41 @@ pub fn disks_of(
         omega: s.omega * units.dt,
         radius: coupling.hydraulic_radius_factor * s.radius / units.h,
     }));
+}
+
+/// The grains at their true radius, in mm, filled by their speed (paper Fig. 9), and the
+/// colour bar of that speed.
+fn grains(states: &[ParticleState]) -> (Vec<figures::Disk>, f64) {
+    let speed = |s: &ParticleState| s.vx.hypot(s.vy) * 1e3;
+    let max = states.iter().map(speed).fold(0.0, f64::max);
+    let disks = states
+        .iter()
+        .map(|s| figures::Disk {
+            x_mm: s.x * 1e3,
+            y_mm: s.y * 1e3,
+            r_mm: s.radius * 1e3,
+            value: Some(speed(s)),
+        })
+        .collect();
+    (disks, max)
+}
+
+/// Writes a picture of the fluid's speed with the grains filled by theirs.
+fn write_state_picture(
+    fluid: &Fluid,
+    units: &LatticeUnits,
+    states: &[ParticleState],
+    title: &str,
+    time_s: f64,
+    path: &std::path::Path,
+) -> Result<(), figures::FigureError> {
+    let (disks, max) = grains(states);
+    let bar = figures::ColourBar {
+        label: "grain speed (mm/s)",
+        min: 0.0,
+        max,
+    };
+    write_picture(fluid, units, &disks, Some(bar), title, time_s, path)
 }
 
 fn records(states: &[ParticleState], forces: &[HydroForce]) -> Vec<DiskRecord> {
@@ -305,6 +355,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let mut wait_start = Instant::now();
     let mut step_start = Instant::now();
     let mut pending_row: Option<String> = None;
+    let mut frames = Vec::new();
     // The columns of the pending row after the momentum.
     let mut pending_balance = String::new();
     let particle_density = scene.dem.as_ref().map(|d| d.density_kg_m3).unwrap_or(0.0);
@@ -383,7 +434,9 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         samples.kernel.push(t.elapsed().as_secs_f64());
         done += 1;
         if let Some(inj) = injection.as_mut() {
+            let t = Instant::now();
             inj.observe(done, &map, &states, out)?;
+            samples.analysis += t.elapsed().as_secs_f64();
         }
         let is_series =
             done.is_multiple_of(scene.output.series_every_steps) || is_last(done, &injection);
@@ -432,6 +485,20 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                 }
             }
         }
+        let frame_every = scene.output.frame_every_steps;
+        if frame_every > 0 && done.is_multiple_of(frame_every) {
+            let t = Instant::now();
+            let dir = out.join("frames");
+            std::fs::create_dir_all(&dir).map_err(|source| WriteError {
+                path: dir.clone(),
+                source,
+            })?;
+            let path = dir.join(format!("frame_{done:09}.png"));
+            let time_s = done as f64 * units.dt;
+            write_state_picture(&fluid, &units, &states, &scene.title, time_s, &path)?;
+            frames.push(path);
+            samples.pictures += t.elapsed().as_secs_f64();
+        }
         if is_vtk {
             let phi = map.solid_fraction(fl.nodes_x, n_nodes);
             write_fields(
@@ -470,6 +537,12 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     if let Some(tr) = tracks {
         tr.finish()?;
     }
+    if !frames.is_empty() {
+        let t = Instant::now();
+        figures::animate(&frames, &out.join("animation.gif"), ANIMATION_DELAY_MS)?;
+        samples.pictures += t.elapsed().as_secs_f64();
+    }
+    let (analysis_wall_s, pictures_wall_s) = (samples.analysis, samples.pictures);
     if failure.is_none() {
         let phi = map.solid_fraction(fl.nodes_x, n_nodes);
         write_fields(&fluid, &units, Some(&phi), &out.join("fluid_final.vti"))?;
@@ -479,7 +552,7 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         if scene.output.png {
             let time_s = done as f64 * units.dt;
             let picture = out.join("velocity.png");
-            write_picture(&fluid, &units, &disks, &scene.title, time_s, &picture)?;
+            write_state_picture(&fluid, &units, &states, &scene.title, time_s, &picture)?;
         }
     } else if let Some(CoupledError::Diverged(_)) = &failure {
         status = Status::Diverged;
@@ -498,6 +571,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         particles: particle_count,
         dem_backend: peer.backend,
         step_breakdown: samples.breakdown(fl.nodes_y, n_nodes, particle_count, fluid_only),
+        analysis_wall_s,
+        pictures_wall_s,
         fluidization,
     };
     let json = serde_json::to_string_pretty(&summary).unwrap_or_default();

@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 use lbm::fluidization::control::FluidizationSummary;
 use lbm::fluidization::detect::{analyze, Analysis, Detector};
 use lbm::fluidization::paper::{self, Request};
-use lbm::fluidization::record;
+use lbm::fluidization::{figure, record};
 use lbm::output::atomic;
 use protocol::scene::fluidization::Until;
 use protocol::scene::Scene;
@@ -191,6 +191,9 @@ pub fn analyze_dir(dir: &Path) -> Result<Analysis, String> {
     );
     let a = analyze(&det, &st.times, &st.profiles, fz.steady_window_s);
     record::write_heights(dir, &st.times, &a.fluidized_height_m).map_err(|e| e.to_string())?;
+    let title = format!("{}: space–time diagram", scene.title);
+    figure::write_space_time(dir, &title, &st.times, &st.profiles, fluid.spacing_m, &a)
+        .map_err(|e| e.to_string())?;
     Ok(a)
 }
 
@@ -224,8 +227,9 @@ pub fn analyze_cmd(args: &AnalyzeArgs) -> Result<(), String> {
         a.v0_m_s.map_or("–".into(), |v| format!("{v:.4} m/s")),
     );
     eprintln!(
-        "wrote {} and {}",
+        "wrote {}, {} and {}",
         args.dir.join(record::HEIGHTS).display(),
+        args.dir.join(figure::SPACE_TIME_PNG).display(),
         path.display()
     );
     Ok(())

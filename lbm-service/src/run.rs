@@ -211,13 +211,15 @@ pub fn write_fields(
     vti::write(path, nx, ny, units.h, &fields)
 }
 
-/// Writes `velocity.png`: the velocity magnitude (m/s) of the fluid at `time_s` on the
-/// lattice, axes in mm, wall nodes grey, with the outlines of `disks` (lattice units) drawn
-/// over it; the colour bar runs from 0 to the largest speed.
+/// Writes a picture of the velocity magnitude (m/s) of the fluid at `time_s` on the
+/// lattice (`velocity.png`, the frames of a coupled run), axes in mm, wall nodes grey, with
+/// `grains` drawn over it: outlines, or filled on their own colour bar `grains_bar`; the
+/// fluid's colour bar runs from 0 to the largest speed.
 pub fn write_picture(
     fluid: &Fluid,
     units: &LatticeUnits,
-    disks: &[crate::psm::Disk],
+    grains: &[figures::Disk],
+    grains_bar: Option<figures::ColourBar>,
     title: &str,
     time_s: f64,
     path: &Path,
@@ -231,15 +233,6 @@ pub fn write_picture(
         .collect();
     let max = speed.iter().copied().fold(0.0, f64::max);
     let mm = units.h * 1e3;
-    let disks: Vec<figures::Disk> = disks
-        .iter()
-        .map(|d| figures::Disk {
-            x_mm: d.x * mm,
-            y_mm: d.y * mm,
-            r_mm: d.radius * mm,
-            value: None,
-        })
-        .collect();
     figures::field_map(
         path,
         &figures::FieldMap {
@@ -255,8 +248,8 @@ pub fn write_picture(
                 min: 0.0,
                 max,
             },
-            disks: &disks,
-            disks_bar: None,
+            disks: grains,
+            disks_bar: grains_bar,
             width_px: PICTURE_WIDTH_PX,
         },
     )
@@ -407,7 +400,7 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
         if out_cfg.png {
             let time_s = step as f64 * units.dt;
             let picture = out.join("velocity.png");
-            write_picture(&fluid, &units, &[], &scene.title, time_s, &picture)?;
+            write_picture(&fluid, &units, &[], None, &scene.title, time_s, &picture)?;
         }
     }
     let cav = cavity(fl);

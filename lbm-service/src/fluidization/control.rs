@@ -15,12 +15,24 @@ use protocol::scene::Scene;
 use serde::Serialize;
 
 use super::detect::{analyze, is_steady, Analysis, Detector, Regime};
+use super::figure;
 use super::record::{self, SpaceTimeWriter};
 use super::roi::Roi;
 use crate::fluid::Fluid;
 use crate::output::atomic::WriteError;
 use crate::psm::ParticleMap;
 use crate::run::Status;
+
+/// An output of the fluidization analysis could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// A data file.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// A picture.
+    #[error(transparent)]
+    Figure(#[from] figures::FigureError),
+}
 
 /// Why a fluidization run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -94,6 +106,7 @@ enum Phase {
 #[derive(Debug)]
 pub struct Injection {
     section: FluidizationSection,
+    title: String,
     /// Aperture columns of the lattice.
     pub columns: Range<usize>,
     /// Lattice injection velocity `[ux, uy]` at full strength.
@@ -132,6 +145,7 @@ impl Injection {
             sample_steps: steps_of(section.sample_every_s, units.dt),
             duration_steps: scene.run.total_steps(units.dt),
             section,
+            title: scene.title.clone(),
             columns: first..last + 1,
             velocity: v.map(|c| units.velocity_to_lattice(c)),
             u_si: v[0].hypot(v[1]),
@@ -291,7 +305,7 @@ impl Injection {
         done: u64,
         status: Status,
         out: &Path,
-    ) -> Result<FluidizationSummary, WriteError> {
+    ) -> Result<FluidizationSummary, OutputError> {
         let stop = match (status, self.stop) {
             (Status::Interrupted, _) => StopReason::Interrupted,
             (Status::Completed | Status::Converged, Some(reason)) => reason,
@@ -326,6 +340,8 @@ impl Injection {
             writer.finish()?;
             let a = analyze(&detector, &times, &profiles, self.section.steady_window_s);
             record::write_heights(out, &times, &a.fluidized_height_m)?;
+            let title = format!("{}: space–time diagram", self.title);
+            figure::write_space_time(out, &title, &times, &profiles, self.h, &a)?;
             let injected = (done - switch_step) as f64 * self.dt;
             summary.settle_time_s = switch_step as f64 * self.dt;
             summary.injection_time_s = injected;

@@ -270,6 +270,7 @@ until = "{until}"
 [output]
 series_every_steps = 625
 png = true
+frame_every_steps = 6250
 "#,
         sample = req.sample.to_uppercase(),
         set = set.name,

@@ -475,6 +475,11 @@ pub struct OutputSection {
     /// Steps between `tracks.csv` rows; 0 (default) = `series_every_steps`.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub track_every_steps: u64,
+    /// Coupled runs: steps between the pictures `frames/frame_<step>.png` (fluid speed,
+    /// grains coloured by speed), gathered into `animation.gif` at the end; 0 (default):
+    /// none.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub frame_every_steps: u64,
 }
 
 fn is_zero(v: &u64) -> bool {
@@ -496,6 +501,7 @@ impl Default for OutputSection {
             png: true,
             track_particles: Vec::new(),
             track_every_steps: 0,
+            frame_every_steps: 0,
         }
     }
 }
