@@ -5,7 +5,7 @@
 //! - [`roi`]: the ROI and its void-fraction profile from the coupling's solid fractions;
 //! - [`detect`]: bed height, fluidized height `H_f(t)`, `t_0`, `V_0` and the regime;
 //! - [`paper`]: the paper's scenes (samples S1–S10, parameter sets A–K);
-//! - [`figure`]: `space_time.png`;
+//! - [`figure`]: the picture `space_time.png`;
 //! - [`record`]: `space_time.csv` and `fluidized_height.csv`;
 //! - [`control`]: the run's phases and stop, used by the coupled run loop.
 
