@@ -3,6 +3,7 @@
 //! protocol (`serve`, normally started by `lbm-service run`).
 
 mod bench;
+mod network;
 mod rest;
 mod stability;
 
@@ -83,6 +84,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Sweep the time step factor λ and the stiffness k_n; print where the integration blows up.
     Stability(stability::StabilityArgs),
+    /// Draw the normal contact-force network of a coupled run's final particle states.
+    Network(network::NetworkArgs),
     /// Run a settled packing at rest and measure its kinetic-energy floor and its creep.
     Rest(rest::RestArgs),
 }
@@ -463,6 +466,7 @@ fn main() {
         Command::Bench(a) => bench::run(a),
         Command::Stability(a) => stability::run(a),
         Command::Rest(a) => rest::run(a),
+        Command::Network(a) => network::run(a).map_err(Into::into),
     };
     if let Err(e) = r {
         eprintln!("dem-adapter: error: {e}");

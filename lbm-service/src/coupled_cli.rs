@@ -106,6 +106,33 @@ pub fn describe(s: &CoupledSummary) -> String {
     )
 }
 
+/// Draws `force_network.png` of the run's final particles with the DEM adapter's own
+/// contact law (`dem-adapter network`); a failure is reported and does not fail the run,
+/// whose results are all written by then.
+fn draw_force_network(args: &CoupledArgs, scene_path: &Path, out: &Path) {
+    let Ok(program) = adapter_program(args) else {
+        return;
+    };
+    let picture = out.join("force_network.png");
+    let result = Command::new(&program)
+        .arg("network")
+        .arg(scene_path)
+        .arg("--states")
+        .arg(out.join("particles_final.csv"))
+        .arg("--out")
+        .arg(&picture)
+        .output();
+    match result {
+        Ok(o) if o.status.success() => {}
+        Ok(o) => eprintln!(
+            "warning: no {}: {}",
+            picture.display(),
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => eprintln!("warning: no {}: {e}", picture.display()),
+    }
+}
+
 /// Runs a coupled scene; returns its summary.
 pub fn run(
     scene: &Scene,
@@ -185,6 +212,7 @@ pub fn run(
         out,
         progress: !quiet,
     };
+    let out_dir = opts.out.clone();
     let result = run_coupled(scene, hash, count, &mut svc, &opts);
     drop(svc);
     let child_status = child.and_then(reap);
@@ -194,6 +222,9 @@ pub fn run(
                 if !st.success() {
                     return Err(format!("the DEM adapter exited with {st} after the run"));
                 }
+            }
+            if scene.output.png && args.dem == DemMode::Spawn {
+                draw_force_network(args, scene_path, &out_dir);
             }
             Ok(s)
         }

@@ -233,8 +233,19 @@ fn print_results(scene: &Scene, out: &Path, coupled: bool) {
     if !scene.probe.is_empty() {
         eprintln!("  probes/*.csv           line probes");
     }
+    if coupled && o.png {
+        eprintln!("  force_network.png      normal contact forces of the final state");
+    }
+    if o.frame_every_steps > 0 && coupled {
+        eprintln!(
+            "  frames/*.png, animation.gif  pictures every {} steps",
+            o.frame_every_steps
+        );
+    }
     if scene.fluidization.is_some() {
-        eprintln!("  space_time.csv         void fraction of the ROI's rows over time");
+        eprintln!(
+            "  space_time.csv, .png   void fraction of the ROI's rows over time (paper Fig. 13)"
+        );
         eprintln!("  fluidized_height.csv   fluidized height H_f over time");
     }
     eprintln!("  summary.json           steps, wall time, MLUPS and more");
