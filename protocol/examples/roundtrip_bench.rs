@@ -135,6 +135,7 @@ fn measure(n: usize, iters: usize) -> Result<f64, Box<dyn std::error::Error>> {
     svc.handshake(&Expected {
         particle_count: n,
         scene_hash: HASH,
+        checkpoints: false,
     })?;
     let mut states = vec![ParticleState::default(); n];
     let forces: Vec<HydroForce> = (0..n)

@@ -23,6 +23,16 @@
 //!   N_sub DEM sub-steps with HydroForce[n] held
 //!   constant, then ParticleState[n+1] ──▶ ...
 //!
+//!  checkpoint at step n (the service asks; only an adapter that announced
+//!  CAN_CHECKPOINT in its Hello is asked):
+//!  AwaitForces(n-1) ◀── HydroForce[n-1] with flag CHECKPOINT
+//!   N_sub sub-steps, then write the DEM state        writes the fluid state after n
+//!   after n steps into partial_dir(n), fsync,         steps into partial_dir(n)
+//!   then ParticleState[n] ──▶ AwaitStates(n)
+//!                                                   on receipt: both halves are on disk;
+//!                                                   write the manifest, rename
+//!                                                   partial_dir(n) → step_<n>
+//!
 //!  stop: either side, instead of its next message, sends a StepHeader with STOP
 //!  (| ERROR for a failure) and a reason, then sends nothing more. The service stops
 //!  normally after receiving the last state it needs; the adapter stops only on failure.
@@ -32,6 +42,15 @@
 //! - The first state's step `n0` is chosen by the adapter (0, or a checkpoint's step);
 //!   from then on every message's step is checked: states come as `n0, n0+1, …`, and
 //!   forces for step `n` answer states of step `n`. A wrong step is a protocol error.
+//! - A checkpoint cuts the run between two coupling steps: the fluid after `n` steps and
+//!   the particles after `n` steps, i.e. exactly what a run restarted at `n` needs before
+//!   it receives `ParticleState[n]` (computed by the restarted adapter from its restored
+//!   state). The adapter that cannot write the state it was asked for stops with ERROR
+//!   and the reason instead of sending the states; an adapter restarted from a
+//!   checkpoint sends `n0 = n` as its first step. A service that requires checkpoints
+//!   refuses a hello without [`Hello::CAN_CHECKPOINT`] ([`Refusal::NoCheckpoints`]).
+//!   Either side may take longer than [`Timeouts::step`] for the step after a checkpoint
+//!   (writing to disk): both wait up to [`Timeouts::handshake`] for that message.
 //! - The hint ([`ServiceSide::forces_soon`], [`Transport::hint_message_soon`]) carries
 //!   no data and changes no state: a waiting adapter wakes early and polls briefly, so
 //!   its wake-up overlaps the service's last work. A program that ignores it is correct.
@@ -51,6 +70,7 @@
 //! | [`Hello`] | `protocol_version` | – | [`PROTOCOL_VERSION`] of the adapter |
 //! | | `particle_count` | – | disks in the adapter's scene |
 //! | | `scene_hash` | – | [`crate::messages::scene_hash`] of the scene file's bytes |
+//! | | `capabilities` | – | `CAN_CHECKPOINT`: writes its state when asked |
 //! | | `backend` | – | contact-detection backend, for the log |
 //! | [`HandshakeReply`] | `accepted` | – | 1 accepted, 0 refused |
 //! | | `protocol_version` | – | the service's version |
@@ -58,7 +78,7 @@
 //! | [`StepHeader`] | `step` | – | coupling step `n` |
 //! | | `time` | s | `t_n` |
 //! | | `count` | – | payload elements (particles), 0 for a stop |
-//! | | `flags` | – | `STOP`, `ERROR` |
+//! | | `flags` | – | `STOP`, `ERROR`, `CHECKPOINT` (on forces: write the state after the next step) |
 //! | | `reason` | – | why stopped |
 //! | [`ParticleState`] | `x`, `y` | m | centre at `t_n` |
 //! | | `vx`, `vy` | m/s | velocity at `t_n` |
@@ -87,7 +107,11 @@
 //! let run_id = RunId::fresh(); // passed to the adapter, e.g. `--run-id {run_id}`
 //! let end = IpcService::open(&run_id, &IpcConfig::default())?;
 //! let mut svc = ServiceSide::new(end, Timeouts::default());
-//! let peer = svc.handshake(&Expected { particle_count: n, scene_hash: scene_hash(&scene_bytes) })?;
+//! let peer = svc.handshake(&Expected {
+//!     particle_count: n,
+//!     scene_hash: scene_hash(&scene_bytes),
+//!     checkpoints: false,
+//! })?;
 //! eprintln!("DEM adapter connected, backend {}", peer.backend);
 //! let (mut states, mut forces) = (vec![ParticleState::default(); n], vec![HydroForce::default(); n]);
 //! loop {
@@ -148,6 +172,9 @@ pub struct Expected {
     pub particle_count: usize,
     /// [`crate::messages::scene_hash`] of the service's scene file.
     pub scene_hash: u64,
+    /// The run asks for checkpoints: an adapter without [`Hello::CAN_CHECKPOINT`] is
+    /// refused.
+    pub checkpoints: bool,
 }
 
 /// What the adapter announced, as accepted by the service.
@@ -161,6 +188,8 @@ pub struct PeerInfo {
     pub particle_count: usize,
     /// The adapter's scene hash.
     pub scene_hash: u64,
+    /// Whether the adapter writes checkpoints when asked ([`Hello::CAN_CHECKPOINT`]).
+    pub can_checkpoint: bool,
 }
 
 /// Why the service refused a [`Hello`]; its `Display` is the reason sent to the adapter.
@@ -193,6 +222,14 @@ pub enum Refusal {
         /// The adapter's hash.
         adapter: u64,
     },
+    /// The run asks for checkpoints and the adapter cannot write them.
+    #[error(
+        "the run asks for checkpoints (scene keys `output.checkpoint_every_steps` / \
+         `output.checkpoint_every_minutes`), but the DEM adapter cannot write them: start it \
+         with `--checkpoint-dir RUN_DIR/checkpoints` (lbm-service does so when it spawns it), \
+         or set both keys to 0"
+    )]
+    NoCheckpoints,
 }
 
 /// Why a handshake failed.
@@ -237,6 +274,9 @@ pub struct StepInfo {
     pub step: u64,
     /// Its time `t_n` (s).
     pub time: f64,
+    /// (Forces) the service asks for a checkpoint after this step
+    /// ([`StepHeader::CHECKPOINT`]).
+    pub checkpoint: bool,
 }
 
 impl StepInfo {
@@ -244,6 +284,7 @@ impl StepInfo {
         StepInfo {
             step: h.step,
             time: h.time,
+            checkpoint: h.is_checkpoint(),
         }
     }
 }
@@ -348,6 +389,8 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
                 service: expected.scene_hash,
                 adapter: hello.scene_hash,
             })
+        } else if expected.checkpoints && !hello.can_checkpoint() {
+            Some(Refusal::NoCheckpoints)
         } else {
             None
         };
@@ -364,6 +407,7 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
             backend: hello.backend(),
             particle_count: expected.particle_count,
             scene_hash: hello.scene_hash,
+            can_checkpoint: hello.can_checkpoint(),
         })
     }
 
@@ -415,6 +459,19 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
         time: f64,
         forces: &[HydroForce],
     ) -> Result<(), StepError> {
+        self.send_forces_with(step, time, forces, false)
+    }
+
+    /// As [`ServiceSide::send_forces`]; with `checkpoint` the adapter is asked to write
+    /// its state after step `n + 1` ([`StepHeader::CHECKPOINT`]) before it sends
+    /// `ParticleState[n+1]`.
+    pub fn send_forces_with(
+        &mut self,
+        step: u64,
+        time: f64,
+        forces: &[HydroForce],
+        checkpoint: bool,
+    ) -> Result<(), StepError> {
         let ServiceState::OweForces(n) = self.state else {
             return Err(StepError::NotRunning("no states received to answer"));
         };
@@ -431,8 +488,11 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
                 particle_count: self.particle_count,
             });
         }
-        self.transport
-            .send_step(&StepHeader::step(step, time, forces.len()), forces)?;
+        let mut header = StepHeader::step(step, time, forces.len());
+        if checkpoint {
+            header.flags |= StepHeader::CHECKPOINT;
+        }
+        self.transport.send_step(&header, forces)?;
         self.state = ServiceState::AwaitStates(Some(n + 1));
         Ok(())
     }
@@ -455,6 +515,11 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
     /// Changes the timeouts, e.g. for a step known to take longer.
     pub fn set_timeouts(&mut self, timeouts: Timeouts) {
         self.timeouts = timeouts;
+    }
+
+    /// The timeouts in force.
+    pub fn timeouts(&self) -> Timeouts {
+        self.timeouts
     }
 
     /// Whether SIGINT/SIGTERM was received (see [`Transport::termination_requested`]).
@@ -614,6 +679,11 @@ impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
     /// Changes the timeouts, e.g. for a step known to take longer.
     pub fn set_timeouts(&mut self, timeouts: Timeouts) {
         self.timeouts = timeouts;
+    }
+
+    /// The timeouts in force.
+    pub fn timeouts(&self) -> Timeouts {
+        self.timeouts
     }
 
     /// Whether SIGINT/SIGTERM was received (see [`Transport::termination_requested`]).

@@ -39,6 +39,7 @@ fn expected(n: usize) -> Expected {
     Expected {
         particle_count: n,
         scene_hash: HASH,
+        checkpoints: false,
     }
 }
 
@@ -65,12 +66,57 @@ fn handshake_accepts_matching_hello() {
             backend: "cell-list".into(),
             particle_count: 3,
             scene_hash: HASH,
+            can_checkpoint: false,
         }
     );
     assert_eq!(
         a.expect("adapter accepted").protocol_version,
         PROTOCOL_VERSION
     );
+}
+
+#[test]
+fn handshake_refuses_an_adapter_that_cannot_checkpoint_when_checkpoints_are_asked_for() {
+    let ask = Expected {
+        checkpoints: true,
+        ..expected(3)
+    };
+    let (s, a, _, _) = handshake_with(Hello::new("cell-list", 3, HASH), ask);
+    assert!(matches!(
+        s,
+        Err(HandshakeError::Refused(Refusal::NoCheckpoints))
+    ));
+    match a {
+        Err(HandshakeError::RefusedByService { reason }) => {
+            assert!(reason.contains("--checkpoint-dir"), "{reason}")
+        }
+        other => panic!("adapter got {other:?}"),
+    }
+    let able = Hello::new("cell-list", 3, HASH).with_capabilities(Hello::CAN_CHECKPOINT);
+    let (s, _, _, _) = handshake_with(able, ask);
+    assert!(s.expect("accepted").can_checkpoint);
+}
+
+/// The CHECKPOINT flag of the forces reaches the adapter; ordinary forces do not carry it.
+#[test]
+fn checkpoint_flag_travels_with_the_forces() {
+    let (s, a, mut service, mut adapter) =
+        handshake_with(Hello::new("cell-list", 1, HASH), expected(1));
+    s.expect("service");
+    a.expect("adapter");
+    let mut states = [ParticleState::default()];
+    let mut forces = [HydroForce::default()];
+    for (step, flag) in [(0, false), (1, true), (2, false)] {
+        adapter.send_states(step, 0.0, &states).expect("states");
+        service.recv_states(&mut states).expect("recv states");
+        service
+            .send_forces_with(step, 0.0, &forces, flag)
+            .expect("forces");
+        match adapter.recv_forces(&mut forces).expect("recv forces") {
+            Incoming::Step(info) => assert_eq!((info.step, info.checkpoint), (step, flag)),
+            other => panic!("{other:?}"),
+        }
+    }
 }
 
 #[test]

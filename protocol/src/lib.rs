@@ -5,8 +5,10 @@
 //! channels between threads for tests).
 //!
 //! Neither engine depends on the other; both depend on this crate. See [`coupling`] for
-//! the order of messages, every field's unit, and how failures are reported.
+//! the order of messages, every field's unit, and how failures are reported; see
+//! [`checkpoint`] for the files a checkpoint of a coupled run consists of.
 
+pub mod checkpoint;
 pub mod coupling;
 pub mod messages;
 pub mod scene;

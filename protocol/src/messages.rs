@@ -14,8 +14,9 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of the coupling protocol announced in the handshake. Bump it with every change
 /// of message layout or of the exchange, together with the `.vN` suffix of the changed
-/// type names.
-pub const PROTOCOL_VERSION: u32 = 1;
+/// type names. Version 2 added checkpoints: [`StepHeader::CHECKPOINT`] and
+/// [`Hello::capabilities`].
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Length of the fixed byte array holding a backend name (UTF-8, NUL padded).
 pub const NAME_LEN: usize = 32;
@@ -81,7 +82,7 @@ pub struct HydroForce {
 /// id). A stop message sets [`StepHeader::STOP`] (and [`StepHeader::ERROR`] for a failure),
 /// carries no payload (`count == 0`), and says why in `reason`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("chimney.StepHeader.v1")]
+#[type_name("chimney.StepHeader.v2")]
 #[repr(C)]
 pub struct StepHeader {
     /// Coupling step `n` the payload belongs to (the state at `t_n`, or the force over
@@ -91,7 +92,7 @@ pub struct StepHeader {
     pub time: f64,
     /// Number of payload elements that follow (particles), 0 for a stop.
     pub count: u64,
-    /// Bit set of [`StepHeader::STOP`], [`StepHeader::ERROR`].
+    /// Bit set of [`StepHeader::STOP`], [`StepHeader::ERROR`], [`StepHeader::CHECKPOINT`].
     pub flags: u64,
     /// Why the sender stops (UTF-8, NUL padded); empty unless [`StepHeader::STOP`] is set.
     pub reason: [u8; REASON_LEN],
@@ -102,6 +103,13 @@ impl StepHeader {
     pub const STOP: u64 = 1;
     /// The stop is due to a failure (set together with [`StepHeader::STOP`]).
     pub const ERROR: u64 = 2;
+    /// On the forces of step `n − 1` (LBM → DEM) only: after the sub-steps of this step,
+    /// write the state after `n` steps into the partial checkpoint directory of step `n`
+    /// ([`crate::checkpoint::partial_dir`]), then send `ParticleState[n]`. The service
+    /// writes its own state after `n` steps meanwhile and completes the checkpoint when
+    /// the states arrive (see [`crate::coupling`]). Only sent to an adapter that announced
+    /// [`Hello::CAN_CHECKPOINT`].
+    pub const CHECKPOINT: u64 = 4;
 
     /// Header of an ordinary step message with `count` payload elements.
     pub fn step(step: u64, time: f64, count: usize) -> Self {
@@ -135,6 +143,11 @@ impl StepHeader {
         self.flags & Self::ERROR != 0
     }
 
+    /// Whether this step message asks for a checkpoint ([`StepHeader::CHECKPOINT`]).
+    pub fn is_checkpoint(&self) -> bool {
+        self.flags & Self::CHECKPOINT != 0
+    }
+
     /// The reason text (lossy UTF-8, NUL padding removed).
     pub fn reason(&self) -> String {
         decode_text(&self.reason)
@@ -149,13 +162,14 @@ impl Default for StepHeader {
 
 /// First message of a run, sent by the DEM adapter to the LBM service.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("chimney.Hello.v1")]
+#[type_name("chimney.Hello.v2")]
 #[repr(C)]
 pub struct Hello {
     /// The adapter's [`PROTOCOL_VERSION`].
     pub protocol_version: u32,
-    /// Reserved, zero (keeps the layout free of implicit padding).
-    pub reserved: u32,
+    /// Bit set of what the adapter can do besides stepping: [`Hello::CAN_CHECKPOINT`];
+    /// unknown bits must be zero.
+    pub capabilities: u32,
     /// Number of particles the adapter loaded; fixed for the run.
     pub particle_count: u64,
     /// [`scene_hash`] of the scene file the adapter loaded.
@@ -165,20 +179,35 @@ pub struct Hello {
 }
 
 impl Hello {
-    /// A hello for this crate's [`PROTOCOL_VERSION`].
+    /// The adapter writes its state when asked by [`StepHeader::CHECKPOINT`] (it knows
+    /// the checkpoint directory of the run).
+    pub const CAN_CHECKPOINT: u32 = 1;
+
+    /// A hello for this crate's [`PROTOCOL_VERSION`], without capabilities.
     pub fn new(backend: &str, particle_count: usize, scene_hash: u64) -> Self {
         Hello {
             protocol_version: PROTOCOL_VERSION,
-            reserved: 0,
+            capabilities: 0,
             particle_count: particle_count as u64,
             scene_hash,
             backend: encode_text(backend),
         }
     }
 
+    /// The same hello announcing `capabilities` (bits of [`Hello::CAN_CHECKPOINT`], …).
+    pub fn with_capabilities(mut self, capabilities: u32) -> Self {
+        self.capabilities = capabilities;
+        self
+    }
+
     /// The backend name (lossy UTF-8, NUL padding removed).
     pub fn backend(&self) -> String {
         decode_text(&self.backend)
+    }
+
+    /// Whether the adapter announced [`Hello::CAN_CHECKPOINT`].
+    pub fn can_checkpoint(&self) -> bool {
+        self.capabilities & Self::CAN_CHECKPOINT != 0
     }
 }
 
@@ -292,7 +321,9 @@ mod tests {
             ]
         };
         for n in names {
-            assert!(n.starts_with("chimney.") && n.ends_with(".v1"), "{n}");
+            assert!(n.starts_with("chimney."), "{n}");
+            let v = n.rsplit('.').next().unwrap_or("");
+            assert!(matches!(v, "v1" | "v2"), "{n}");
         }
         let mut sorted = names.to_vec();
         sorted.sort();
@@ -357,6 +388,17 @@ mod tests {
         );
         let h = StepHeader::step(3, 0.1, 10);
         assert!(!h.is_stop() && !h.is_error() && h.reason().is_empty());
+        assert!(!h.is_checkpoint());
+        let c = StepHeader {
+            flags: StepHeader::CHECKPOINT,
+            ..h
+        };
+        assert!(c.is_checkpoint() && !c.is_stop());
+        let hello = Hello::new("cell_list", 3, 7);
+        assert!(!hello.can_checkpoint());
+        assert!(hello
+            .with_capabilities(Hello::CAN_CHECKPOINT)
+            .can_checkpoint());
         assert!(ParticleState {
             flags: ParticleState::FIXED,
             ..Default::default()

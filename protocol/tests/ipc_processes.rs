@@ -103,6 +103,7 @@ fn expected(n: usize) -> Expected {
     Expected {
         particle_count: n,
         scene_hash: HASH,
+        checkpoints: false,
     }
 }
 

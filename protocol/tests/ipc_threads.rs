@@ -52,6 +52,7 @@ fn connected<R: Send + 'static>(
         .handshake(&Expected {
             particle_count: n,
             scene_hash: HASH,
+            checkpoints: false,
         })
         .expect("handshake");
     assert_eq!(info.backend, "cell-list");
@@ -135,6 +136,7 @@ fn refusal_reaches_adapter_over_ipc() {
     let s = service.handshake(&Expected {
         particle_count: 11,
         scene_hash: HASH,
+        checkpoints: false,
     });
     assert!(matches!(s, Err(HandshakeError::Refused(_))), "{s:?}");
     match t.join().expect("adapter thread") {
@@ -215,6 +217,7 @@ fn both_ends_opening_at_once_connect_and_early_stop_arrives() {
         svc.handshake(&Expected {
             particle_count: 1,
             scene_hash: HASH,
+            checkpoints: false,
         })
         .expect("handshake");
         let mut states = [ParticleState::default(); 1];
