@@ -15,6 +15,7 @@
 //!
 //! Units: SI, per unit depth (masses kg/m, forces N/m, stiffness N/m²).
 
+pub mod checkpoint;
 pub mod contact;
 pub mod deposit;
 pub mod detect;

@@ -76,6 +76,15 @@ enum Command {
         /// Contact detector (overrides `dem.backend`).
         #[arg(long)]
         backend: Option<String>,
+        /// The run's checkpoint folder (`RUN_DIR/checkpoints`): the adapter then writes its
+        /// half of a checkpoint there when the service asks (passed by `lbm-service` when
+        /// it spawns the adapter).
+        #[arg(long)]
+        checkpoint_dir: Option<PathBuf>,
+        /// Continue from this checkpoint file (`RUN_DIR/checkpoints/step_N/dem.bin`; passed
+        /// by `lbm-service resume`).
+        #[arg(long)]
+        resume: Option<PathBuf>,
     },
     /// Time detection + forces + integration per step on dense packs, for each backend.
     Bench(bench::BenchArgs),
@@ -389,7 +398,13 @@ fn run_cmd(scene: &Path, out: &Path, backend: &Option<String>) -> Result<(), Any
     }
 }
 
-fn serve_cmd(scene_path: &Path, run_id: &str, backend: &Option<String>) -> Result<(), AnyError> {
+fn serve_cmd(
+    scene_path: &Path,
+    run_id: &str,
+    backend: &Option<String>,
+    checkpoint_dir: &Option<PathBuf>,
+    resume: &Option<PathBuf>,
+) -> Result<(), AnyError> {
     use protocol::coupling::{AdapterSide, Timeouts};
     use protocol::transport::ipc::{IpcAdapter, IpcConfig};
     use protocol::transport::RunId;
@@ -399,16 +414,31 @@ fn serve_cmd(scene_path: &Path, run_id: &str, backend: &Option<String>) -> Resul
     let scene = Scene::load(scene_path)?;
     let hash = protocol::messages::scene_file_hash(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
-    let model = dem::serve::coupled_model(&scene, base, backend_arg(backend)?)?;
+    let mut model = dem::serve::coupled_model(&scene, base, backend_arg(backend)?)?;
     let (Some(fluid), Some(d)) = (&scene.fluid, &scene.dem) else {
         return Err(dem::serve::ServeError::NotCoupled.into());
+    };
+    let first_step = match resume {
+        Some(path) => dem::checkpoint::restore(path, d.substeps, &mut model)?,
+        None => 0,
+    };
+    let checkpoints = dem::serve::Checkpoints {
+        root: checkpoint_dir.clone(),
+        first_step,
     };
     let timeouts = Timeouts {
         step: scene.coupling_or_default().peer_timeout(),
         ..Timeouts::default()
     };
     let mut adapter = AdapterSide::new(end, timeouts);
-    let served = dem::serve::serve(model, d.substeps, fluid.units().dt, hash, &mut adapter)?;
+    let served = dem::serve::serve(
+        model,
+        d.substeps,
+        fluid.units().dt,
+        hash,
+        &mut adapter,
+        &checkpoints,
+    )?;
     eprintln!(
         "dem-adapter: served {} coupling steps ({}); {} sub-steps took {:.1} µs per coupling step (median)",
         served.steps,
@@ -438,7 +468,9 @@ fn main() {
             scene,
             run_id,
             backend,
-        } => serve_cmd(scene, run_id, backend),
+            checkpoint_dir,
+            resume,
+        } => serve_cmd(scene, run_id, backend, checkpoint_dir, resume),
         Command::Bench(a) => bench::run(a),
         Command::Stability(a) => stability::run(a),
     };

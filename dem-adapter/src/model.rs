@@ -31,6 +31,10 @@ use crate::contact::{effective_mass, ContactLaw, DiskKinematics, PairForce};
 use crate::detect::{detector, Candidates, ContactDetector};
 use crate::walls::Wall;
 
+#[path = "model_snapshot.rs"]
+mod snapshot;
+pub use snapshot::{DemState, RestoreError};
+
 /// A disk as given to [`Dem::new`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Disk {

@@ -7,6 +7,11 @@
 //! The DEM time step of a coupled scene is `Δt_D = Δt / N_sub`, `Δt = h / c` the lattice
 //! time step; it must satisfy `Δt_D ≤ λ Δt_cr` (Eq. 20) like any DEM step. Particles listed
 //! in `coupling.fixed_particles` are held in place ([`Dem::fix`]).
+//!
+//! Checkpoints: an adapter given the run's checkpoint folder ([`Checkpoints`]) announces
+//! `CAN_CHECKPOINT`; when the forces of step `n − 1` carry `CHECKPOINT` it writes its state
+//! after step `n` there ([`crate::checkpoint`]) before it sends `ParticleState[n]`. A model
+//! restored from a checkpoint starts the exchange at the checkpoint's step.
 
 use std::path::Path;
 
@@ -16,6 +21,7 @@ use protocol::scene::dem::DemBackend;
 use protocol::scene::Scene;
 use protocol::transport::{AdapterRole, Transport, TransportError};
 
+use crate::checkpoint::{self, CheckpointError};
 use crate::model::{BlowUp, ExternalError};
 use crate::setup::{self, SetupError};
 use crate::Dem;
@@ -71,6 +77,22 @@ pub enum ServeError {
     /// A stop could not be sent.
     #[error("cannot tell the LBM service to stop: {0}")]
     Transport(#[from] TransportError),
+    /// A checkpoint could not be written (the service was told why).
+    #[error("checkpoint: {0}")]
+    Checkpoint(#[from] CheckpointError),
+    /// The service asked for a checkpoint this adapter was not set up to write.
+    #[error("the LBM service asked for a checkpoint at step {0}, but this adapter has no checkpoint folder (start it with --checkpoint-dir RUN_DIR/checkpoints)")]
+    NoCheckpointDir(u64),
+}
+
+/// Where the adapter writes its half of a checkpoint, and from which step it starts.
+#[derive(Debug, Clone, Default)]
+pub struct Checkpoints {
+    /// The run's checkpoint folder (`RUN_DIR/checkpoints`); `None`: this adapter cannot
+    /// checkpoint and says so in its hello.
+    pub root: Option<std::path::PathBuf>,
+    /// The coupling step of the restored model (0 for a fresh run).
+    pub first_step: u64,
 }
 
 /// What a served run did.
@@ -151,27 +173,43 @@ fn fill_states(dem: &Dem, states: &mut [ParticleState]) {
     }
 }
 
-/// Serves the coupled run of `scene` (whose file hashes to `scene_hash`) over `adapter`.
+/// Serves the coupled run of `scene` (whose file hashes to `scene_hash`) over `adapter`,
+/// writing checkpoints into `checkpoints.root` when asked.
 pub fn serve<T: Transport<Role = AdapterRole>>(
     mut dem: Dem,
     substeps: u32,
     dt_lbm: f64,
     scene_hash: u64,
     adapter: &mut AdapterSide<T>,
+    checkpoints: &Checkpoints,
 ) -> Result<Served, ServeError> {
     let n = dem.len();
-    adapter.announce(&Hello::new(dem.backend_name(), n, scene_hash))?;
+    let caps = if checkpoints.root.is_some() {
+        Hello::CAN_CHECKPOINT
+    } else {
+        0
+    };
+    adapter.announce(&Hello::new(dem.backend_name(), n, scene_hash).with_capabilities(caps))?;
     let mut states = vec![ParticleState::default(); n];
     let mut forces = vec![HydroForce::default(); n];
     let mut ext = vec![[0.0; 3]; n];
-    let mut step = 0u64;
+    let mut step = checkpoints.first_step;
     let mut times = Vec::new();
+    let timeouts = adapter.timeouts();
+    // After a checkpoint the service writes its half before it answers: wait as long as
+    // for the handshake for that one message.
+    let slow = protocol::coupling::Timeouts {
+        step: timeouts.handshake.max(timeouts.step),
+        ..timeouts
+    };
+    let mut checkpoint_asked = false;
     loop {
         let time = step as f64 * dt_lbm;
         fill_states(&dem, &mut states);
         adapter.send_states(step, time, &states)?;
+        adapter.set_timeouts(if checkpoint_asked { slow } else { timeouts });
         match adapter.recv_forces(&mut forces) {
-            Ok(Incoming::Step(_)) => {}
+            Ok(Incoming::Step(info)) => checkpoint_asked = info.checkpoint,
             Ok(Incoming::Stopped(stop)) if stop.error => {
                 return Err(ServeError::ServiceFailed(stop))
             }
@@ -210,5 +248,15 @@ pub fn serve<T: Transport<Role = AdapterRole>>(
             return Err(b.into());
         }
         step += 1;
+        if checkpoint_asked {
+            let written = match &checkpoints.root {
+                Some(root) => checkpoint::write(root, step, substeps, &dem).map_err(Into::into),
+                None => Err(ServeError::NoCheckpointDir(step)),
+            };
+            if let Err(e) = written {
+                adapter.stop(step, step as f64 * dt_lbm, true, &e.to_string())?;
+                return Err(e);
+            }
+        }
     }
 }
