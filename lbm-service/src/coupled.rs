@@ -3,10 +3,18 @@
 //! partially saturated coupling, and send `HydroForce[n]` (see `protocol::coupling` for the
 //! state machine). The transport is a type parameter: iceoryx2 between processes, or the
 //! in-process one in tests.
+//!
+//! Checkpoints (`crate::checkpoint`): with an adapter that can write its half, the run asks
+//! for one every `output.checkpoint_every_steps` steps, every
+//! `output.checkpoint_every_minutes`, at its end, and on SIGINT/SIGTERM, which then finish
+//! the step under way and stop after its checkpoint. [`run_coupled_from`] continues a run
+//! from a checkpoint, appending to its files from where they were at the checkpoint.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use protocol::coupling::{Expected, HandshakeError, Incoming, PeerStop, ServiceSide, StepError};
+use protocol::coupling::{
+    Expected, HandshakeError, Incoming, PeerStop, ServiceSide, StepError, Timeouts,
+};
 use protocol::messages::{HydroForce, ParticleState};
 use protocol::scene::coupling::CouplingSection;
 use protocol::scene::Scene;
@@ -14,8 +22,9 @@ use protocol::transport::{ServiceRole, Transport, TransportError};
 use protocol::units::LatticeUnits;
 use serde::Serialize;
 
+use crate::checkpoint::{CheckpointError, Restart, Schedule, ServiceState};
 use crate::fluid::Fluid;
-use crate::fluidization::control::{FluidizationSummary, Injection};
+use crate::fluidization::control::{self, FluidizationSummary, Injection};
 use crate::guard::{self, Divergence};
 use crate::momentum_balance::{body_force_input, wall_force};
 use crate::output::atomic::{self, Appender, WriteError};
@@ -50,6 +59,20 @@ pub enum CoupledError {
     /// The scene lacks a table a coupled run needs.
     #[error("a coupled run needs both [fluid] and [dem] tables")]
     NotCoupled,
+    /// A checkpoint could not be written (the adapter was told to stop).
+    #[error("checkpoint: {0}")]
+    Checkpoint(#[from] CheckpointError),
+    /// The checkpoint's fluidization state does not fit the scene.
+    #[error("cannot resume: {0}")]
+    Restore(#[from] control::RestoreError),
+    /// The adapter started at another step than the checkpoint's.
+    #[error("the DEM adapter started at step {found}, the run continues from step {expected}: it was not given this checkpoint's dem.bin (--resume)")]
+    StartStep {
+        /// The checkpoint's step.
+        expected: u64,
+        /// The adapter's first step.
+        found: u64,
+    },
     /// `output.track_particles` names a particle the packing lacks.
     #[error("scene key `output.track_particles` lists particle {id}, but the run has {count} particles (ids 0..{count})")]
     UnknownTrackedParticle {
@@ -107,6 +130,13 @@ pub struct CoupledSummary {
     /// height and why the run stopped.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub fluidization: Option<FluidizationSummary>,
+    /// The steps of the checkpoints this run was resumed from, oldest first (`steps`,
+    /// `wall_time_s` and `step_breakdown` then describe the last part alone).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub resumed_from_steps: Vec<u64>,
+    /// The newest checkpoint written, relative to the run directory.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub last_checkpoint: Option<String>,
 }
 
 /// Per-step samples of the parts of a coupling step, seconds.
@@ -228,6 +258,26 @@ fn write_particles_csv(
     })
 }
 
+/// Receives the states after SIGINT/SIGTERM: a blocking receive then ends at once, so
+/// poll for them (up to `limit`) to finish the step under way.
+fn recv_despite_termination<T: Transport<Role = ServiceRole>>(
+    svc: &mut ServiceSide<T>,
+    states: &mut [ParticleState],
+    limit: Duration,
+) -> Result<Incoming, StepError> {
+    let t = Instant::now();
+    loop {
+        match svc.recv_states(states) {
+            Err(StepError::Transport(TransportError::TerminationRequested))
+                if t.elapsed() < limit =>
+            {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            r => return r,
+        }
+    }
+}
+
 /// Runs the coupled scene over `svc`, writing into `opts.out`. `scene_hash` is the hash
 /// of the scene file's bytes, `particle_count` the count the service expects.
 pub fn run_coupled<T: Transport<Role = ServiceRole>>(
@@ -237,6 +287,20 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     svc: &mut ServiceSide<T>,
     opts: &RunOptions,
 ) -> Result<CoupledSummary, CoupledError> {
+    run_coupled_from(scene, scene_hash, particle_count, svc, opts, None)
+}
+
+/// [`run_coupled`], continuing from `restart` if given (the run directory's scene and
+/// its newest checkpoint, see [`crate::checkpoint::load_newest`]; the adapter must have
+/// been started from the same checkpoint).
+pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
+    scene: &Scene,
+    scene_hash: u64,
+    particle_count: usize,
+    svc: &mut ServiceSide<T>,
+    opts: &RunOptions,
+    restart: Option<Restart>,
+) -> Result<CoupledSummary, CoupledError> {
     let fl = scene.fluid.as_ref().ok_or(CoupledError::NotCoupled)?;
     if scene.dem.is_none() {
         return Err(CoupledError::NotCoupled);
@@ -244,7 +308,17 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let coupling = scene.coupling_or_default();
     let units = fl.units();
     let out = &opts.out;
-    start_output(scene, out)?;
+    if restart.is_none() {
+        start_output(scene, out)?;
+    }
+    // Checkpoints record the run directory's scene file, which a resume loads.
+    let run_scene_hash =
+        protocol::messages::scene_file_hash(&out.join("scene.toml")).map_err(|source| {
+            WriteError {
+                path: out.join("scene.toml"),
+                source,
+            }
+        })?;
 
     if let Some(&id) = scene
         .output
@@ -260,10 +334,39 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let peer = svc.handshake(&Expected {
         particle_count,
         scene_hash,
+        checkpoints: scene.output.checkpoints_requested(),
     })?;
+    let mut schedule = (scene.output.checkpoints_enabled() && peer.can_checkpoint).then(|| {
+        Schedule::new(
+            out.join(protocol::checkpoint::FOLDER),
+            scene.output.checkpoint_steps(),
+            scene.output.checkpoint_interval(),
+        )
+    });
+    if scene.output.checkpoints_enabled() && !peer.can_checkpoint {
+        eprintln!(
+            "no checkpoints: the DEM adapter cannot write them (start it with \
+             `--checkpoint-dir {}`)",
+            out.join(protocol::checkpoint::FOLDER).display()
+        );
+    }
     let mut fluid = Fluid::from_scene(fl);
     let n_nodes = fl.nodes_x * fl.nodes_y;
     let mut injection = Injection::of_scene(scene);
+    let mut map = ParticleMap::default();
+    let start = restart.as_ref().map_or(0, |r| r.state.step);
+    let mut resumed_from = Vec::new();
+    let mut last_checkpoint = None;
+    if let Some(r) = &restart {
+        fluid.f.copy_from_slice(&r.populations);
+        map = ParticleMap::new(&fluid.geo, &r.footprints, coupling.solid_fraction);
+        if let (Some(inj), Some(state)) = (injection.as_mut(), &r.state.injection) {
+            inj.restore(state, out)?;
+        }
+        resumed_from.clone_from(&r.state.resumed_from);
+        resumed_from.push(start);
+    }
+    let output_len = |name: &str| restart.as_ref().and_then(|r| r.state.output_len(name));
     // Without `[fluidization]` the run lasts `run`'s steps; with it, the controller decides.
     let total = scene.run.total_steps(units.dt);
     let is_last = |done: u64, injection: &Option<Injection>| match injection {
@@ -274,8 +377,12 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let mut forces = vec![HydroForce::default(); particle_count];
     let mut lattice_forces = vec![[0.0; 3]; particle_count];
     let mut disks = Vec::with_capacity(particle_count);
-    let mut series = Appender::create(
-        &out.join("series.csv"),
+    let open = |name: &str, header: &str| match output_len(name) {
+        Some(len) => Appender::resume(&out.join(name), len),
+        None => Appender::create(&out.join(name), header),
+    };
+    let mut series = open(
+        "series.csv",
         "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,hydro_force_x_n_m,hydro_force_y_n_m,\
          momentum_x_kg_m_s_per_m,momentum_y_kg_m_s_per_m,body_force_x_n_m,body_force_y_n_m,\
          wall_force_x_n_m,wall_force_y_n_m",
@@ -283,8 +390,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
     let mut tracks = if scene.output.track_particles.is_empty() {
         None
     } else {
-        Some(Appender::create(
-            &out.join("tracks.csv"),
+        Some(open(
+            "tracks.csv",
             "step,time_s,id,x,y,vx,vy,omega,fx,fy,torque",
         )?)
     };
@@ -292,25 +399,47 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         opts.progress,
         injection.as_ref().map_or(total, Injection::max_steps),
     );
+    if let Some(b) = &bar {
+        b.set_position(start);
+    }
     let cell_mass = units.rho * units.h * units.h;
     let mut samples = Samples::default();
     let t0 = Instant::now();
     let mut status = Status::Completed;
     let mut failure: Option<CoupledError> = None;
-    let mut done = 0u64;
-    let mut map = ParticleMap::default();
+    let mut done = start;
     let mut wait_start = Instant::now();
     let mut step_start = Instant::now();
     let mut pending_row: Option<String> = None;
     // The columns of the pending row after the momentum.
     let mut pending_balance = String::new();
     let particle_density = scene.dem.as_ref().map(|d| d.density_kg_m3).unwrap_or(0.0);
+    let timeouts = svc.timeouts();
+    // The states after a checkpoint come once the adapter has written its half.
+    let slow = Timeouts {
+        step: timeouts.handshake.max(timeouts.step),
+        ..timeouts
+    };
+    // SIGINT/SIGTERM with checkpoints: finish the step under way, checkpoint, stop.
+    let mut interrupting = false;
     loop {
-        let info = match svc.recv_states(&mut states) {
+        let received = if interrupting {
+            recv_despite_termination(svc, &mut states, slow.step)
+        } else {
+            svc.recv_states(&mut states)
+        };
+        svc.set_timeouts(timeouts);
+        let info = match received {
             Ok(Incoming::Step(s)) => s,
             Ok(Incoming::Stopped(stop)) => {
                 failure = Some(CoupledError::AdapterStopped(stop));
                 break;
+            }
+            Err(StepError::Transport(TransportError::TerminationRequested))
+                if schedule.is_some() && !interrupting =>
+            {
+                interrupting = true;
+                continue;
             }
             Err(StepError::Transport(TransportError::TerminationRequested)) => {
                 let _ = svc.stop(
@@ -327,7 +456,17 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                 break;
             }
         };
-        if done > 0 {
+        if info.step != done {
+            let e = CoupledError::StartStep {
+                expected: done,
+                found: info.step,
+            };
+            let _ = svc.stop(info.step, info.time, true, &e.to_string());
+            failure = Some(e);
+            break;
+        }
+        // On the first step of a resumed run the rows of step `done` are written already.
+        if done > start {
             samples.wait.push(wait_start.elapsed().as_secs_f64());
             samples.step.push(step_start.elapsed().as_secs_f64());
             if let Some(row) = pending_row.take() {
@@ -356,8 +495,58 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                 }
             }
         }
+        if schedule.is_none() && crate::interrupt::requested() {
+            let _ = svc.stop(done, info.time, false, "interrupted (SIGINT/SIGTERM)");
+            status = Status::Interrupted;
+            break;
+        }
+        if let Some(sch) = schedule.as_mut().filter(|s| s.pending == Some(done)) {
+            // Both halves after `done` steps: the adapter's is on disk (it sent the
+            // states after writing it), the fluid has not moved since.
+            series.sync()?;
+            if let Some(tr) = tracks.as_mut() {
+                tr.sync()?;
+            }
+            if let Some(inj) = injection.as_mut() {
+                inj.sync()?;
+            }
+            let mut outputs = vec![("series.csv".to_string(), series.len())];
+            if let Some(tr) = &tracks {
+                outputs.push(("tracks.csv".to_string(), tr.len()));
+            }
+            let state = ServiceState {
+                version: crate::checkpoint::RECORD_VERSION,
+                step: done,
+                nodes: [fl.nodes_x, fl.nodes_y],
+                particles: particle_count,
+                injection: injection.as_ref().map(Injection::state),
+                outputs,
+                resumed_from: resumed_from.clone(),
+                finished: is_last(done, &injection),
+            };
+            match sch.complete(&state, &fluid.f, &map, run_scene_hash) {
+                Ok(dir) => {
+                    last_checkpoint = dir.strip_prefix(out).ok().map(|p| p.display().to_string());
+                }
+                Err(e) => {
+                    let _ = svc.stop(info.step, info.time, true, &e.to_string());
+                    failure = Some(e.into());
+                    break;
+                }
+            }
+            if interrupting {
+                let _ = svc.stop(
+                    done,
+                    info.time,
+                    false,
+                    "interrupted (SIGINT/SIGTERM), checkpoint written",
+                );
+                status = Status::Interrupted;
+                break;
+            }
+        }
         step_start = Instant::now();
-        if done > 0 && is_last(done, &injection) {
+        if done > start && is_last(done, &injection) {
             svc.stop(info.step, info.time, false, "end of run")?;
             break;
         }
@@ -444,8 +633,22 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
                 &records(&states, &forces),
             )?;
         }
+        // A checkpoint after `done` steps: on SIGINT/SIGTERM, at the end, or when due.
+        let mut checkpoint = false;
+        if let Some(sch) = schedule.as_mut() {
+            interrupting |= svc.termination_requested() || crate::interrupt::requested();
+            if interrupting || is_last(done, &injection) || sch.due(done) {
+                if let Err(e) = sch.begin(done) {
+                    let _ = svc.stop(info.step, info.time, true, &e.to_string());
+                    failure = Some(e.into());
+                    break;
+                }
+                checkpoint = true;
+                svc.set_timeouts(slow);
+            }
+        }
         wait_start = Instant::now();
-        svc.send_forces(info.step, info.time, &forces)?;
+        svc.send_forces_with(info.step, info.time, &forces, checkpoint)?;
         if let Some(b) = &bar {
             b.set_position(done);
         }
@@ -498,6 +701,8 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
         dem_backend: peer.backend,
         step_breakdown: samples.breakdown(fl.nodes_y, n_nodes, particle_count, fluid_only),
         fluidization,
+        resumed_from_steps: resumed_from,
+        last_checkpoint,
     };
     let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
     atomic::write(&out.join("summary.json"), |w| {

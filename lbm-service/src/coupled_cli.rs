@@ -1,13 +1,15 @@
 //! `lbm-service run` for a coupled scene: opens the shared-memory services under a run id,
 //! spawns the DEM adapter (or waits for one started by hand with `--dem connect`), runs the
-//! exchange, and makes sure the child process ends with the run.
+//! exchange, and makes sure the child process ends with the run; `lbm-service resume`
+//! continues such a run from its newest checkpoint.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
-use lbm::coupled::{run_coupled, CoupledSummary};
+use lbm::checkpoint::{load_newest, Restart};
+use lbm::coupled::{run_coupled_from, CoupledSummary};
 use lbm::run::RunOptions;
 use protocol::coupling::{ServiceSide, Timeouts};
 use protocol::messages::scene_hash;
@@ -44,6 +46,28 @@ pub struct CoupledArgs {
     /// Contact-detection backend passed to the spawned adapter (`cell-list`, `rapier`).
     #[arg(long)]
     backend: Option<String>,
+}
+
+/// The scene as the run directory keeps it (`DIR/scene.toml`): a relative packing file
+/// is made absolute, so that the copy loads from the run directory (`lbm-service resume`).
+/// A scene that already is the run directory's copy is left as it is.
+fn resolved_for(scene: &Scene, scene_path: &Path, out: &Path) -> Scene {
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    let mut resolved = scene.clone();
+    if same(scene_path, &out.join("scene.toml")) {
+        return resolved;
+    }
+    if let Some(file) = resolved.dem.as_mut().and_then(|d| d.packing_file.as_mut()) {
+        if file.is_relative() {
+            let base = scene_path.parent().unwrap_or(Path::new("."));
+            let joined = Scene::resolve(base, file);
+            *file = std::path::absolute(&joined).unwrap_or(joined);
+        }
+    }
+    resolved
 }
 
 /// Particles in the scene: the packing file's data lines, or the deposit count.
@@ -114,6 +138,91 @@ pub fn run(
     quiet: bool,
     args: &CoupledArgs,
 ) -> Result<CoupledSummary, String> {
+    run_from(scene, scene_path, out, quiet, args, None)
+}
+
+/// Options of `lbm-service resume`.
+#[derive(Args, Debug, Clone)]
+pub struct ResumeArgs {
+    /// The run directory (holding `scene.toml` and `checkpoints/`).
+    pub dir: PathBuf,
+    /// Worker threads [default: all cores]; use the count of the interrupted run for a
+    /// result bit-identical to an uninterrupted one.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// The DEM adapter program [default: `dem-adapter` next to this executable].
+    #[arg(long)]
+    pub dem_command: Option<PathBuf>,
+    /// Contact-detection backend passed to the spawned adapter (`cell-list`, `rapier`).
+    #[arg(long)]
+    pub backend: Option<String>,
+}
+
+/// Loads `DIR/scene.toml` and its newest checkpoint, refusing one that does not fit.
+pub fn load_resume(dir: &Path) -> Result<(Scene, PathBuf, Restart), String> {
+    let scene_path = dir.join("scene.toml");
+    if !scene_path.is_file() {
+        return Err(format!(
+            "{} not found: is {} the directory of a coupled run?",
+            scene_path.display(),
+            dir.display()
+        ));
+    }
+    let scene = Scene::load(&scene_path).map_err(|e| e.to_string())?;
+    let fl = scene
+        .fluid
+        .as_ref()
+        .ok_or("the run's scene has no [fluid] table: only coupled runs resume")?;
+    let hash = protocol::messages::scene_file_hash(&scene_path)
+        .map_err(|e| format!("cannot read {}: {e}", scene_path.display()))?;
+    let count = particle_count(&scene, &scene_path)?;
+    let restart = load_newest(dir, hash, [fl.nodes_x, fl.nodes_y], count)
+        .map_err(|e| format!("cannot resume {}: {e}", dir.display()))?;
+    Ok((scene, scene_path, restart))
+}
+
+/// Continues the coupled run in `args.dir` from its newest checkpoint.
+pub fn resume(
+    scene: &Scene,
+    scene_path: &Path,
+    restart: Restart,
+    args: &ResumeArgs,
+) -> Result<CoupledSummary, String> {
+    eprintln!(
+        "resuming {} from {} (step {})",
+        args.dir.display(),
+        restart.dir.display(),
+        restart.manifest.step
+    );
+    let coupled = CoupledArgs {
+        dem: DemMode::Spawn,
+        dem_command: args.dem_command.clone(),
+        run_id: None,
+        backend: args.backend.clone(),
+    };
+    run_from(
+        scene,
+        scene_path,
+        args.dir.clone(),
+        args.quiet,
+        &coupled,
+        Some(restart),
+    )
+}
+
+fn run_from(
+    scene: &Scene,
+    scene_path: &Path,
+    out: PathBuf,
+    quiet: bool,
+    args: &CoupledArgs,
+    restart: Option<Restart>,
+) -> Result<CoupledSummary, String> {
+    let checkpoint_dir = out.join(protocol::checkpoint::FOLDER);
+    let dem_file = restart.as_ref().map(Restart::dem_file);
     let bytes = std::fs::read(scene_path)
         .map_err(|e| format!("cannot read {}: {e}", scene_path.display()))?;
     let hash = scene_hash(&bytes);
@@ -135,6 +244,7 @@ pub fn run(
         ..IpcConfig::default()
     };
     let end = IpcService::open(&run_id, &config).map_err(|e| e.to_string())?;
+    lbm::interrupt::install();
     let child =
         match args.dem {
             DemMode::Spawn => {
@@ -163,15 +273,27 @@ pub fn run(
                 if let Some(b) = &args.backend {
                     cmd.arg("--backend").arg(b);
                 }
+                if scene.output.checkpoints_enabled() {
+                    cmd.arg("--checkpoint-dir").arg(&checkpoint_dir);
+                }
+                if let Some(f) = &dem_file {
+                    cmd.arg("--resume").arg(f);
+                }
+                // Its own process group: Ctrl-C at the terminal reaches the service alone,
+                // which then finishes the step, checkpoints and stops the adapter.
+                #[cfg(unix)]
+                std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
                 Some(cmd.spawn().map_err(|e| {
                     format!("cannot start the DEM adapter {}: {e}", program.display())
                 })?)
             }
             DemMode::Connect => {
                 eprintln!(
-                    "waiting for a DEM adapter: start it with `dem-adapter serve {} --run-id {}`",
+                    "waiting for a DEM adapter: start it with `dem-adapter serve {} --run-id {} \
+                     --checkpoint-dir {}`",
                     scene_path.display(),
-                    run_id.as_str()
+                    run_id.as_str(),
+                    checkpoint_dir.display()
                 );
                 None
             }
@@ -185,7 +307,8 @@ pub fn run(
         out,
         progress: !quiet,
     };
-    let result = run_coupled(scene, hash, count, &mut svc, &opts);
+    let resolved = resolved_for(scene, scene_path, &opts.out);
+    let result = run_coupled_from(&resolved, hash, count, &mut svc, &opts, restart);
     drop(svc);
     let child_status = child.and_then(reap);
     match result {

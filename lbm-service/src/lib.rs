@@ -4,12 +4,14 @@
 
 pub mod bench;
 pub mod boundary;
+pub mod checkpoint;
 pub mod collision;
 pub mod coupled;
 pub mod coverage;
 pub mod fluid;
 pub mod fluidization;
 pub mod guard;
+pub mod interrupt;
 pub mod lattice;
 pub mod momentum_balance;
 pub mod output;

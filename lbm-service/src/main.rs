@@ -49,6 +49,9 @@ enum Command {
         #[command(flatten)]
         coupled: coupled_cli::CoupledArgs,
     },
+    /// Continue a coupled run from its newest checkpoint (`DIR/checkpoints/step_N`) to its
+    /// end, appending to its outputs.
+    Resume(coupled_cli::ResumeArgs),
     /// Write and run one of the paper's injection scenes (sample S1–S10, parameter set A–K).
     Fluidize(fluidize_cli::FluidizeArgs),
     /// Chimney analysis of a fluidization run directory (finished or interrupted).
@@ -202,6 +205,19 @@ fn run_coupled_scene(
     Ok(())
 }
 
+/// `lbm-service resume DIR`.
+fn resume(args: &coupled_cli::ResumeArgs) -> Result<(), String> {
+    let (scene, path, restart) = coupled_cli::load_resume(&args.dir)?;
+    let summary =
+        pool(args.threads)?.install(|| coupled_cli::resume(&scene, &path, restart, args))?;
+    eprintln!("{}", coupled_cli::describe(&summary));
+    print_results(&scene, &args.dir, true);
+    if let Some(f) = &summary.fluidization {
+        fluidize_cli::print_fluidization(f);
+    }
+    Ok(())
+}
+
 /// Lists the files a completed run of `scene` wrote into `out`.
 fn print_results(scene: &Scene, out: &Path, coupled: bool) {
     let o = &scene.output;
@@ -247,6 +263,7 @@ fn main() -> ExitCode {
             quiet,
             coupled,
         } => run(scene, out, threads, quiet, coupled),
+        Command::Resume(args) => resume(&args),
         Command::Fluidize(args) => fluidize_cli::fluidize(&args),
         Command::Analyze(args) => fluidize_cli::analyze_cmd(&args),
         Command::Check { scene } => check(&scene),

@@ -3,7 +3,8 @@
 //! profiles every `sample_every_s` written to `space_time.csv`, the fluidized height
 //! followed as they come, and the stop (`run.duration_s` after `t = 0`, or earlier by
 //! `until`). The coupled run loop asks it what the aperture's velocity is and whether to
-//! stop; it never touches the lattice itself.
+//! stop; it never touches the lattice itself. Its state between two steps
+//! ([`InjectionState`]) goes into the run's checkpoints.
 
 use std::ops::Range;
 use std::path::Path;
@@ -11,16 +12,17 @@ use std::path::Path;
 use protocol::messages::ParticleState;
 use protocol::scene::fluidization::{FluidizationSection, Until};
 use protocol::scene::Scene;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::detect::{analyze, is_steady, Analysis, Detector, Regime};
 use super::record::{self, SpaceTimeWriter};
 use super::roi::Roi;
+use crate::output::atomic::Appender;
 use crate::output::atomic::WriteError;
 use crate::psm::ParticleMap;
 
 /// Why a fluidization run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
     /// `run.duration_s` after `t = 0` was reached.
@@ -78,11 +80,54 @@ enum Phase {
         switch_step: u64,
         detector: Box<Detector>,
         roi: Roi,
-        writer: SpaceTimeWriter,
+        writer: Box<SpaceTimeWriter>,
         times: Vec<f64>,
         heights: Vec<f64>,
         profiles: Vec<Vec<f64>>,
     },
+}
+
+/// What an [`Injection`] carries from one step to the next, in full precision: the
+/// phase, the switch-on step, the samples so far, the settling verdict and the stop.
+/// The rest (the ROI's columns, the detector, the file) follows from the scene and these.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InjectionState {
+    /// Steps of the settling phase (the switch-on step once injecting).
+    pub settle_steps: u64,
+    /// Whether the bed met the settling criterion.
+    pub settled: bool,
+    /// The stop decided so far.
+    pub stop: Option<StopReason>,
+    /// `None` while settling.
+    pub injecting: Option<InjectingState>,
+}
+
+/// The injecting phase's part of [`InjectionState`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InjectingState {
+    /// The step of `t = 0`.
+    pub switch_step: u64,
+    /// Rows of the ROI.
+    pub roi_rows: usize,
+    /// Sample times, s after `t = 0`.
+    pub times: Vec<f64>,
+    /// Fluidized heights of the samples, m.
+    pub heights: Vec<f64>,
+    /// Void-fraction profiles of the samples (the first one defines the detector).
+    pub profiles: Vec<Vec<f64>>,
+    /// Bytes of `space_time.csv` written.
+    pub space_time_bytes: u64,
+}
+
+/// Why an [`InjectionState`] does not fit the scene.
+#[derive(Debug, thiserror::Error)]
+pub enum RestoreError {
+    /// The state's samples are inconsistent.
+    #[error("the checkpoint's fluidization state is damaged ({0})")]
+    Damaged(&'static str),
+    /// `space_time.csv` could not be reopened.
+    #[error(transparent)]
+    Write(#[from] WriteError),
 }
 
 /// Drives a fluidization run; see the module doc.
@@ -163,6 +208,82 @@ impl Injection {
                 }
             }
         }
+    }
+
+    /// The state after the steps observed so far (for a checkpoint; flush the file with
+    /// [`Injection::sync`] first).
+    pub fn state(&self) -> InjectionState {
+        InjectionState {
+            settle_steps: self.settle_steps,
+            settled: self.settled,
+            stop: self.stop,
+            injecting: match &self.phase {
+                Phase::Settling => None,
+                Phase::Injecting {
+                    switch_step,
+                    roi,
+                    writer,
+                    times,
+                    heights,
+                    profiles,
+                    ..
+                } => Some(InjectingState {
+                    switch_step: *switch_step,
+                    roi_rows: roi.rows,
+                    times: times.clone(),
+                    heights: heights.clone(),
+                    profiles: profiles.clone(),
+                    space_time_bytes: writer.len(),
+                }),
+            },
+        }
+    }
+
+    /// Syncs `space_time.csv` to disk.
+    pub fn sync(&mut self) -> Result<(), WriteError> {
+        match &mut self.phase {
+            Phase::Settling => Ok(()),
+            Phase::Injecting { writer, .. } => writer.sync(),
+        }
+    }
+
+    /// Continues from `state` (of a checkpoint of a run of the same scene), reopening
+    /// `out/space_time.csv` at its length then.
+    pub fn restore(&mut self, state: &InjectionState, out: &Path) -> Result<(), RestoreError> {
+        self.settle_steps = state.settle_steps;
+        self.settled = state.settled;
+        self.stop = state.stop;
+        self.phase = match &state.injecting {
+            None => Phase::Settling,
+            Some(s) => {
+                let first = s
+                    .profiles
+                    .first()
+                    .ok_or(RestoreError::Damaged("no profile"))?;
+                if s.times.len() != s.profiles.len() || s.heights.len() != s.profiles.len() {
+                    return Err(RestoreError::Damaged("samples of unequal count"));
+                }
+                if first.len() != s.roi_rows || s.roi_rows > self.ny {
+                    return Err(RestoreError::Damaged("ROI rows"));
+                }
+                let fz = &self.section;
+                let (d, rise) = (fz.mean_diameter_m, fz.void_fraction_rise);
+                let file = Appender::resume(&out.join(record::SPACE_TIME), s.space_time_bytes)?;
+                Phase::Injecting {
+                    switch_step: s.switch_step,
+                    detector: Box::new(Detector::new(first, self.h, d, rise)),
+                    roi: Roi {
+                        columns: self.columns.clone(),
+                        rows: s.roi_rows,
+                    },
+                    writer: Box::new(SpaceTimeWriter::resumed(file, s.roi_rows)),
+                    times: s.times.clone(),
+                    heights: s.heights.clone(),
+                    profiles: s.profiles.clone(),
+                }
+            }
+        };
+        Ok(())
     }
 
     /// Whether the run should stop after `done` steps.
@@ -256,7 +377,7 @@ impl Injection {
             switch_step: done,
             detector,
             roi,
-            writer,
+            writer: Box::new(writer),
             times: vec![0.0],
             heights: vec![0.0],
             profiles: vec![first],

@@ -36,6 +36,26 @@ impl SpaceTimeWriter {
         })
     }
 
+    /// The writer of a resumed run, over the reopened file ([`Appender::resume`]).
+    pub fn resumed(file: Appender, rows: usize) -> Self {
+        SpaceTimeWriter { file, rows }
+    }
+
+    /// Bytes written so far.
+    pub fn len(&self) -> u64 {
+        self.file.len()
+    }
+
+    /// Whether nothing was written (never: the header is).
+    pub fn is_empty(&self) -> bool {
+        self.file.is_empty()
+    }
+
+    /// Syncs the lines so far to disk.
+    pub fn sync(&mut self) -> Result<(), WriteError> {
+        self.file.sync()
+    }
+
     /// Appends the profile at time `t` (s after `t = 0`) and flushes it.
     pub fn sample(&mut self, t: f64, profile: &[f64]) -> Result<(), WriteError> {
         let mut line = format!("{t:.6e}");

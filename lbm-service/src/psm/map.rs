@@ -485,6 +485,24 @@ impl ParticleMap {
         );
     }
 
+    /// Per disk, the centre and radius its footprint was computed at (NaN centre: never
+    /// computed). A map rebuilt by [`ParticleMap::new`] from these holds the same
+    /// footprints, so a run restarted from a checkpoint recomputes the same footprints at
+    /// the same steps as the run it continues.
+    pub fn footprint_disks(&self) -> Vec<Disk> {
+        self.extents
+            .iter()
+            .map(|e| Disk {
+                x: e.x,
+                y: e.y,
+                vx: 0.0,
+                vy: 0.0,
+                omega: 0.0,
+                radius: e.radius,
+            })
+            .collect()
+    }
+
     /// The spans of row `y`.
     #[inline]
     pub fn spans(&self, y: usize) -> &[Span] {
@@ -1075,6 +1093,46 @@ mod tests {
                 "rows kept, patched, merged, relisted: {seen:?}"
             );
             assert!(map.all_covers().count() > 0, "overlaps make covers");
+        }
+    }
+
+    /// A map rebuilt from another's footprint disks (a restart from a checkpoint) lists
+    /// the same rows, and stays equal to it while both are updated with the same disks.
+    #[test]
+    fn map_rebuilt_from_footprint_disks_continues_identically() {
+        let geo = Geometry::open(60, 50, Edge::Wall, Edge::Wall);
+        let mut disks: Vec<Disk> = (0..20)
+            .map(|k| Disk {
+                x: (k % 5) as f64 * 11.0 + 6.0,
+                y: (k / 5) as f64 * 11.0 + 6.0,
+                vx: 0.004 * ((k % 3) as f64 - 1.0),
+                vy: 0.003 * ((k % 4) as f64 - 1.5),
+                radius: 4.2 + 0.1 * (k % 3) as f64,
+                ..Disk::default()
+            })
+            .collect();
+        let advance = |disks: &mut Vec<Disk>| {
+            for d in disks.iter_mut() {
+                d.x += d.vx;
+                d.y += d.vy;
+            }
+        };
+        let mut map = ParticleMap::default();
+        for _ in 0..7 {
+            advance(&mut disks);
+            map.update(&geo, &disks, SolidFraction::Exact, 1e-2);
+        }
+        let mut back = ParticleMap::new(&geo, &map.footprint_disks(), SolidFraction::Exact);
+        assert!(
+            rows(&map, geo.ny) == rows(&back, geo.ny),
+            "rebuilt rows differ"
+        );
+        for step in 0..30 {
+            advance(&mut disks);
+            map.update(&geo, &disks, SolidFraction::Exact, 1e-2);
+            back.update(&geo, &disks, SolidFraction::Exact, 1e-2);
+            assert_eq!(map.remapped, back.remapped, "step {step}");
+            assert!(rows(&map, geo.ny) == rows(&back, geo.ny), "step {step}");
         }
     }
 }

@@ -1,0 +1,392 @@
+//! The LBM service's half of a coupled run's checkpoints, their completion, and the
+//! restart from the newest one (see `protocol::checkpoint` for the directory layout and
+//! `protocol::coupling` for the exchange that cuts the run).
+//!
+//! `fluid.bin` holds, after `n` coupling steps: the populations `Fluid::f` (raw `f64`,
+//! `[y][i][x]`), the centre and radius each particle footprint of the map was computed at
+//! (so that a restart keeps the same footprints and recomputes them at the same steps),
+//! and a record ([`ServiceState`]) with the fluidization controller's state and the
+//! lengths of the files written row by row, which a restart cuts back to.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use protocol::checkpoint::file::{self, FileInfo, Kind};
+use protocol::checkpoint::{self as layout, DirError, FileEntry, Manifest, MANIFEST_FORMAT};
+use protocol::messages::PROTOCOL_VERSION;
+use serde::{Deserialize, Serialize};
+
+use crate::fluidization::control::InjectionState;
+use crate::psm::{Disk, ParticleMap};
+
+/// Version of [`ServiceState`]'s fields.
+pub const RECORD_VERSION: u32 = 1;
+
+/// The service's record in `fluid.bin`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ServiceState {
+    /// [`RECORD_VERSION`].
+    pub version: u32,
+    /// Coupling steps done.
+    pub step: u64,
+    /// Lattice nodes `[nx, ny]`.
+    pub nodes: [usize; 2],
+    /// Particles.
+    pub particles: usize,
+    /// The fluidization controller, for scenes with `[fluidization]`.
+    pub injection: Option<InjectionState>,
+    /// Files written row by row (name in the run directory) and their length in bytes.
+    pub outputs: Vec<(String, u64)>,
+    /// The steps this run was resumed from before, oldest first.
+    pub resumed_from: Vec<u64>,
+    /// Whether this is the checkpoint of the run's end.
+    pub finished: bool,
+}
+
+impl ServiceState {
+    /// The recorded length of output file `name`.
+    pub fn output_len(&self, name: &str) -> Option<u64> {
+        self.outputs
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|&(_, l)| l)
+    }
+}
+
+/// What a run continues from: the checkpoint's directory and manifest, the service's
+/// record, the populations and the footprint disks.
+#[derive(Debug)]
+pub struct Restart {
+    /// The checkpoint directory (`DIR/checkpoints/step_<n>`).
+    pub dir: PathBuf,
+    /// Its manifest.
+    pub manifest: Manifest,
+    /// The service's record.
+    pub state: ServiceState,
+    /// `Fluid::f` after `state.step` steps.
+    pub populations: Vec<f64>,
+    /// The footprint disks of the map ([`ParticleMap::footprint_disks`]).
+    pub footprints: Vec<Disk>,
+}
+
+impl Restart {
+    /// The adapter's file of the checkpoint.
+    pub fn dem_file(&self) -> PathBuf {
+        self.dir.join(layout::DEM_FILE)
+    }
+}
+
+/// Why a checkpoint could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// A file could not be written.
+    #[error(transparent)]
+    File(#[from] file::WriteError),
+    /// The adapter's half could not be checked.
+    #[error("the DEM adapter's half of checkpoint step {step}: {source}")]
+    AdapterFile {
+        /// The step.
+        step: u64,
+        /// Why.
+        source: file::ReadError,
+    },
+    /// The directory could not be handled.
+    #[error(transparent)]
+    Dir(#[from] DirError),
+}
+
+/// Why a run cannot be resumed from its newest checkpoint.
+#[derive(Debug, thiserror::Error)]
+pub enum ResumeError {
+    /// The run directory holds no checkpoint.
+    #[error("no checkpoint in {0}: the run wrote none (it stopped before its first, or ran with both `output.checkpoint_every_*` keys 0, or with an adapter started without --checkpoint-dir); start it anew with `lbm-service run`")]
+    None(PathBuf),
+    /// The checkpoint directory is incomplete or unreadable.
+    #[error(transparent)]
+    Dir(#[from] DirError),
+    /// `scene.toml` differs from the one the checkpoint was taken of.
+    #[error("{scene} changed since checkpoint {dir} was written (scene hash now {now:016x}, the checkpoint's {then:016x}): a checkpoint continues only the scene it was taken of; restore the scene file, or start a new run with `lbm-service run` in another directory")]
+    SceneChanged {
+        /// The scene file.
+        scene: PathBuf,
+        /// The checkpoint.
+        dir: PathBuf,
+        /// Hash of the file now.
+        now: u64,
+        /// Hash recorded.
+        then: u64,
+    },
+    /// Written by a program speaking another protocol version.
+    #[error("checkpoint {dir} was written with coupling protocol version {found}, this lbm-service speaks {PROTOCOL_VERSION}: resume it with the version that wrote it, or start the run anew")]
+    Protocol {
+        /// The checkpoint.
+        dir: PathBuf,
+        /// Its version.
+        found: u32,
+    },
+    /// Another lattice.
+    #[error("checkpoint {dir} holds a {found:?} lattice, the scene's is {scene:?} (`fluid.nodes_x`, `fluid.nodes_y`): the checkpoint belongs to another scene")]
+    Lattice {
+        /// The checkpoint.
+        dir: PathBuf,
+        /// Its nodes.
+        found: [usize; 2],
+        /// The scene's.
+        scene: [usize; 2],
+    },
+    /// Another particle count.
+    #[error("checkpoint {dir} holds {found} particles, the scene's packing {scene}: the checkpoint belongs to another scene or packing")]
+    Particles {
+        /// The checkpoint.
+        dir: PathBuf,
+        /// Its count.
+        found: usize,
+        /// The scene's.
+        scene: usize,
+    },
+    /// A file the manifest lists is missing or differs from what it records.
+    #[error("checkpoint {dir}: {what}; the checkpoint is damaged: remove {dir} to resume from the one before it")]
+    File {
+        /// The checkpoint.
+        dir: PathBuf,
+        /// What is wrong.
+        what: String,
+    },
+    /// A file does not read.
+    #[error("{0}; remove the checkpoint directory to resume from the one before it")]
+    Read(#[from] file::ReadError),
+    /// The checkpoint is of the run's end.
+    #[error(
+        "the run ended at step {step} ({dir} is its final checkpoint): there is nothing to resume"
+    )]
+    Finished {
+        /// The step.
+        step: u64,
+        /// The checkpoint.
+        dir: PathBuf,
+    },
+}
+
+/// When the service asks for checkpoints, and the one in progress.
+#[derive(Debug)]
+pub struct Schedule {
+    /// `DIR/checkpoints`.
+    pub root: PathBuf,
+    /// Every this many steps.
+    pub every_steps: Option<u64>,
+    /// Every this much wall time.
+    pub interval: Option<Duration>,
+    last: Instant,
+    /// The step of the checkpoint whose adapter half is being written.
+    pub pending: Option<u64>,
+}
+
+impl Schedule {
+    /// A schedule writing into `root`.
+    pub fn new(root: PathBuf, every_steps: Option<u64>, interval: Option<Duration>) -> Self {
+        Schedule {
+            root,
+            every_steps,
+            interval,
+            last: Instant::now(),
+            pending: None,
+        }
+    }
+
+    /// Whether a checkpoint is due after `done` steps by count or by time.
+    pub fn due(&self, done: u64) -> bool {
+        self.every_steps.is_some_and(|n| done.is_multiple_of(n))
+            || self.interval.is_some_and(|t| self.last.elapsed() >= t)
+    }
+
+    /// Starts the checkpoint of step `n`: its partial directory exists when this returns,
+    /// for the adapter to write into.
+    pub fn begin(&mut self, n: u64) -> Result<(), CheckpointError> {
+        layout::begin(&self.root, n)?;
+        self.pending = Some(n);
+        Ok(())
+    }
+
+    /// Completes the pending checkpoint of step `state.step`: writes `fluid.bin`, checks
+    /// that the adapter's `dem.bin` is there, writes the manifest, renames the directory
+    /// into place and keeps the newest two. Returns the checkpoint's directory.
+    pub fn complete(
+        &mut self,
+        state: &ServiceState,
+        populations: &[f64],
+        map: &ParticleMap,
+        scene_hash: u64,
+    ) -> Result<PathBuf, CheckpointError> {
+        let n = state.step;
+        self.pending = None;
+        let partial = layout::partial_dir(&self.root, n);
+        let fluid = write_fluid(&partial.join(layout::FLUID_FILE), state, populations, map)?;
+        let dem = file::info(&partial.join(layout::DEM_FILE))
+            .map_err(|source| CheckpointError::AdapterFile { step: n, source })?;
+        let entry = |name: &str, i: FileInfo| FileEntry {
+            name: name.into(),
+            size: i.size,
+            checksum: i.hash,
+        };
+        let manifest = Manifest {
+            format: MANIFEST_FORMAT,
+            step: n,
+            protocol_version: PROTOCOL_VERSION,
+            scene_hash,
+            nodes: state.nodes,
+            particles: state.particles,
+            files: vec![
+                entry(layout::FLUID_FILE, fluid),
+                entry(layout::DEM_FILE, dem),
+            ],
+        };
+        let dir = layout::complete(&self.root, &partial, &manifest)?;
+        layout::prune(&self.root)?;
+        self.last = Instant::now();
+        Ok(dir)
+    }
+}
+
+/// Writes the service's half of a checkpoint.
+pub fn write_fluid(
+    path: &Path,
+    state: &ServiceState,
+    populations: &[f64],
+    map: &ParticleMap,
+) -> Result<FileInfo, file::WriteError> {
+    let footprints: Vec<f64> = map
+        .footprint_disks()
+        .iter()
+        .flat_map(|d| [d.x, d.y, d.radius])
+        .collect();
+    file::write(path, Kind::Fluid, state, &[populations, &footprints])
+}
+
+/// Loads the newest checkpoint of the run directory `run` for a scene whose
+/// `scene.toml` hashes to `scene_hash`, with a `nodes` lattice and `particles`
+/// particles, refusing a checkpoint that does not fit.
+pub fn load_newest(
+    run: &Path,
+    scene_hash: u64,
+    nodes: [usize; 2],
+    particles: usize,
+) -> Result<Restart, ResumeError> {
+    let root = run.join(layout::FOLDER);
+    let (_, dir) = layout::list(&root)?
+        .into_iter()
+        .next()
+        .ok_or_else(|| ResumeError::None(root.clone()))?;
+    let manifest = layout::load_manifest(&dir)?;
+    let d = || dir.clone();
+    if manifest.scene_hash != scene_hash {
+        return Err(ResumeError::SceneChanged {
+            scene: run.join("scene.toml"),
+            dir: d(),
+            now: scene_hash,
+            then: manifest.scene_hash,
+        });
+    }
+    if manifest.protocol_version != PROTOCOL_VERSION {
+        return Err(ResumeError::Protocol {
+            dir: d(),
+            found: manifest.protocol_version,
+        });
+    }
+    if manifest.nodes != nodes {
+        return Err(ResumeError::Lattice {
+            dir: d(),
+            found: manifest.nodes,
+            scene: nodes,
+        });
+    }
+    if manifest.particles != particles {
+        return Err(ResumeError::Particles {
+            dir: d(),
+            found: manifest.particles,
+            scene: particles,
+        });
+    }
+    let mut infos = Vec::new();
+    for name in [layout::FLUID_FILE, layout::DEM_FILE] {
+        let entry = manifest.file(name).ok_or_else(|| ResumeError::File {
+            dir: d(),
+            what: format!("its manifest lists no {name}"),
+        })?;
+        let path = dir.join(name);
+        if !path.is_file() {
+            return Err(ResumeError::File {
+                dir: d(),
+                what: format!("{name} is missing"),
+            });
+        }
+        let kind = if name == layout::FLUID_FILE {
+            Kind::Fluid
+        } else {
+            Kind::Dem
+        };
+        let info = if kind == Kind::Dem {
+            file::verify(&path, kind)?
+        } else {
+            file::info(&path)?
+        };
+        if (info.size, info.hash) != (entry.size, entry.checksum) {
+            return Err(ResumeError::File {
+                dir: d(),
+                what: format!(
+                    "{name} has {} bytes and checksum {:016x}, the manifest records {} bytes and {:016x}",
+                    info.size, info.hash, entry.size, entry.checksum
+                ),
+            });
+        }
+        infos.push(info);
+    }
+    let (state, mut arrays, _): (ServiceState, _, _) =
+        file::read(&dir.join(layout::FLUID_FILE), Kind::Fluid)?;
+    let damaged = |what: &str| ResumeError::File {
+        dir: d(),
+        what: what.into(),
+    };
+    if state.version != RECORD_VERSION {
+        return Err(damaged(&format!(
+            "fluid.bin holds a service record of version {}, this program reads {RECORD_VERSION}",
+            state.version
+        )));
+    }
+    if state.step != manifest.step || state.nodes != nodes || state.particles != particles {
+        return Err(damaged("fluid.bin does not match its manifest"));
+    }
+    if arrays.len() != 2 {
+        return Err(damaged(
+            "fluid.bin holds other arrays than the populations and footprints",
+        ));
+    }
+    let footprints = arrays.pop().unwrap_or_default();
+    let populations = arrays.pop().unwrap_or_default();
+    if populations.len() != nodes[0] * nodes[1] * crate::lattice::Q
+        || footprints.len() != 3 * particles
+    {
+        return Err(damaged("fluid.bin's arrays have the wrong length"));
+    }
+    if state.finished {
+        return Err(ResumeError::Finished {
+            step: state.step,
+            dir: d(),
+        });
+    }
+    let footprints = footprints
+        .chunks_exact(3)
+        .map(|c| Disk {
+            x: c[0],
+            y: c[1],
+            radius: c[2],
+            ..Disk::default()
+        })
+        .collect();
+    Ok(Restart {
+        dir,
+        manifest,
+        state,
+        populations,
+        footprints,
+    })
+}
