@@ -464,7 +464,6 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     let mut wait_start = Instant::now();
     let mut step_start = Instant::now();
     let mut pending_row: Option<String> = None;
-    let mut frames = Vec::new();
     // The columns of the pending row after the momentum.
     let mut pending_balance = String::new();
     let particle_density = scene.dem.as_ref().map(|d| d.density_kg_m3).unwrap_or(0.0);
@@ -685,7 +684,6 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
             let path = dir.join(format!("frame_{done:09}.png"));
             let time_s = done as f64 * units.dt;
             write_state_picture(&fluid, &units, &states, &scene.title, time_s, &path)?;
-            frames.push(path);
             samples.pictures += t.elapsed().as_secs_f64();
         }
         if is_vtk {
@@ -740,6 +738,12 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     if let Some(tr) = tracks {
         tr.finish()?;
     }
+    // Every frame of the run, those written before a resume included (names sort by step).
+    let mut frames: Vec<std::path::PathBuf> = std::fs::read_dir(out.join("frames"))
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    frames.retain(|p| p.extension().is_some_and(|e| e == "png"));
+    frames.sort();
     if !frames.is_empty() {
         let t = Instant::now();
         figures::animate(&frames, &out.join("animation.gif"), ANIMATION_DELAY_MS)?;
