@@ -247,6 +247,23 @@ impl Layout {
 }
 
 /// An input error about the figure `path`.
+/// The layout of a picture of a container `w_mm × h_mm` (one plot, its aspect the
+/// container's), or the error naming a container without area.
+pub(crate) fn container_layout(
+    path: &Path,
+    width_px: u32,
+    w_mm: f64,
+    h_mm: f64,
+) -> Result<Layout, FigureError> {
+    if !(w_mm.is_finite() && h_mm.is_finite() && w_mm > 0.0 && h_mm > 0.0) {
+        return Err(input_error(
+            path,
+            format!("the container is {w_mm} × {h_mm} mm; both sides must be positive"),
+        ));
+    }
+    Layout::new(width_px, 1, h_mm / w_mm, None).map_err(|r| input_error(path, r))
+}
+
 pub(crate) fn input_error(path: &Path, reason: impl Into<String>) -> FigureError {
     FigureError::Input {
         path: path.to_path_buf(),

@@ -6,7 +6,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use crate::canvas::{self, Canvas};
-use crate::layout::{input_error, DrawResult, Layout, Root};
+use crate::layout::{container_layout, DrawResult, Layout, Root};
 use crate::{colour_bar, ColourBar, Disk, FigureError};
 
 /// Disks in a `width_mm` × `height_mm` container (origin at its lower-left corner), each
@@ -39,14 +39,7 @@ pub fn packing(path: &Path, fig: &Packing) -> Result<(), FigureError> {
 
 /// Draws `fig`; returns the picture and its layout.
 pub(crate) fn render(path: &Path, fig: &Packing) -> Result<(Canvas, Layout), FigureError> {
-    let (w, h) = (fig.width_mm, fig.height_mm);
-    if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
-        return Err(input_error(
-            path,
-            format!("the container is {w} × {h} mm; both sides must be positive"),
-        ));
-    }
-    let layout = Layout::new(fig.width_px, 1, h / w, None).map_err(|r| input_error(path, r))?;
+    let layout = container_layout(path, fig.width_px, fig.width_mm, fig.height_mm)?;
     let title = canvas::title_with_time(fig.title, fig.time_s);
     let canvas = layout.render(path, &title, |root| draw(root, &layout, fig))?;
     Ok((canvas, layout))

@@ -18,6 +18,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use chimney_tests::{binary, column, run_within, unique, Proc, Scratch};
+use lbm::fluidization::paper::Closure;
 
 /// Lattice of the reduced scene.
 const NX: usize = 250;
@@ -29,56 +30,6 @@ const APERTURE: std::ops::Range<usize> = 100..150;
 const H: f64 = 1.6e-4;
 /// Grain diameter, m.
 const D: f64 = 2e-3;
-
-/// How the reduced scene is closed (docs/fluidization.md, "Closure of the domain").
-#[derive(Clone, Copy)]
-enum Closure {
-    /// Top and bottom periodic, the aperture a `[[fluid.inlet]]` in the wall row.
-    Periodic,
-    /// A pressure outlet on top, the aperture a Zou–He bottom patch.
-    Outlet,
-}
-
-/// The `[fluid.boundaries]` and aperture tables of the reduced scene.
-fn closure_tables(closure: Closure, u: f64) -> String {
-    let (from, to) = (APERTURE.start as f64 * H, APERTURE.end as f64 * H);
-    let (wall, top, width) = ((NY - 1) as f64 * H, NY as f64 * H, NX as f64 * H);
-    match closure {
-        Closure::Periodic => format!(
-            r#"[fluid.boundaries]
-left = {{ kind = "wall" }}
-right = {{ kind = "wall" }}
-bottom = {{ kind = "periodic" }}
-top = {{ kind = "periodic" }}
-[[fluid.obstacle]]
-shape = "rectangle"
-min_m = [0.0, {wall:e}]
-max_m = [{from:e}, {top:e}]
-[[fluid.obstacle]]
-shape = "rectangle"
-min_m = [{to:e}, {wall:e}]
-max_m = [{width:e}, {top:e}]
-[[fluid.inlet]]
-min_m = [{from:e}, {wall:e}]
-max_m = [{to:e}, {top:e}]
-velocity_m_s = [0.0, {u:e}]
-"#
-        ),
-        Closure::Outlet => format!(
-            r#"[fluid.boundaries]
-left = {{ kind = "wall" }}
-right = {{ kind = "wall" }}
-bottom = {{ kind = "wall" }}
-top = {{ kind = "pressure", pressure_pa = 0.0 }}
-[[fluid.boundaries.patch]]
-side = "bottom"
-from_m = {from:e}
-to_m = {to:e}
-condition = {{ kind = "velocity", velocity_m_s = [0.0, {u:e}] }}
-"#
-        ),
-    }
-}
 
 /// Writes the reduced scene with injection velocity `u` into `dir` (with its packing).
 fn scene(dir: &Path, closure: Closure, u: f64, duration_s: f64, until: &str) -> std::path::PathBuf {
@@ -118,7 +69,14 @@ until = "{until}"
 series_every_steps = 625
 png = false
 "#,
-        tables = closure_tables(closure, u),
+        tables = closure.tables(
+            NX,
+            NY,
+            H,
+            APERTURE.start as f64 * H,
+            APERTURE.end as f64 * H,
+            u
+        ),
     );
     let path = dir.join("scene.toml");
     std::fs::write(&path, text).expect("scene");
@@ -171,6 +129,38 @@ fn vti_field(path: &Path, name: &str) -> Vec<f64> {
         .chunks_exact(8)
         .map(|c| f64::from_le_bytes(c.try_into().expect("f64")))
         .collect()
+}
+
+/// Starts the service and the adapter of the scene `path` by hand (`--dem connect`), so
+/// that a test can stop either.
+fn start_pair(dir: &Path, path: &Path) -> (Proc, Proc) {
+    let id = unique("fz");
+    let service = Proc::spawn(
+        Command::new(binary("lbm-service"))
+            .arg("run")
+            .arg(path)
+            .arg("--out")
+            .arg(dir)
+            .arg("--quiet")
+            .args(["--dem", "connect", "--run-id", &id]),
+    );
+    let adapter = Proc::spawn(
+        Command::new(binary("dem-adapter"))
+            .arg("serve")
+            .arg(path)
+            .args(["--run-id", &id]),
+    );
+    (service, adapter)
+}
+
+/// Waits until `space_time.csv.partial` in `dir` holds `samples` profiles.
+fn wait_for_samples(dir: &Path, samples: usize) {
+    let partial = dir.join("space_time.csv.partial");
+    let t = std::time::Instant::now();
+    while std::fs::read_to_string(&partial).map_or(0, |s| s.lines().count()) <= samples {
+        assert!(t.elapsed() < Duration::from_secs(120), "no samples written");
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }
 
 #[test]
@@ -238,28 +228,8 @@ fn bed_stays_static_well_below_the_threshold() {
 fn analyze_reads_a_killed_run() {
     let dir = Scratch::new("fz-killed");
     let path = scene(&dir.0, Closure::Outlet, 0.1, 1.0, "duration");
-    let id = unique("fz");
-    let mut service = Proc::spawn(
-        Command::new(binary("lbm-service"))
-            .arg("run")
-            .arg(&path)
-            .arg("--out")
-            .arg(&dir.0)
-            .arg("--quiet")
-            .args(["--dem", "connect", "--run-id", &id]),
-    );
-    let mut adapter = Proc::spawn(
-        Command::new(binary("dem-adapter"))
-            .arg("serve")
-            .arg(&path)
-            .args(["--run-id", &id]),
-    );
-    let partial = dir.join("space_time.csv.partial");
-    let t = std::time::Instant::now();
-    while std::fs::read_to_string(&partial).map_or(0, |s| s.lines().count()) < 6 {
-        assert!(t.elapsed() < Duration::from_secs(120), "no samples written");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let (mut service, mut adapter) = start_pair(&dir.0, &path);
+    wait_for_samples(&dir.0, 5);
     service.kill();
     let _ = service.wait_for(Duration::from_secs(5));
     adapter
@@ -300,28 +270,8 @@ fn analyze_reads_a_killed_run() {
 fn summary_says_failed_when_the_adapter_dies() {
     let dir = Scratch::new("fz-adapter-dies");
     let path = scene(&dir.0, Closure::Outlet, 0.1, 1.0, "duration");
-    let id = unique("fz");
-    let mut service = Proc::spawn(
-        Command::new(binary("lbm-service"))
-            .arg("run")
-            .arg(&path)
-            .arg("--out")
-            .arg(&dir.0)
-            .arg("--quiet")
-            .args(["--dem", "connect", "--run-id", &id]),
-    );
-    let mut adapter = Proc::spawn(
-        Command::new(binary("dem-adapter"))
-            .arg("serve")
-            .arg(&path)
-            .args(["--run-id", &id]),
-    );
-    let partial = dir.join("space_time.csv.partial");
-    let t = std::time::Instant::now();
-    while std::fs::read_to_string(&partial).map_or(0, |s| s.lines().count()) < 3 {
-        assert!(t.elapsed() < Duration::from_secs(120), "no samples written");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let (mut service, mut adapter) = start_pair(&dir.0, &path);
+    wait_for_samples(&dir.0, 2);
     adapter.kill();
     let (status, text) = service
         .wait_for(Duration::from_secs(20))

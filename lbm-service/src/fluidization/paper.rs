@@ -84,7 +84,7 @@ pub enum Closure {
 impl Closure {
     /// The `[fluid.boundaries]` and aperture tables of a lattice `nx × ny` of spacing `h`
     /// with the aperture `[from, to]` (m) at velocity `u` (m/s).
-    fn tables(self, nx: usize, ny: usize, h: f64, from: f64, to: f64, u: f64) -> String {
+    pub fn tables(self, nx: usize, ny: usize, h: f64, from: f64, to: f64, u: f64) -> String {
         let (width, height, wall) = (nx as f64 * h, ny as f64 * h, (ny - 1) as f64 * h);
         match self {
             Closure::Periodic => format!(
