@@ -285,3 +285,23 @@ fn summary_says_failed_when_the_adapter_dies() {
         "{s:#}"
     );
 }
+
+#[test]
+fn until_steady_stops_a_static_bed_after_the_window() {
+    let dir = Scratch::new("fz-steady");
+    let path = scene(&dir.0, Closure::Outlet, 0.004, 1.0, "steady");
+    let text = std::fs::read_to_string(&path).expect("scene");
+    let text = text.replace(
+        "until = \"steady\"",
+        "until = \"steady\"\nsteady_window_s = 0.1",
+    );
+    std::fs::write(&path, text).expect("scene");
+    let s = run(&dir.0, &path);
+    assert_eq!(s["stop_reason"], "steady", "{s:#}");
+    assert_eq!(s["regime"], "static");
+    // H_f stays 0, so the window is steady as soon as it has passed.
+    let t = s["injection_time_s"].as_f64().expect("injection time");
+    assert!((t - 0.1).abs() < 1e-9, "stopped after {t} s");
+    let saved = s["simulated_time_saved_s"].as_f64().expect("saved");
+    assert!((saved - 0.9).abs() < 1e-9, "saved {saved}");
+}
