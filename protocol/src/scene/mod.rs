@@ -11,6 +11,7 @@ pub mod error;
 pub mod fluid;
 pub mod fluidization;
 pub mod inlet;
+pub mod output;
 
 use std::path::{Path, PathBuf};
 
@@ -45,7 +46,7 @@ pub struct Scene {
     pub probe: Vec<fluid::Probe>,
     /// What is written and how often.
     #[serde(default)]
-    pub output: fluid::OutputSection,
+    pub output: output::OutputSection,
 }
 
 impl Scene {
