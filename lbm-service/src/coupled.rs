@@ -28,6 +28,7 @@ use crate::fluidization::control::{self, FluidizationSummary, Injection};
 use crate::guard::{self, Divergence};
 use crate::momentum_balance::{body_force_input, wall_force};
 use crate::output::atomic::{self, Appender, WriteError};
+use crate::output::pvd;
 use crate::output::vtp::{self, DiskRecord};
 use crate::psm::{Disk, ParticleMap};
 use crate::run::{
@@ -698,6 +699,8 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                 &out.join(format!("particles_{done:09}.vtp")),
                 &records(&states, &forces),
             )?;
+            pvd::write_collection(out, "fluid", "vti", units.dt)?;
+            pvd::write_collection(out, "particles", "vtp", units.dt)?;
         }
         // A checkpoint after `done` steps: on SIGINT/SIGTERM, at the end, or when due.
         let mut checkpoint = false;

@@ -236,6 +236,8 @@ fn print_results(scene: &Scene, out: &Path, coupled: bool) {
     if o.vtk_every_steps > 0 {
         let p = if coupled { " and particles_*.vtp" } else { "" };
         eprintln!("  fluid_*.vti{p}    every {} steps", o.vtk_every_steps);
+        let c = if coupled { " and particles.pvd" } else { "" };
+        eprintln!("  fluid.pvd{c}    the series for ParaView (File > Open)");
     }
     let series = if coupled {
         "mass, max velocity, forces and momentum over time"
@@ -251,6 +253,12 @@ fn print_results(scene: &Scene, out: &Path, coupled: bool) {
     }
     if coupled && o.png {
         eprintln!("  force_network.png      normal contact forces of the final state");
+    }
+    if coupled {
+        eprintln!(
+            "  checkpoints/           the newest two, for `lbm-service resume {}`",
+            out.display()
+        );
     }
     if o.frame_every_steps > 0 && coupled {
         eprintln!(

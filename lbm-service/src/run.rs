@@ -13,6 +13,7 @@ use serde::Serialize;
 use crate::fluid::Fluid;
 use crate::guard::{self, Divergence};
 use crate::output::atomic::{self, Appender, WriteError};
+use crate::output::pvd;
 use crate::output::vti::{self, Field};
 use crate::probe;
 
@@ -380,6 +381,7 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
                 None,
                 &out.join(format!("fluid_{step:09}.vti")),
             )?;
+            pvd::write_collection(out, "fluid", "vti", units.dt)?;
         }
         if let Some(b) = &bar {
             b.set_position(step);

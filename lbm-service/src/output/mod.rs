@@ -2,5 +2,6 @@
 //! complete, so a crash never leaves a half-written file that looks complete.
 
 pub mod atomic;
+pub mod pvd;
 pub mod vti;
 pub mod vtp;
