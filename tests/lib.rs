@@ -100,6 +100,15 @@ impl Proc {
         None
     }
 
+    /// Sends SIGINT (as Ctrl-C would) and checks that it was delivered.
+    pub fn interrupt(&self) {
+        let st = Command::new("kill")
+            .args(["-INT", &self.pid().to_string()])
+            .status()
+            .expect("kill -INT");
+        assert!(st.success(), "kill -INT {} failed", self.pid());
+    }
+
     /// Sends SIGKILL.
     pub fn kill(&mut self) {
         if let Some(c) = self.0.as_mut() {

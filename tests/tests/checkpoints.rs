@@ -172,11 +172,7 @@ fn run_interrupted_by_sigint_and_resumed_is_bit_identical() {
     let id = unique("ck-sigint");
     let mut svc = Proc::spawn(&mut run_cmd(&s, &out, &id));
     wait_for_rows(&out, 5, &mut svc);
-    let st = Command::new("kill")
-        .args(["-INT", &svc.pid().to_string()])
-        .status()
-        .expect("kill -INT");
-    assert!(st.success());
+    svc.interrupt();
     let (_, text) = svc
         .wait_for(Duration::from_secs(20))
         .expect("service stops on SIGINT");

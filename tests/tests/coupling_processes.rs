@@ -438,11 +438,7 @@ fn ctrl_c_stops_both_and_keeps_outputs() {
         std::thread::sleep(Duration::from_millis(20));
     }
     std::thread::sleep(Duration::from_millis(300));
-    let st = Command::new("kill")
-        .args(["-INT", &svc.pid().to_string()])
-        .status()
-        .expect("kill -INT");
-    assert!(st.success());
+    svc.interrupt();
     let (_, text) = svc
         .wait_for(Duration::from_secs(5))
         .expect("service stops on SIGINT");
