@@ -12,9 +12,9 @@
 use std::time::Instant;
 
 use lbm::checkpoint::{write_fluid, ServiceState};
+use lbm::geometry::Geometry;
 use lbm::lattice::Q;
 use lbm::psm::{Disk, ParticleMap};
-use lbm::stream_collide::Geometry;
 use protocol::checkpoint::file::{self, Kind};
 use protocol::scene::coupling::SolidFraction;
 

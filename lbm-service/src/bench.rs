@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use crate::boundary::Edge;
 use crate::fluid::{Fluid, Operator};
-use crate::stream_collide::Geometry;
+use crate::geometry::Geometry;
 
 /// Bytes moved per node update by the two-lattice f64 kernel.
 pub const BYTES_PER_NODE: f64 = 144.0;

@@ -26,7 +26,7 @@ use crate::checkpoint::{CheckpointError, Restart, Schedule, ServiceState};
 use crate::fluid::Fluid;
 use crate::fluidization::control::{self, FluidizationSummary, Injection};
 use crate::guard::{self, Divergence};
-use crate::momentum_balance::{body_force_input, wall_force};
+use crate::momentum_balance::body_force_input;
 use crate::output::atomic::{self, Appender, WriteError};
 use crate::output::pvd;
 use crate::output::vtp::{self, DiskRecord};
@@ -69,6 +69,16 @@ pub enum CoupledError {
     /// A checkpoint could not be written (the adapter was told to stop).
     #[error("checkpoint: {0}")]
     Checkpoint(#[from] CheckpointError),
+    /// The checkpoint's populations do not fit the scene's lattice.
+    #[error(
+        "cannot resume: the checkpoint holds {found} populations, the scene's lattice {expected}"
+    )]
+    Populations {
+        /// Populations in the checkpoint.
+        found: usize,
+        /// Populations of the scene's lattice.
+        expected: usize,
+    },
     /// The checkpoint's fluidization state does not fit the scene.
     #[error("cannot resume: {0}")]
     Restore(#[from] control::RestoreError),
@@ -412,7 +422,12 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     let mut resumed_from = Vec::new();
     let mut last_checkpoint = None;
     if let Some(r) = &restart {
-        fluid.f.copy_from_slice(&r.populations);
+        if !fluid.restore_stored_values(&r.populations) {
+            return Err(CoupledError::Populations {
+                found: r.populations.len(),
+                expected: fluid.geo.nx * fluid.geo.ny * crate::lattice::Q,
+            });
+        }
         map = ParticleMap::new(&fluid.geo, &r.footprints, coupling.solid_fraction);
         if let (Some(inj), Some(state)) = (injection.as_mut(), &r.state.injection) {
             inj.restore(state, out)?;
@@ -578,7 +593,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                 resumed_from: resumed_from.clone(),
                 finished: is_last(done, &injection),
             };
-            match sch.complete(&state, &fluid.f, &map, run_scene_hash) {
+            match sch.complete(&state, &fluid.stored_values(), &map, run_scene_hash) {
                 Ok(dir) => {
                     last_checkpoint = dir.strip_prefix(out).ok().map(|p| p.display().to_string());
                 }
@@ -662,7 +677,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                     ));
                     // Body-force input and wall force of the step (`momentum_balance`), N/m.
                     let g = body_force_input(&fluid.geo, fluid.force, &map, fluid.tau());
-                    let w = wall_force(&fluid.geo, &fluid.f);
+                    let w = fluid.wall_force();
                     let [gx, gy, wx, wy] = [g[0], g[1], w[0], w[1]].map(|v| units.force_to_si(v));
                     pending_balance = format!("{gx:.9e},{gy:.9e},{wx:.9e},{wy:.9e}");
                 }

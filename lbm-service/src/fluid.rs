@@ -1,16 +1,19 @@
 //! The fluid state of one lattice and its construction from a scene.
 
-use protocol::scene::fluid::{Collision, Condition, FluidSection, Profile, Side};
+use protocol::scene::fluid::{self as scene, Collision, Condition, FluidSection, Profile, Side};
 use protocol::units::LatticeUnits;
 
 use crate::boundary::inlet::InletNodes;
 use crate::boundary::Edge;
 use crate::collision::Collide;
 use crate::collision::{Bgk, Mrt};
+use crate::geometry::Geometry;
 use crate::lattice::{equilibrium, CX, CY, Q};
+use crate::momentum_balance;
 use crate::populations::Populations;
 use crate::psm::{self, Disk, ParticleMap};
-use crate::stream_collide::{self, Geometry, Particles};
+use crate::storage::{Precision, Stored};
+use crate::stream_collide::{self, Particles, Workspace};
 use std::time::{Duration, Instant};
 
 /// The collision operator chosen by a scene.
@@ -36,7 +39,7 @@ impl Operator {
     }
 }
 
-/// Populations of one lattice (two copies), its geometry, operator and body force.
+/// Populations of one lattice, its geometry, operator and body force.
 #[derive(Debug, Clone)]
 pub struct Fluid {
     /// Size, solids and side conditions.
@@ -47,12 +50,60 @@ pub struct Fluid {
     pub force: [f64; 2],
     /// Nodes held at a velocity after every step (`[[fluid.inlet]]`).
     pub inlets: Vec<InletNodes>,
-    /// Post-collision populations of the current step, layout `[y][i][x]`.
-    pub f: Populations,
-    scratch: Populations,
+    /// Post-collision populations of the current step, layout `[y][i][x]`, and the buffers
+    /// of the in-place step.
+    lattice: Lattice,
     /// Per-span and per-cover force buffers of the coupled step, reused between steps.
     span_forces: Vec<[f64; 3]>,
     cover_forces: Vec<[f64; 3]>,
+}
+
+/// The stored populations in their precision, with the step's buffers.
+#[derive(Debug, Clone)]
+enum Lattice {
+    F64(Populations<f64>, Workspace<f64>),
+    F32(Populations<f32>, Workspace<f32>),
+}
+
+/// Runs `$body` with `($f, $w)` bound to the populations and buffers of either precision.
+macro_rules! on_lattice {
+    ($lattice:expr, ($f:pat, $w:pat) => $body:expr) => {
+        match $lattice {
+            Lattice::F64($f, $w) => $body,
+            Lattice::F32($f, $w) => $body,
+        }
+    };
+}
+
+/// The populations of `geo` at equilibrium `feq` (static solid nodes at rest), stored as `S`.
+fn at_equilibrium<S: Stored>(geo: &Geometry, feq: &[f64; Q]) -> Populations<S> {
+    let (nx, ny) = (geo.nx, geo.ny);
+    let zero = equilibrium(1.0, 0.0, 0.0);
+    let mut f = Populations::filled(S::default(), nx * ny * Q);
+    for y in 0..ny {
+        for x in 0..nx {
+            let e = if geo.solid[y * nx + x] { &zero } else { feq };
+            for i in 0..Q {
+                f[geo.idx(x, y, i)] = S::store(e[i], i);
+            }
+        }
+    }
+    f
+}
+
+/// Total momentum `Σ_nodes Σ_i c_i f_i` of stored populations `f` on `geo`.
+fn momentum_of<S: Stored>(geo: &Geometry, f: &[S]) -> [f64; 2] {
+    let mut m = [0.0; 2];
+    for y in 0..geo.ny {
+        for x in 0..geo.nx {
+            for i in 1..Q {
+                let v = f[geo.idx(x, y, i)].load(i);
+                m[0] += CX[i] as f64 * v;
+                m[1] += CY[i] as f64 * v;
+            }
+        }
+    }
+    m
 }
 
 /// Density and velocity of one node.
@@ -67,31 +118,78 @@ pub struct NodeState {
 }
 
 impl Fluid {
-    /// A fluid at rest (or at the given uniform lattice velocity) on `geo`.
+    /// A fluid at rest (or at the given uniform lattice velocity) on `geo`, stored in f64.
     pub fn new(geo: Geometry, op: Operator, force: [f64; 2], u0: [f64; 2]) -> Self {
-        let (nx, ny) = (geo.nx, geo.ny);
-        let mut f = Populations::filled(0.0, nx * ny * Q);
+        Fluid::with_precision(geo, op, force, u0, Precision::F64)
+    }
+
+    /// [`Fluid::new`] with the populations stored in `precision`.
+    pub fn with_precision(
+        geo: Geometry,
+        op: Operator,
+        force: [f64; 2],
+        u0: [f64; 2],
+        precision: Precision,
+    ) -> Self {
         let feq = equilibrium(1.0, u0[0], u0[1]);
-        let zero = equilibrium(1.0, 0.0, 0.0);
-        for y in 0..ny {
-            for x in 0..nx {
-                let e = if geo.solid[y * nx + x] { &zero } else { &feq };
-                for i in 0..Q {
-                    f[geo.idx(x, y, i)] = e[i];
-                }
-            }
-        }
-        let scratch = f.clone();
+        let lattice = match precision {
+            Precision::F64 => Lattice::F64(at_equilibrium(&geo, &feq), Workspace::default()),
+            Precision::F32 => Lattice::F32(at_equilibrium(&geo, &feq), Workspace::default()),
+        };
         Fluid {
             geo,
             op,
             force,
             inlets: Vec::new(),
-            f,
-            scratch,
+            lattice,
             span_forces: Vec::new(),
             cover_forces: Vec::new(),
         }
+    }
+
+    /// The precision the populations are stored in.
+    pub fn precision(&self) -> Precision {
+        match self.lattice {
+            Lattice::F64(..) => Precision::F64,
+            Lattice::F32(..) => Precision::F32,
+        }
+    }
+
+    /// Post-collision population `f*_i` of node `(x, y)`.
+    #[inline]
+    pub fn population(&self, x: usize, y: usize, i: usize) -> f64 {
+        let k = self.geo.idx(x, y, i);
+        on_lattice!(&self.lattice, (f, _) => f[k].load(i))
+    }
+
+    /// The stored values of the populations, exactly, as f64 (the populations themselves
+    /// in f64 storage, their deviations `f_i − w_i` in f32), layout `[y][i][x]`: what a
+    /// checkpoint saves.
+    pub fn stored_values(&self) -> std::borrow::Cow<'_, [f64]> {
+        match &self.lattice {
+            Lattice::F64(f, _) => std::borrow::Cow::Borrowed(&f[..]),
+            Lattice::F32(f, _) => f.iter().map(|v| v.raw()).collect(),
+        }
+    }
+
+    /// Sets the populations from [`Fluid::stored_values`] of a fluid of the same lattice
+    /// and precision; `false` (and nothing changed) if the length does not match.
+    pub fn restore_stored_values(&mut self, values: &[f64]) -> bool {
+        on_lattice!(&mut self.lattice, (f, _) => {
+            if f.len() != values.len() {
+                return false;
+            }
+            for (s, v) in f.iter_mut().zip(values) {
+                *s = Stored::from_raw(*v);
+            }
+        });
+        true
+    }
+
+    /// Momentum the fluid gave the bounce-back walls in the last streaming step
+    /// ([`momentum_balance::wall_force`]).
+    pub fn wall_force(&self) -> [f64; 2] {
+        on_lattice!(&self.lattice, (f, _) => momentum_balance::wall_force(&self.geo, f))
     }
 
     /// The fluid of a scene's `[fluid]` table.
@@ -106,24 +204,24 @@ impl Fluid {
             .initial_velocity_m_s
             .map(|u| units.velocity_to_lattice(u));
         let inlets = inlets_from_scene(fluid, &units, &geo);
+        let precision = match fluid.precision {
+            scene::Precision::F64 => Precision::F64,
+            scene::Precision::F32 => Precision::F32,
+        };
         Fluid {
             inlets,
-            ..Fluid::new(geo, op, force, u0)
+            ..Fluid::with_precision(geo, op, force, u0, precision)
         }
     }
 
     /// Advances one time step.
     pub fn step(&mut self) {
         let [fx, fy] = self.force;
-        match self.op {
-            Operator::Bgk(op) => {
-                stream_collide::step(&self.geo, op, fx, fy, &self.f, &mut self.scratch)
-            }
-            Operator::Mrt(op) => {
-                stream_collide::step(&self.geo, op, fx, fy, &self.f, &mut self.scratch)
-            }
-        }
-        std::mem::swap(&mut self.f, &mut self.scratch);
+        let geo = &self.geo;
+        on_lattice!(&mut self.lattice, (f, work) => match self.op {
+            Operator::Bgk(op) => stream_collide::step(geo, op, fx, fy, f, work),
+            Operator::Mrt(op) => stream_collide::step(geo, op, fx, fy, f, work),
+        });
         self.impose_inlets();
     }
 
@@ -131,7 +229,7 @@ impl Fluid {
     /// post-collision populations stream the inlet's momentum out).
     fn impose_inlets(&mut self) {
         for inlet in &self.inlets {
-            inlet.impose(&self.geo, &mut self.f);
+            on_lattice!(&mut self.lattice, (f, _) => inlet.impose(&self.geo, f));
         }
     }
 
@@ -201,33 +299,16 @@ impl Fluid {
             span_forces: &mut self.span_forces,
             cover_forces: &mut self.cover_forces,
         };
-        stream_collide::step_with(
-            &self.geo,
-            op,
-            fx,
-            fy,
-            &self.f,
-            &mut self.scratch,
-            Some(particles),
-        );
-        std::mem::swap(&mut self.f, &mut self.scratch);
+        let geo = &self.geo;
+        on_lattice!(&mut self.lattice, (f, work) => {
+            stream_collide::step_with(geo, op, fx, fy, f, work, Some(particles))
+        });
         self.impose_inlets();
     }
 
     /// Total fluid momentum `Σ_nodes Σ_i c_i f_i` of the stored populations, lattice units.
     pub fn momentum(&self) -> [f64; 2] {
-        let (nx, ny) = (self.geo.nx, self.geo.ny);
-        let mut m = [0.0; 2];
-        for y in 0..ny {
-            for x in 0..nx {
-                for i in 1..Q {
-                    let v = self.f[self.geo.idx(x, y, i)];
-                    m[0] += CX[i] as f64 * v;
-                    m[1] += CY[i] as f64 * v;
-                }
-            }
-        }
-        m
+        on_lattice!(&self.lattice, (f, _) => momentum_of(&self.geo, f))
     }
 
     /// Density and velocity at node `(x, y)`; `u = (Σ c f* − F/2)/ρ` from the stored
@@ -243,7 +324,7 @@ impl Fluid {
         }
         let mut p = [0.0; Q];
         for (i, v) in p.iter_mut().enumerate() {
-            *v = self.f[self.geo.idx(x, y, i)];
+            *v = self.population(x, y, i);
         }
         let (rho, jx, jy) = crate::lattice::moments(&p);
         NodeState {

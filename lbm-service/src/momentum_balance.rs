@@ -5,9 +5,10 @@
 //! force.
 
 use crate::boundary::{bounce_back, Edge};
+use crate::geometry::{Geometry, Link};
 use crate::lattice::{CX, CY, OPP};
 use crate::psm::{weight, ParticleMap};
-use crate::stream_collide::{Geometry, Link};
+use crate::storage::Stored;
 
 /// Momentum the body force `g` puts into the fluid in one step:
 /// `Σ_fluid nodes (1 − Σ_s B_s) g = g (N_fluid − Σ_covered cells B(ε, τ))`, the Noble–Torczynski
@@ -29,7 +30,7 @@ pub fn body_force_input(geo: &Geometry, g: [f64; 2], map: &ParticleMap, tau: f64
 /// returning population a Zou–He side replaces, and periodic links, carry nothing to a
 /// wall. A link crossing two sides takes the rule of the top or bottom side, as in
 /// `stream_collide::gather`.
-pub fn wall_force(geo: &Geometry, f: &[f64]) -> [f64; 2] {
+pub fn wall_force<S: Stored>(geo: &Geometry, f: &[S]) -> [f64; 2] {
     let mut force = [0.0; 2];
     for y in 0..geo.ny {
         // Interior columns of plain rows have no link to a side or a solid node.
@@ -48,7 +49,7 @@ pub fn wall_force(geo: &Geometry, f: &[f64]) -> [f64; 2] {
                 if zou_he_replaces(geo, x, y, i) {
                     continue;
                 }
-                let leaving = f[geo.idx(x, y, o)];
+                let leaving = f[geo.idx(x, y, o)].load(o);
                 let back = bounce_back::moving_wall(i, leaving, ux, uy);
                 force[0] += CX[o] as f64 * (leaving + back);
                 force[1] += CY[o] as f64 * (leaving + back);

@@ -14,9 +14,9 @@ use protocol::scene::coupling::SolidFraction;
 
 use crate::boundary::Edge;
 use crate::fluid::Fluid;
+use crate::geometry::Geometry;
 use crate::psm::{Disk, ParticleMap};
 use crate::stability::operator;
-use crate::stream_collide::Geometry;
 
 /// Sangani & Acrivos' dimensionless drag `K = F/(μU)` of a square array at solid fraction `c`.
 pub fn sangani_acrivos(c: f64) -> f64 {

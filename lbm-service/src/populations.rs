@@ -1,6 +1,6 @@
 //! The population arrays of a lattice, in memory advised for transparent huge pages.
 //!
-//! The fused kernel streams both arrays of a lattice every step (80 MB each on the paper's
+//! The fused kernel streams the array of a lattice every step (80 MB in f64 on the paper's
 //! 1385 × 801 lattice): with 4 KiB pages that is some 20 000 TLB misses per array and
 //! step, each a page walk, two-dimensional under a hypervisor. On Linux the arrays are
 //! advised with `madvise(MADV_HUGEPAGE)` before they are first touched, so that the kernel
@@ -10,54 +10,55 @@
 
 use std::ops::{Deref, DerefMut};
 
-/// A population array: `f64` values, their memory advised for huge pages (clones too).
+/// A population array of stored values (`f64`, or `f32` as `storage` says), their memory
+/// advised for huge pages (clones too).
 #[derive(Debug)]
-pub struct Populations(Vec<f64>);
+pub struct Populations<S = f64>(Vec<S>);
 
-impl Populations {
+impl<S: Copy> Populations<S> {
     /// `len` copies of `value`.
-    pub fn filled(value: f64, len: usize) -> Self {
+    pub fn filled(value: S, len: usize) -> Self {
         let mut v = advised(len);
         v.resize(len, value);
         Populations(v)
     }
 
     /// A copy of `values`.
-    pub fn copied(values: &[f64]) -> Self {
+    pub fn copied(values: &[S]) -> Self {
         let mut v = advised(values.len());
         v.extend_from_slice(values);
         Populations(v)
     }
 }
 
-impl Clone for Populations {
+impl<S: Copy> Clone for Populations<S> {
     fn clone(&self) -> Self {
         Populations::copied(self)
     }
 }
 
-impl Deref for Populations {
-    type Target = [f64];
-    fn deref(&self) -> &[f64] {
+impl<S> Deref for Populations<S> {
+    type Target = [S];
+    fn deref(&self) -> &[S] {
         &self.0
     }
 }
 
-impl DerefMut for Populations {
-    fn deref_mut(&mut self) -> &mut [f64] {
+impl<S> DerefMut for Populations<S> {
+    fn deref_mut(&mut self) -> &mut [S] {
         &mut self.0
     }
 }
 
 /// An empty vector with room for `len` values, the 2 MiB-aligned part of that room
 /// advised for huge pages (a hint: its failure changes nothing but the page size).
-fn advised(len: usize) -> Vec<f64> {
-    let v: Vec<f64> = Vec::with_capacity(len);
+fn advised<S>(len: usize) -> Vec<S> {
+    let v: Vec<S> = Vec::with_capacity(len);
     #[cfg(target_os = "linux")]
     {
         const HUGE: usize = 1 << 21;
         let start = (v.as_ptr() as usize).next_multiple_of(HUGE);
-        let end = (v.as_ptr() as usize + len * std::mem::size_of::<f64>()) / HUGE * HUGE;
+        let end = (v.as_ptr() as usize + len * std::mem::size_of::<S>()) / HUGE * HUGE;
         if end > start {
             // SAFETY: the range lies inside the vector's own allocation, which is not yet
             // touched; MADV_HUGEPAGE changes how pages are backed, never their contents.

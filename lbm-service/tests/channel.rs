@@ -40,8 +40,8 @@ viscosity_m2_s = {nu:e}
 }
 
 /// Steps `fluid` for at least two viscous times `H²/ν` (and two acoustic crossings), then
-/// until the velocity at the centre changes by less than 1e-13 (relative) per 100 steps.
-fn settle(fluid: &mut Fluid, x: usize, nu_lat: f64) {
+/// until the velocity at the centre changes by less than `tol` (relative) per 100 steps.
+fn settle_to(fluid: &mut Fluid, x: usize, nu_lat: f64, tol: f64) {
     let (nx, ny) = (fluid.geo.nx as f64, fluid.geo.ny as f64);
     let warm = (2.0 * ny * ny / nu_lat).max(4.0 * nx) as u64;
     for _ in 0..warm {
@@ -54,12 +54,17 @@ fn settle(fluid: &mut Fluid, x: usize, nu_lat: f64) {
             fluid.step();
         }
         let u = fluid.node(x, y).ux;
-        if (u - last).abs() < 1e-13 * u.abs().max(1e-30) {
+        if (u - last).abs() < tol * u.abs().max(1e-30) {
             return;
         }
         last = u;
     }
     panic!("the channel did not settle");
+}
+
+/// [`settle_to`] a relative change of 1e-13 per 100 steps.
+fn settle(fluid: &mut Fluid, x: usize, nu_lat: f64) {
+    settle_to(fluid, x, nu_lat, 1e-13);
 }
 
 /// Relative L2 error of the column `x` against `u(y) = u_max · r(y/H)`, where `r` is the
@@ -91,6 +96,11 @@ fn poiseuille_error(fluid: &Fluid, x: usize, u_max: f64) -> f64 {
 
 /// Force-driven channel: body force G, `u_max = G H²/(8 ρ ν)` (lattice units).
 fn force_driven(n: usize, tau: f64, collision: &str) -> f64 {
+    force_driven_to(n, tau, collision, 1e-13)
+}
+
+/// [`force_driven`], settled to a relative change `tol` per 100 steps.
+fn force_driven_to(n: usize, tau: f64, collision: &str, tol: f64) -> f64 {
     let u_max_lat = 0.02;
     let nu_lat = (tau - 0.5) / 3.0;
     let g_lat = 8.0 * nu_lat * u_max_lat / (n * n) as f64;
@@ -102,7 +112,7 @@ bottom = { kind = "wall" }
 top = { kind = "wall" }"#;
     let scene = scene_from(&channel(n, 3, tau, collision, &extra, b));
     let mut fluid = Fluid::from_scene(scene.fluid.as_ref().expect("fluid"));
-    settle(&mut fluid, 1, nu_lat);
+    settle_to(&mut fluid, 1, nu_lat, tol);
     poiseuille_error(&fluid, 1, u_max_lat)
 }
 
@@ -164,6 +174,18 @@ fn force_driven_poiseuille_mrt_is_exact_at_32_nodes() {
     let e = force_driven(32, 0.8, MRT_DEFAULT);
     println!("force-driven MRT N=32: relative L2 {e:.3e}");
     assert!(e < 1e-3, "relative L2 error {e}");
+}
+
+/// The same channel with the populations stored in f32 (`fluid.precision`): the error
+/// is that of f32 storage alone (the scheme is exact here in f64, above). Measured
+/// 1.5e-5; the bound leaves a factor of about 3 for the other rounding of a target
+/// without fused multiply–add (`collision::fma`).
+#[test]
+fn force_driven_poiseuille_mrt_in_f32() {
+    let mrt_f32 = "collision = \"mrt\"\nprecision = \"f32\"";
+    let e = force_driven_to(32, 0.8, mrt_f32, 1e-7);
+    println!("force-driven MRT N=32, f32: relative L2 {e:.3e}");
+    assert!(e < 5e-5, "relative L2 error {e}");
 }
 
 #[test]

@@ -5,10 +5,10 @@ mod common;
 
 use lbm::boundary::Edge;
 use lbm::fluid::Fluid;
-use lbm::momentum_balance::{body_force_input, wall_force};
+use lbm::geometry::Geometry;
+use lbm::momentum_balance::body_force_input;
 use lbm::psm::{Disk, ParticleMap};
 use lbm::stability::operator;
-use lbm::stream_collide::Geometry;
 use protocol::scene::coupling::SolidFraction;
 
 fn periodic_box(n: usize, mrt: bool, tau: f64, force: [f64; 2]) -> Fluid {
@@ -119,7 +119,7 @@ fn fixed_disk_in_channel_balances_body_force() {
         fluid.step_with_particles(&map, &disks, &mut out);
     }
     let drag = out[0][0];
-    let wall = wall_force(&fluid.geo, &fluid.f)[0];
+    let wall = fluid.wall_force()[0];
     let imbalance = (input - drag - wall) / input;
     println!("body force {input:.6e}, drag {drag:.6e}, wall {wall:.6e}, imbalance {imbalance:.2e}");
     assert!(

@@ -6,9 +6,9 @@
 
 use lbm::boundary::Edge;
 use lbm::fluid::Fluid;
+use lbm::geometry::Geometry;
 use lbm::psm::{Disk, ParticleMap};
 use lbm::stability::operator;
-use lbm::stream_collide::Geometry;
 use protocol::scene::coupling::SolidFraction;
 
 /// Force x on a disk (R = 6 h, centred between the walls of an 96 × 41 channel, periodic in

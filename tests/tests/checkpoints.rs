@@ -165,12 +165,31 @@ fn ended(pid: u32) -> bool {
 #[test]
 fn run_interrupted_by_sigint_and_resumed_is_bit_identical() {
     let dir = Scratch::new("ck-sigint");
+    interrupted_and_resumed("ck-sigint", &dir, &scene(&dir, "mini", ""));
+}
+
+/// The same with the populations stored in f32 (`fluid.precision = "f32"`): a checkpoint
+/// keeps the stored values exactly.
+#[test]
+fn f32_run_interrupted_by_sigint_and_resumed_is_bit_identical() {
+    let dir = Scratch::new("ck-sigint-f32");
     let s = scene(&dir, "mini", "");
+    let text = std::fs::read_to_string(&s).expect("scene");
+    assert!(
+        text.contains("\n[fluid]\n"),
+        "the scene has a [fluid] table"
+    );
+    let text = text.replacen("\n[fluid]\n", "\n[fluid]\nprecision = \"f32\"\n", 1);
+    std::fs::write(&s, text).expect("scene");
+    interrupted_and_resumed("ck-sigint-f32", &dir, &s);
+}
+
+fn interrupted_and_resumed(name: &str, dir: &Scratch, s: &Path) {
     let reference = dir.join("reference");
-    complete_run(&s, &reference);
+    complete_run(s, &reference);
     let out = dir.join("interrupted");
-    let id = unique("ck-sigint");
-    let mut svc = Proc::spawn(&mut run_cmd(&s, &out, &id));
+    let id = unique(name);
+    let mut svc = Proc::spawn(&mut run_cmd(s, &out, &id));
     wait_for_rows(&out, 5, &mut svc);
     svc.interrupt();
     let (_, text) = svc

@@ -18,8 +18,9 @@
 //! (docs/fluidization.md gives the measured shortfall). The density is kept, so mass is
 //! conserved node by node.
 
+use crate::geometry::Geometry;
 use crate::lattice::{equilibrium, CX, CY, Q};
-use crate::stream_collide::Geometry;
+use crate::storage::Stored;
 
 /// A set of nodes of one row injecting upwards at one mean velocity.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,22 +40,22 @@ fn equilibrium_velocity(rho: f64, u: f64, down: f64) -> f64 {
 
 impl InletNodes {
     /// Sets the nodes' populations in `f` (layout of `geo`), see the module doc.
-    pub fn impose(&self, geo: &Geometry, f: &mut [f64]) {
+    pub fn impose<S: Stored>(&self, geo: &Geometry, f: &mut [S]) {
         for &(x, y) in &self.nodes {
-            let rho: f64 = (0..Q).map(|i| f[geo.idx(x, y, i)]).sum();
+            let rho: f64 = (0..Q).map(|i| f[geo.idx(x, y, i)].load(i)).sum();
             let above = (y + 1) % geo.ny;
             let down: f64 = (0..Q)
                 .filter(|&i| CY[i] == -1)
                 .filter_map(|i| {
                     let sx = x as isize - CX[i] as isize;
                     let sx = usize::try_from(sx).ok().filter(|&sx| sx < geo.nx)?;
-                    (!geo.solid[above * geo.nx + sx]).then(|| f[geo.idx(sx, above, i)])
+                    (!geo.solid[above * geo.nx + sx]).then(|| f[geo.idx(sx, above, i)].load(i))
                 })
                 .sum();
             let v = equilibrium_velocity(rho, self.u, down);
             let feq = equilibrium(rho, 0.0, v);
             for (i, value) in feq.iter().enumerate() {
-                f[geo.idx(x, y, i)] = *value;
+                f[geo.idx(x, y, i)] = S::store(*value, i);
             }
         }
     }

@@ -49,8 +49,8 @@ impl Roi {
 mod tests {
     use super::*;
     use crate::boundary::Edge;
+    use crate::geometry::Geometry;
     use crate::psm::Disk;
-    use crate::stream_collide::Geometry;
     use protocol::scene::coupling::SolidFraction;
 
     #[test]

@@ -38,7 +38,7 @@ use rayon::prelude::*;
 
 use super::{prefetch, prefetch_all, Disk};
 use crate::coverage::{disk_cells_into, LineScratch};
-use crate::stream_collide::Geometry;
+use crate::geometry::Geometry;
 
 /// One (cell, particle) pair of the general path.
 #[derive(Debug, Clone, Copy, PartialEq)]

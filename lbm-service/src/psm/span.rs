@@ -23,8 +23,10 @@ use std::ops::Range;
 use super::map::{same_run, ParticleMap, Span, MAX_RUN_SPANS};
 use super::{prefetch_all, weight, Disk};
 use crate::collision::Collide;
-use crate::lattice::{CX, CY, Q};
-use crate::stream_collide::Geometry;
+use crate::geometry::Geometry;
+use crate::lattice::Q;
+use crate::storage::Stored;
+use crate::stream_collide::Window;
 
 /// Consecutive runs of `spans` (sorted by x) whose gaps are at most [`super::MAX_GAP`]
 /// cells, each of at most [`super::MAX_RUN_SPANS`] spans (`map::same_run`).
@@ -86,13 +88,13 @@ thread_local! {
 /// writes the force `[fx, fy]` and torque the fluid exerts on each span's disk through the
 /// span's cells into `forces` (lattice units). Returns the columns `a..b` it updated.
 #[allow(clippy::too_many_arguments)]
-pub fn collide_spans<C: Collide>(
+pub fn collide_spans<S: Stored, C: Collide>(
     op: C,
     force: [f64; 2],
     tau: f64,
     geo: &Geometry,
-    src: &[f64],
-    row: &mut [f64],
+    win: &Window<S>,
+    row: &mut [S],
     y: usize,
     map: &ParticleMap,
     spans: &[Span],
@@ -127,7 +129,7 @@ pub fn collide_spans<C: Collide>(
             px,
             py,
         };
-        collide_run(op, force, tau, geo, src, row, y, a, motion, cells);
+        collide_run(op, force, tau, geo, win, row, a, motion, cells);
         for (s, out) in spans.iter().zip(forces.iter_mut()) {
             let [rx0, ry] = s.arm(&disks[s.particle]);
             let cells = s.x - a..s.x - a + s.len;
@@ -175,8 +177,8 @@ struct RunCells<'a> {
     py: &'a mut [f64],
 }
 
-/// Collides cells `a..a + n` of row `y` (`n` the length of `cells`) from the streamed
-/// populations of `src` into the row's post-collision populations `row` by
+/// Collides cells `a..a + n` of a row (`n` the length of `cells`) from the streamed
+/// populations of `win` into the row's post-collision populations `row` by
 /// [`Collide::collide_partial`] (a gap cell, B = 0, is bit for bit the fluid update), the
 /// solid velocity of each cell from its span's `motion`.
 ///
@@ -185,26 +187,21 @@ struct RunCells<'a> {
 /// the caller) it cannot vectorise the indexed loads of `motion`.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
-fn collide_run<C: Collide>(
+fn collide_run<S: Stored, C: Collide>(
     op: C,
     force: [f64; 2],
     tau: f64,
     geo: &Geometry,
-    src: &[f64],
-    row: &mut [f64],
-    y: usize,
+    win: &Window<S>,
+    row: &mut [S],
     a: usize,
     motion: &RunMotion,
     cells: RunCells,
 ) {
     let (nx, n) = (geo.nx, cells.eps.len());
-    let s: [&[f64]; Q] = std::array::from_fn(|i| {
-        let sy = (y as isize - CY[i] as isize) as usize;
-        let at = (geo.idx(a, sy, i) as isize - CX[i] as isize) as usize;
-        &src[at..at + n]
-    });
+    let s: [&[S]; Q] = std::array::from_fn(|i| win.incoming(i, a, n));
     let mut rows = row.chunks_exact_mut(nx).map(|r| &mut r[a..a + n]);
-    let [d0, d1, d2, d3, d4, d5, d6, d7, d8]: [&mut [f64]; Q] =
+    let [d0, d1, d2, d3, d4, d5, d6, d7, d8]: [&mut [S]; Q] =
         std::array::from_fn(|_| rows.next().expect("a row has nine population arrays"));
     let RunCells {
         eps,
@@ -214,19 +211,19 @@ fn collide_run<C: Collide>(
     } = cells;
     let (span_of, px, py) = (&span_of[..n], &mut px[..n], &mut py[..n]);
     for k in 0..n {
-        let mut out: [f64; Q] = std::array::from_fn(|i| s[i][k]);
+        let mut out: [f64; Q] = std::array::from_fn(|i| s[i][k].load(i));
         let j = span_of[k] as usize;
         let us = [motion.ux[j], motion.uy[j] + motion.omega[j] * k as f64];
         let [mx, my] = op.collide_partial(&mut out, force, weight(eps[k], tau), us);
-        d0[k] = out[0];
-        d1[k] = out[1];
-        d2[k] = out[2];
-        d3[k] = out[3];
-        d4[k] = out[4];
-        d5[k] = out[5];
-        d6[k] = out[6];
-        d7[k] = out[7];
-        d8[k] = out[8];
+        d0[k] = S::store(out[0], 0);
+        d1[k] = S::store(out[1], 1);
+        d2[k] = S::store(out[2], 2);
+        d3[k] = S::store(out[3], 3);
+        d4[k] = S::store(out[4], 4);
+        d5[k] = S::store(out[5], 5);
+        d6[k] = S::store(out[6], 6);
+        d7[k] = S::store(out[7], 7);
+        d8[k] = S::store(out[8], 8);
         px[k] = mx;
         py[k] = my;
     }
@@ -236,9 +233,10 @@ fn collide_run<C: Collide>(
 mod tests {
     use crate::boundary::Edge;
     use crate::collision::Mrt;
+    use crate::geometry::Geometry;
     use crate::lattice::{equilibrium, Q};
     use crate::psm::{collide_cell, Cover, Disk, ParticleMap};
-    use crate::stream_collide::{gather, step_with, Geometry, Particles};
+    use crate::stream_collide::{gather, step, step_with, Particles, Window, Workspace};
     use protocol::scene::coupling::SolidFraction;
 
     /// Every span cell of a step equals the general path's collision of the same cell
@@ -349,7 +347,7 @@ mod tests {
         );
         let op = Mrt::new(1.64, 1.54, 1.2, 1.0 / 0.7);
         let (fx, fy, tau) = (1e-5, -2e-5, 0.7);
-        let mut dst = vec![0.0; src.len()];
+        let mut dst = src.clone();
         let mut span_forces = vec![[0.0; 3]; map.all_spans().count()];
         let mut cover_forces = vec![[0.0; 3]; map.all_covers().count()];
         let particles = Particles {
@@ -359,13 +357,22 @@ mod tests {
             span_forces: &mut span_forces,
             cover_forces: &mut cover_forces,
         };
-        step_with(geo, op, fx, fy, &src, &mut dst, Some(particles));
+        step_with(
+            geo,
+            op,
+            fx,
+            fy,
+            &mut dst,
+            &mut Workspace::default(),
+            Some(particles),
+        );
         let mut expected = vec![[0.0; 3]; disks.len()];
         for y in 0..ny {
             for s in map.spans(y) {
                 for (c, &eps) in map.span_eps(y, s).iter().enumerate() {
                     let x = s.x + c;
-                    let mut f = gather(geo, &src, x, y).expect("fluid node");
+                    let mut f =
+                        gather(geo, &Window::of_lattice(geo, &src, y), x, y).expect("fluid node");
                     let cover = Cover {
                         node: y * nx + x,
                         particle: s.particle,
@@ -393,7 +400,8 @@ mod tests {
         for y in 0..ny {
             for cell in map.covers(y).chunk_by(|a, b| a.node == b.node) {
                 let x = cell[0].node - y * nx;
-                let mut f = gather(geo, &src, x, y).expect("fluid node");
+                let mut f =
+                    gather(geo, &Window::of_lattice(geo, &src, y), x, y).expect("fluid node");
                 let mut out = vec![[0.0; 3]; cell.len()];
                 collide_cell(op, tau, [fx, fy], &mut f, cell, disks, &mut out);
                 for i in 0..Q {
@@ -402,8 +410,8 @@ mod tests {
             }
         }
         // Uncovered cells, the gaps inside runs included, are the fluid update bit for bit.
-        let mut fluid_only = vec![0.0; src.len()];
-        crate::stream_collide::step(geo, op, fx, fy, &src, &mut fluid_only);
+        let mut fluid_only = src.clone();
+        step(geo, op, fx, fy, &mut fluid_only, &mut Workspace::default());
         let covered: std::collections::HashSet<usize> = map.cells(nx).map(|c| c.0).collect();
         for node in (0..nx * ny).filter(|n| !covered.contains(n)) {
             let (x, y) = (node % nx, node / nx);

@@ -101,6 +101,24 @@ pub enum Collision {
     Mrt,
 }
 
+/// How the fluid stores its populations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Precision {
+    /// `f64` values (the default).
+    #[default]
+    F64,
+    /// `f32` deviations from the rest equilibrium: half the memory traffic of the fluid
+    /// kernel; its error against f64 is tabulated in docs/benchmarks.md.
+    F32,
+}
+
+impl Precision {
+    fn is_f64(&self) -> bool {
+        *self == Precision::F64
+    }
+}
+
 /// MRT relaxation rates other than `s_ν = 1/τ`. Missing rates take the documented defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -187,6 +205,9 @@ pub struct FluidSection {
     /// MRT rates other than `1/τ`.
     #[serde(default)]
     pub mrt: MrtRates,
+    /// Storage of the populations, `"f64"` (default) or `"f32"`.
+    #[serde(default, skip_serializing_if = "Precision::is_f64")]
+    pub precision: Precision,
     /// Body force density (N/m³), e.g. a pressure gradient driving a periodic channel.
     #[serde(default)]
     pub body_force_n_m3: [f64; 2],

@@ -1,0 +1,125 @@
+//! The lattice's static description: its size, solid nodes and side conditions, and where
+//! the population arriving at a node along each direction comes from.
+
+use crate::boundary::Edge;
+use crate::lattice::{CX, CY, Q};
+
+/// Static description of the lattice the kernel needs: size, solid nodes, side conditions.
+#[derive(Debug, Clone)]
+pub struct Geometry {
+    /// Nodes along x.
+    pub nx: usize,
+    /// Nodes along y.
+    pub ny: usize,
+    /// `true` for solid (obstacle) nodes, row-major `y * nx + x`.
+    pub solid: Vec<bool>,
+    /// Rows whose interior columns can take the fast path.
+    pub plain_row: Vec<bool>,
+    /// Condition across the left side, per row.
+    pub left: Vec<Edge>,
+    /// Condition across the right side, per row.
+    pub right: Vec<Edge>,
+    /// Condition across the bottom side, per column.
+    pub bottom: Vec<Edge>,
+    /// Condition across the top side, per column.
+    pub top: Vec<Edge>,
+}
+
+impl Geometry {
+    /// Geometry with the given side conditions and solid mask; derives the fast rows.
+    pub fn new(
+        nx: usize,
+        ny: usize,
+        solid: Vec<bool>,
+        left: Vec<Edge>,
+        right: Vec<Edge>,
+        bottom: Vec<Edge>,
+        top: Vec<Edge>,
+    ) -> Self {
+        let row_has_solid: Vec<bool> = (0..ny)
+            .map(|y| solid[y * nx..(y + 1) * nx].iter().any(|&s| s))
+            .collect();
+        let plain_row = (0..ny)
+            .map(|y| {
+                y > 0
+                    && y + 1 < ny
+                    && !(row_has_solid[y - 1] || row_has_solid[y] || row_has_solid[y + 1])
+            })
+            .collect();
+        Geometry {
+            nx,
+            ny,
+            solid,
+            plain_row,
+            left,
+            right,
+            bottom,
+            top,
+        }
+    }
+
+    /// A lattice of `nx × ny` nodes without solid nodes, whose left and right sides take
+    /// `sides` and bottom and top sides `ends`.
+    pub fn open(nx: usize, ny: usize, sides: Edge, ends: Edge) -> Self {
+        let solid = vec![false; nx * ny];
+        let (left, right) = (vec![sides; ny], vec![sides; ny]);
+        Geometry::new(nx, ny, solid, left, right, vec![ends; nx], vec![ends; nx])
+    }
+
+    /// Where the population arriving at fluid node `(x, y)` along `c_i` comes from: the
+    /// node `x − c_i` (wrapped across periodic sides), a static solid node there, or the
+    /// side the link crosses (a link crossing two sides takes the rule of the top or
+    /// bottom side).
+    #[inline]
+    pub fn link(&self, x: usize, y: usize, i: usize) -> Link {
+        let (nx, ny) = (self.nx as isize, self.ny as isize);
+        let mut sx = x as isize - CX[i] as isize;
+        let mut sy = y as isize - CY[i] as isize;
+        if self.periodic_x() {
+            sx = sx.rem_euclid(nx);
+        }
+        if self.periodic_y() {
+            sy = sy.rem_euclid(ny);
+        }
+        if sy < 0 {
+            Link::Side(self.bottom[x])
+        } else if sy >= ny {
+            Link::Side(self.top[x])
+        } else if sx < 0 {
+            Link::Side(self.left[y])
+        } else if sx >= nx {
+            Link::Side(self.right[y])
+        } else if self.solid[sy as usize * self.nx + sx as usize] {
+            Link::Solid
+        } else {
+            Link::Node(sx as usize, sy as usize)
+        }
+    }
+
+    /// Whether x wraps around.
+    pub fn periodic_x(&self) -> bool {
+        self.left[0] == Edge::Periodic
+    }
+
+    /// Whether y wraps around.
+    pub fn periodic_y(&self) -> bool {
+        self.bottom[0] == Edge::Periodic
+    }
+
+    /// Index of population `i` of node `(x, y)`.
+    #[inline(always)]
+    pub fn idx(&self, x: usize, y: usize, i: usize) -> usize {
+        (y * Q + i) * self.nx + x
+    }
+}
+
+/// Origin of a population arriving at a node; see [`Geometry::link`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Link {
+    /// Streamed from this fluid node.
+    Node(usize, usize),
+    /// Bounced back from a static solid node.
+    Solid,
+    /// The link crosses a side with this condition.
+    Side(Edge),
+}
