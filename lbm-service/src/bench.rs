@@ -1,20 +1,38 @@
 //! Throughput measurement: the machine's copy bandwidth and the fluid kernel's MLUPS.
 //!
-//! The fluid kernel is memory-bound: each node update moves 9 loads and 9 stores of f64,
-//! 144 bytes. Its roofline is `bandwidth / 144 B`, with `bandwidth` the measured rate of a
-//! plain copy between two large arrays counted as bytes read plus bytes written (both
-//! counts include the same write-allocate traffic, so the fraction is like for like).
+//! The fluid kernel is memory-bound: each node update loads and stores its nine
+//! populations once (`stream_collide`), 144 bytes in f64 and 72 in f32, with no
+//! write-allocate traffic (the stores hit lines the loads brought in). Its roofline is
+//! `bandwidth / bytes`, with `bandwidth` the memory traffic of a copy between two large
+//! arrays: a copy with ordinary stores moves 24 bytes per 8 copied (the destination's line
+//! is read before it is written), one with non-temporal stores 16; the larger of the two
+//! traffics is the machine's measured limit ([`traffic_limit`]).
 
 use std::time::Instant;
 
 use rayon::prelude::*;
 
 use crate::boundary::Edge;
-use crate::fluid::{Fluid, Operator};
+use crate::fluid::Fluid;
 use crate::geometry::Geometry;
+use crate::stability::{cavity, operator};
+use crate::storage::Precision;
 
-/// Bytes moved per node update by the two-lattice f64 kernel.
-pub const BYTES_PER_NODE: f64 = 144.0;
+/// Bytes moved per node update by the in-place kernel storing `precision`: nine loads and
+/// nine stores.
+pub fn bytes_per_node(precision: Precision) -> f64 {
+    (18 * precision.bytes()) as f64
+}
+
+/// The streaming pattern of the kernel (`stream_collide`), as the bench reports it.
+pub const PATTERN: &str = "in-place, lagged row write-back";
+
+/// Memory traffic (GB/s) of the copies measured as bytes read plus written: an ordinary
+/// copy also reads each destination line before writing it (× 3/2), a non-temporal one
+/// does not; the larger is the limit.
+pub fn traffic_limit(ordinary_gbs: f64, non_temporal_gbs: f64) -> f64 {
+    (1.5 * ordinary_gbs).max(non_temporal_gbs)
+}
 
 /// How the copy stores its data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -103,30 +121,16 @@ pub enum Walls {
     Cavity,
 }
 
-/// A lid-driven cavity of `nx × ny` nodes: three static walls and a lid moving at lattice
-/// velocity `u_lid` in +x, fluid at rest.
-pub fn cavity(nx: usize, ny: usize, op: Operator, u_lid: f64) -> Fluid {
-    let geo = Geometry::new(
-        nx,
-        ny,
-        vec![false; nx * ny],
-        vec![Edge::Wall; ny],
-        vec![Edge::Wall; ny],
-        vec![Edge::Wall; nx],
-        vec![Edge::Moving { ux: u_lid, uy: 0.0 }; nx],
-    );
-    Fluid::new(geo, op, [0.0, 0.0], [0.0, 0.0])
-}
-
-/// A benchmark lattice of `nx × ny` nodes at τ = 0.6 (MRT with the default rates).
-pub fn bench_fluid(nx: usize, ny: usize, mrt: bool, walls: Walls) -> Fluid {
-    let op = crate::stability::operator(mrt, 0.6);
+/// A benchmark lattice of `nx × ny` nodes at τ = 0.6 (MRT with the default rates), its
+/// populations stored in `precision`.
+pub fn bench_fluid(nx: usize, ny: usize, mrt: bool, walls: Walls, precision: Precision) -> Fluid {
+    let op = operator(mrt, 0.6);
     match walls {
-        Walls::Cavity => cavity(nx, ny, op, 0.05),
+        Walls::Cavity => cavity(nx, ny, op, 0.05, precision),
         Walls::Periodic => {
             let p = Edge::Periodic;
             let geo = Geometry::open(nx, ny, p, p);
-            Fluid::new(geo, op, [0.0, 0.0], [0.01, 0.0])
+            Fluid::with_precision(geo, op, [0.0, 0.0], [0.01, 0.0], precision)
         }
     }
 }

@@ -1,7 +1,8 @@
 //! `lbm-service bench`: the bandwidth and MLUPS table, and its JSON form.
 
 use clap::Args;
-use lbm::bench::{self, Stores, Walls, BYTES_PER_NODE};
+use lbm::bench::{self, Stores, Walls, PATTERN};
+use lbm::storage::Precision;
 use serde::Serialize;
 
 /// Options of `lbm-service bench`.
@@ -25,6 +26,8 @@ pub struct BenchArgs {
 struct Case {
     collision: &'static str,
     boundaries: &'static str,
+    precision: &'static str,
+    pattern: &'static str,
     threads: usize,
     mlups: f64,
     bytes_per_node: f64,
@@ -37,6 +40,8 @@ struct Report {
     bandwidth_gbs_1_thread: f64,
     bandwidth_nt_gbs: f64,
     bandwidth_nt_gbs_1_thread: f64,
+    /// Memory traffic limit of 2 threads (`bench::traffic_limit`), GB/s.
+    traffic_limit_gbs: f64,
     lattice: [usize; 2],
     paper_mlups: f64,
     cases: Vec<Case>,
@@ -64,20 +69,27 @@ pub fn bench(args: &BenchArgs) -> Result<(), String> {
         bw[t - 1] = p.install(|| bench::copy_bandwidth(len, args.reps, Stores::Ordinary));
         bw_nt[t - 1] = p.install(|| bench::copy_bandwidth(len, args.reps, Stores::NonTemporal));
     }
+    let limit = bench::traffic_limit(bw[1], bw_nt[1]);
     let mut cases = Vec::new();
-    for (collision, mrt) in [("bgk", false), ("mrt", true)] {
-        for (boundaries, walls) in [("periodic", Walls::Periodic), ("walls", Walls::Cavity)] {
-            for t in [1, 2] {
-                let mut fluid = bench::bench_fluid(nx, ny, mrt, walls);
-                let mlups = pool(t)?.install(|| bench::mlups(&mut fluid, args.steps, args.reps));
-                cases.push(Case {
-                    collision,
-                    boundaries,
-                    threads: t,
-                    mlups,
-                    bytes_per_node: BYTES_PER_NODE,
-                    roofline_fraction: mlups * BYTES_PER_NODE / 1e3 / bw[1],
-                });
+    for precision in [Precision::F64, Precision::F32] {
+        for (collision, mrt) in [("bgk", false), ("mrt", true)] {
+            for (boundaries, walls) in [("periodic", Walls::Periodic), ("walls", Walls::Cavity)] {
+                for t in [1, 2] {
+                    let mut fluid = bench::bench_fluid(nx, ny, mrt, walls, precision);
+                    let mlups =
+                        pool(t)?.install(|| bench::mlups(&mut fluid, args.steps, args.reps));
+                    let bytes = bench::bytes_per_node(precision);
+                    cases.push(Case {
+                        collision,
+                        boundaries,
+                        precision: precision.name(),
+                        pattern: PATTERN,
+                        threads: t,
+                        mlups,
+                        bytes_per_node: bytes,
+                        roofline_fraction: mlups * bytes / 1e3 / limit,
+                    });
+                }
             }
         }
     }
@@ -86,6 +98,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), String> {
         bandwidth_gbs_1_thread: bw[0],
         bandwidth_nt_gbs: bw_nt[1],
         bandwidth_nt_gbs_1_thread: bw_nt[0],
+        traffic_limit_gbs: limit,
         lattice: [nx, ny],
         paper_mlups: PAPER_MLUPS,
         cases,
@@ -109,18 +122,26 @@ pub fn bench(args: &BenchArgs) -> Result<(), String> {
         "  non-temporal:    1 thread {:.2} GB/s, 2 threads {:.2} GB/s",
         bw_nt[0], bw_nt[1]
     );
-    println!("fluid kernel on {nx} × {ny}, {} steps × {} reps, median; roofline = 2-thread ordinary-store bandwidth / 144 B:", args.steps, args.reps);
     println!(
-        "| collision | boundaries | threads | MLUPS | roofline fraction | × paper (1.7 MLUPS) |"
+        "  memory traffic limit (2 threads): {limit:.2} GB/s (the larger of 3/2 × ordinary and non-temporal)"
     );
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "fluid kernel ({PATTERN}) on {nx} × {ny}, {} steps × {} reps, median; roofline = traffic limit / bytes per node:",
+        args.steps, args.reps
+    );
+    println!(
+        "| precision | collision | boundaries | threads | MLUPS | bytes/node | roofline fraction | × paper (1.7 MLUPS) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     for c in &report.cases {
         println!(
-            "| {} | {} | {} | {:.1} | {:.3} | {:.0} |",
+            "| {} | {} | {} | {} | {:.1} | {:.0} | {:.3} | {:.0} |",
+            c.precision,
             c.collision,
             c.boundaries,
             c.threads,
             c.mlups,
+            c.bytes_per_node,
             c.roofline_fraction,
             c.mlups / PAPER_MLUPS
         );

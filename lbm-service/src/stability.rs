@@ -2,10 +2,12 @@
 //! velocity and relaxation time, run a fixed number of lid transits and record whether and
 //! when the guards declare divergence.
 
-use crate::bench::cavity;
+use crate::boundary::Edge;
 use crate::collision::{Bgk, Mrt};
-use crate::fluid::Operator;
+use crate::fluid::{Fluid, Operator};
+use crate::geometry::Geometry;
 use crate::guard;
+use crate::storage::Precision;
 
 /// Result of one stability run.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,7 +46,7 @@ pub fn operator(mrt: bool, tau: f64) -> Operator {
 /// Runs the cavity of `n²` nodes for `steps` steps, scanning every `check` steps with the
 /// Mach guard at 1 (|u| = c_s, far beyond any prescribed velocity: only a blow-up fires it).
 pub fn trial(mrt: bool, n: usize, u_lid: f64, tau: f64, steps: u64, check: u64) -> Trial {
-    let mut fluid = cavity(n, n, operator(mrt, tau), u_lid);
+    let mut fluid = cavity(n, n, operator(mrt, tau), u_lid, Precision::F64);
     let mut diverged_at = None;
     let mut done = 0;
     while done < steps {
@@ -66,4 +68,19 @@ pub fn trial(mrt: bool, n: usize, u_lid: f64, tau: f64, steps: u64, check: u64) 
         steps: done,
         diverged_at,
     }
+}
+
+/// A lid-driven cavity of `nx × ny` nodes: three static walls and a lid moving at lattice
+/// velocity `u_lid` in +x, fluid at rest, its populations stored in `precision`.
+pub fn cavity(nx: usize, ny: usize, op: Operator, u_lid: f64, precision: Precision) -> Fluid {
+    let geo = Geometry::new(
+        nx,
+        ny,
+        vec![false; nx * ny],
+        vec![Edge::Wall; ny],
+        vec![Edge::Wall; ny],
+        vec![Edge::Wall; nx],
+        vec![Edge::Moving { ux: u_lid, uy: 0.0 }; nx],
+    );
+    Fluid::with_precision(geo, op, [0.0, 0.0], [0.0, 0.0], precision)
 }

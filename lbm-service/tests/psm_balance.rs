@@ -9,12 +9,13 @@ use lbm::geometry::Geometry;
 use lbm::momentum_balance::body_force_input;
 use lbm::psm::{Disk, ParticleMap};
 use lbm::stability::operator;
+use lbm::storage::Precision;
 use protocol::scene::coupling::SolidFraction;
 
-fn periodic_box(n: usize, mrt: bool, tau: f64, force: [f64; 2]) -> Fluid {
+fn periodic_box(n: usize, mrt: bool, tau: f64, precision: Precision) -> Fluid {
     let p = Edge::Periodic;
     let geo = Geometry::open(n, n, p, p);
-    Fluid::new(geo, operator(mrt, tau), force, [0.0, 0.0])
+    Fluid::with_precision(geo, operator(mrt, tau), [0.0, 0.0], [0.0, 0.0], precision)
 }
 
 /// Closed periodic box, free disks moving through the fluid, no gravity: the total momentum
@@ -24,8 +25,28 @@ fn periodic_box(n: usize, mrt: bool, tau: f64, force: [f64; 2]) -> Fluid {
 /// coupling reports is exactly the momentum it removed from the fluid.
 #[test]
 fn periodic_box_conserves_total_momentum() {
+    let (worst_step, drift) = box_momentum(Precision::F64);
+    assert!(worst_step < 1e-12, "per-step change {worst_step}");
+    assert!(drift < 1e-10, "drift {drift}");
+}
+
+/// The same box with the populations stored in f32: each store rounds a population's
+/// deviation to 2⁻²⁴ of itself, which the momentum sum no longer cancels. Measured: a
+/// worst per-step change of 9.4e-10 and a drift of 8.7e-9 over the 2000 steps (f64:
+/// 4e-15 and 1e-15); the bounds are about three times that, for the other rounding of a
+/// target without fused multiply–add.
+#[test]
+fn periodic_box_in_f32_conserves_total_momentum_to_its_rounding() {
+    let (worst_step, drift) = box_momentum(Precision::F32);
+    assert!(worst_step < 3e-9, "per-step change {worst_step}");
+    assert!(drift < 3e-8, "drift {drift}");
+}
+
+/// Worst per-step change and drift over 2000 steps of the total momentum of fluid and
+/// disks in the closed box, relative to the disks' momentum scale.
+fn box_momentum(precision: Precision) -> (f64, f64) {
     let n = 48;
-    let mut fluid = periodic_box(n, true, 0.7, [0.0, 0.0]);
+    let mut fluid = periodic_box(n, true, 0.7, precision);
     let mut disks = vec![
         Disk {
             x: 12.3,
@@ -86,9 +107,10 @@ fn periodic_box_conserves_total_momentum() {
         prev = now;
     }
     let drift = (prev[0] - start[0]).abs().max((prev[1] - start[1]).abs()) / scale;
-    println!("worst step change {worst_step:.2e}, drift over 2000 steps {drift:.2e} (relative)");
-    assert!(worst_step < 1e-12, "per-step change {worst_step}");
-    assert!(drift < 1e-10, "drift {drift}");
+    println!(
+        "{precision:?}: worst step change {worst_step:.2e}, drift over 2000 steps {drift:.2e} (relative)"
+    );
+    (worst_step, drift)
 }
 
 /// A fixed disk in a force-driven channel (periodic in x, walls at y = 0 and H): at steady

@@ -165,88 +165,151 @@ pub fn step_with<S: Stored, C: Collide>(
         ),
     };
     let per_band = ny.div_ceil(BANDS_PER_THREAD * rayon::current_num_threads());
-    copy_halos(geo, f, per_band, work);
-    f.par_chunks_mut(per_band * len)
-        .zip(work.bands.par_iter_mut())
-        .zip(rows.par_chunks_mut(per_band))
-        .enumerate()
-        .for_each(|(b, ((band, buffers), forces))| {
-            let BandBuffers {
-                below,
-                above,
-                rows: out,
-            } = buffers;
-            let n = band.len() / len;
-            for k in 0..n {
-                {
-                    let here = &band[k * len..(k + 1) * len];
-                    let below = match k {
-                        0 if below.is_empty() => here,
-                        0 => &below[..],
-                        _ => &band[(k - 1) * len..k * len],
-                    };
-                    let above = if k + 1 < n {
-                        &band[(k + 1) * len..(k + 2) * len]
-                    } else if above.is_empty() {
-                        here
-                    } else {
-                        &above[..]
-                    };
-                    let win = Window::new(below, here, above, nx);
-                    let row_particles = shared.map(|(map, disks, tau)| {
-                        let (spans, covers) = &mut forces[k];
-                        RowParticles {
-                            map,
-                            disks,
-                            tau,
-                            span_forces: spans,
-                            cover_forces: covers,
-                        }
-                    });
-                    let y = b * per_band + k;
-                    row::update(geo, op, fx, fy, &win, &mut out[k % 2], y, row_particles);
-                }
-                if k > 0 {
-                    band[(k - 1) * len..k * len].copy_from_slice(&out[(k - 1) % 2]);
-                }
-            }
-            band[(n - 1) * len..].copy_from_slice(&out[(n - 1) % 2]);
-        });
-}
-
-/// Sizes `work` for bands of `per_band` rows and copies each band's outer neighbour rows
-/// of `f` into its halos: the row below its first (the top row across a periodic bottom,
-/// none across a closed one) and the row above its last.
-fn copy_halos<S: Stored>(geo: &Geometry, f: &[S], per_band: usize, work: &mut Workspace<S>) {
-    let (ny, len) = (geo.ny, Q * geo.nx);
     let bands = ny.div_ceil(per_band);
     work.bands.resize_with(bands, BandBuffers::default);
     let wrap = geo.periodic_y();
-    work.bands
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(b, buffers)| {
-            let (first, end) = (b * per_band, ((b + 1) * per_band).min(ny));
-            let below = match first {
-                0 if wrap => Some(ny - 1),
-                0 => None,
-                _ => Some(first - 1),
+    let halos = |(b, buffers): (usize, &mut BandBuffers<S>)| {
+        copy_halos(f, len, ny, wrap, b * per_band, per_band, buffers)
+    };
+    let update = |(b, ((band, buffers), forces)): Band<S>| {
+        let p = shared.map(|(map, disks, tau)| (map, disks, tau, forces));
+        update_band(geo, op, fx, fy, b * per_band, band, buffers, p);
+    };
+    if nx * ny >= PARALLEL_MIN_NODES {
+        work.bands.par_iter_mut().enumerate().for_each(halos);
+        f.par_chunks_mut(per_band * len)
+            .zip(work.bands.par_iter_mut())
+            .zip(rows.par_chunks_mut(per_band))
+            .enumerate()
+            .for_each(update);
+    } else {
+        work.bands.iter_mut().enumerate().for_each(halos);
+        f.chunks_mut(per_band * len)
+            .zip(work.bands.iter_mut())
+            .zip(rows.chunks_mut(per_band))
+            .enumerate()
+            .for_each(update);
+    }
+}
+
+/// Lattices smaller than this many nodes are stepped on the calling thread: handing a
+/// step of a few thousand nodes to the pool costs more than it saves. The bands are cut
+/// the same way either way.
+const PARALLEL_MIN_NODES: usize = 16_384;
+
+/// The span and cover force slots of one row.
+type RowSlots<'b> = (&'b mut [[f64; 3]], &'b mut [[f64; 3]]);
+
+/// A band's index, its rows of `f`, its buffers and its rows' force slots.
+type Band<'a, 'b, S> = (
+    usize,
+    (
+        (&'a mut [S], &'a mut BandBuffers<S>),
+        &'a mut [RowSlots<'b>],
+    ),
+);
+
+/// The particles of one band: map, disks, τ and the band's rows' force slots.
+type BandParticles<'a, 'b> = (&'a ParticleMap, &'a [Disk], f64, &'a mut [RowSlots<'b>]);
+
+/// Updates the rows of `band` (the first is row `first`) in place: each row from the
+/// previous step's rows around it (the halos at the band's ends), written back once the
+/// next row is done.
+#[allow(clippy::too_many_arguments)]
+fn update_band<S: Stored, C: Collide>(
+    geo: &Geometry,
+    op: C,
+    fx: f64,
+    fy: f64,
+    first: usize,
+    band: &mut [S],
+    buffers: &mut BandBuffers<S>,
+    mut particles: Option<BandParticles>,
+) {
+    let (nx, len) = (geo.nx, Q * geo.nx);
+    let BandBuffers {
+        below,
+        above,
+        rows: out,
+    } = buffers;
+    let n = band.len() / len;
+    for k in 0..n {
+        {
+            let here = &band[k * len..(k + 1) * len];
+            let below = match k {
+                0 if below.is_empty() => here,
+                0 => &below[..],
+                _ => &band[(k - 1) * len..k * len],
             };
-            let above = match end {
-                _ if end < ny => Some(end),
-                _ if wrap => Some(0),
-                _ => None,
+            let above = if k + 1 < n {
+                &band[(k + 1) * len..(k + 2) * len]
+            } else if above.is_empty() {
+                here
+            } else {
+                &above[..]
             };
-            for (halo, row) in [(&mut buffers.below, below), (&mut buffers.above, above)] {
-                halo.clear();
-                if let Some(r) = row {
-                    halo.extend_from_slice(&f[r * len..(r + 1) * len]);
+            let win = Window::new(below, here, above, nx);
+            let row_particles = particles.as_mut().map(|(map, disks, tau, forces)| {
+                let (spans, covers) = &mut forces[k];
+                RowParticles {
+                    map,
+                    disks,
+                    tau: *tau,
+                    span_forces: spans,
+                    cover_forces: covers,
                 }
-            }
-            for out in &mut buffers.rows {
-                out.resize(len, S::default());
-            }
-        });
+            });
+            row::update(
+                geo,
+                op,
+                fx,
+                fy,
+                &win,
+                &mut out[k % 2],
+                first + k,
+                row_particles,
+            );
+        }
+        if k > 0 {
+            band[(k - 1) * len..k * len].copy_from_slice(&out[(k - 1) % 2]);
+        }
+    }
+    band[(n - 1) * len..].copy_from_slice(&out[(n - 1) % 2]);
+}
+
+/// Copies the outer neighbour rows of the band of `per_band` rows from `first` (of `ny`
+/// rows of `len` values in `f`) into its halos: the row below its first (the top row
+/// across a periodic bottom, none across a closed one) and the row above its last; sizes
+/// its row buffers.
+fn copy_halos<S: Stored>(
+    f: &[S],
+    len: usize,
+    ny: usize,
+    wrap: bool,
+    first: usize,
+    per_band: usize,
+    buffers: &mut BandBuffers<S>,
+) {
+    let end = (first + per_band).min(ny);
+    let below = match first {
+        0 if wrap => Some(ny - 1),
+        0 => None,
+        _ => Some(first - 1),
+    };
+    let above = match end {
+        _ if end < ny => Some(end),
+        _ if wrap => Some(0),
+        _ => None,
+    };
+    for (halo, row) in [(&mut buffers.below, below), (&mut buffers.above, above)] {
+        halo.clear();
+        if let Some(r) = row {
+            halo.extend_from_slice(&f[r * len..(r + 1) * len]);
+        }
+    }
+    for out in &mut buffers.rows {
+        out.resize(len, S::default());
+    }
 }
 
 #[cfg(test)]

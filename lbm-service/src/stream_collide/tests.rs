@@ -165,3 +165,27 @@ fn one_row_bands_match_the_two_lattice_reference() {
     let geo = Geometry::open(12, 3, Edge::Wall, Edge::Wall);
     matches_reference(&geo, Bgk::new(0.9), [1e-5, 0.0], 3);
 }
+
+/// A lattice above `PARALLEL_MIN_NODES`, so that its bands run on the pool's threads.
+#[test]
+fn parallel_bands_match_the_two_lattice_reference() {
+    let (nx, ny) = (160, 110);
+    assert!(nx * ny >= PARALLEL_MIN_NODES);
+    let mut solid = vec![false; nx * ny];
+    for y in 40..52 {
+        for x in 70..83 {
+            solid[y * nx + x] = true;
+        }
+    }
+    let (w, p) = (Edge::Wall, Edge::Periodic);
+    let geo = Geometry::new(
+        nx,
+        ny,
+        solid,
+        vec![w; ny],
+        vec![w; ny],
+        vec![p; nx],
+        vec![p; nx],
+    );
+    matches_reference(&geo, Mrt::new(1.64, 1.54, 1.2, 1.0 / 0.7), [1e-5, -1e-5], 2);
+}
