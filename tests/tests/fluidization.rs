@@ -19,6 +19,7 @@ use std::time::Duration;
 
 use chimney_tests::{binary, column, run_within, unique, Proc, Scratch};
 use lbm::fluidization::paper::Closure;
+use lbm::output::zlib::VtkFile;
 
 /// Lattice of the reduced scene.
 const NX: usize = 250;
@@ -103,32 +104,11 @@ fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&text).expect("summary is JSON")
 }
 
-/// The named `Float64` field of an appended-raw VTK image file.
+/// The named `Float64` field of a VTK image file (zlib-compressed appended data).
 fn vti_field(path: &Path, name: &str) -> Vec<f64> {
-    let bytes = std::fs::read(path).expect("vti");
-    let marker = b"<AppendedData encoding=\"raw\">\n_";
-    let start = bytes
-        .windows(marker.len())
-        .position(|w| w == marker)
-        .expect("appended data")
-        + marker.len();
-    let header = String::from_utf8_lossy(&bytes[..start]);
-    let tag = header
-        .split("<DataArray")
-        .find(|t| t.contains(&format!("Name=\"{name}\"")))
-        .unwrap_or_else(|| panic!("no field {name}"));
-    let offset: usize = tag
-        .split("offset=\"")
-        .nth(1)
-        .and_then(|s| s.split('"').next())
-        .and_then(|s| s.parse().ok())
-        .expect("offset");
-    let at = start + offset;
-    let len = u64::from_le_bytes(bytes[at..at + 8].try_into().expect("len")) as usize;
-    bytes[at + 8..at + 8 + len]
-        .chunks_exact(8)
-        .map(|c| f64::from_le_bytes(c.try_into().expect("f64")))
-        .collect()
+    let file = VtkFile::read(path).expect("vti");
+    assert!(file.is_compressed(), "{} is not compressed", path.display());
+    file.f64s(name).expect("field")
 }
 
 /// Starts the service and the adapter of the scene `path` by hand (`--dem connect`), so

@@ -5,3 +5,4 @@ pub mod atomic;
 pub mod pvd;
 pub mod vti;
 pub mod vtp;
+pub mod zlib;
