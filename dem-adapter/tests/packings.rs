@@ -69,6 +69,34 @@ fn committed_packings_match_table_i_counts_and_their_headers() {
     }
 }
 
+/// Set K's packing (`S10_d4.txt`, 4 mm grains to the H_0 of S10; docs/fluidization.md,
+/// "Set K"): its count, its grains in the container and in [0.8 d, 1.2 d], its header as
+/// re-measured, and S10's H_0 of Table I within 1 %.
+#[test]
+fn set_k_packing_has_s10_height_with_4_mm_grains() {
+    let p = Packing::read(&dir().join("S10_d4.txt")).expect("packing file readable");
+    let scene = Scene::load(&dir().join("S10_d4.toml")).expect("scene");
+    let dem_s = scene.dem.as_ref().expect("dem");
+    let dep = dem_s.deposit.as_ref().expect("deposit table");
+    assert_eq!((p.disks.len(), dep.mean_diameter_m), (dep.count, 4e-3));
+    let width = dem_s.container.width_m;
+    let slack = dem_s.guards.max_overlap_fraction;
+    for d in &p.disks {
+        assert!(d[0] - d[2] > -slack * d[2] && d[0] + d[2] < width + slack * d[2]);
+        assert!(d[1] - d[2] > -slack * d[2]);
+        assert!(d[2] >= 1.6e-3 && d[2] <= 2.4e-3);
+    }
+    let m = measure(&p.disks, width, 4e-3);
+    assert!((m.bed_height - header_f64(&p, "bed_height_m")).abs() < 1e-8);
+    assert!((m.solid_fraction - header_f64(&p, "solid_fraction")).abs() < 2e-6);
+    let (_, h0, _) = TABLE_I[9];
+    assert!(
+        (m.bed_height * 1e3 / h0 - 1.0).abs() < 0.01,
+        "H_0 {}",
+        m.bed_height
+    );
+}
+
 #[test]
 fn s1_deposition_is_reproducible_bit_for_bit() {
     let scene_path = dir().join("S1.toml");

@@ -1,5 +1,6 @@
 //! The paper's injection scenes (Ngoma et al. 2018, Sec. III A): samples S1–S10 of Table I
-//! (the packings of `scenarios/packings/`), parameter sets A–K of Table II
+//! (the packings of `scenarios/packings/`; for set K's 4 mm grains, S10 at its H_0 with a
+//! quarter of the grains, `S10_d4`), parameter sets A–K of Table II
 //! (`scenarios/fluidization/parameter_sets.csv`, read once from there at build time), and
 //! the configuration of Sec. III A: lattice 1385 × 801, h = 0.16 mm, c = 10 m/s,
 //! N_sub = 2, k_n = 1e5 N/m over the disk thickness d, K_t = k_n N_sub Δt, μ = 0.3,
@@ -10,18 +11,79 @@
 /// Table II as published.
 const PARAMETER_SETS: &str = include_str!("../../../scenarios/fluidization/parameter_sets.csv");
 
-/// The packings S1–S10 (`dem-adapter deposit scenarios/packings/Sk.toml`).
-const SAMPLES: [(&str, &str); 10] = [
-    ("S1", include_str!("../../../scenarios/packings/S1.txt")),
-    ("S2", include_str!("../../../scenarios/packings/S2.txt")),
-    ("S3", include_str!("../../../scenarios/packings/S3.txt")),
-    ("S4", include_str!("../../../scenarios/packings/S4.txt")),
-    ("S5", include_str!("../../../scenarios/packings/S5.txt")),
-    ("S6", include_str!("../../../scenarios/packings/S6.txt")),
-    ("S7", include_str!("../../../scenarios/packings/S7.txt")),
-    ("S8", include_str!("../../../scenarios/packings/S8.txt")),
-    ("S9", include_str!("../../../scenarios/packings/S9.txt")),
-    ("S10", include_str!("../../../scenarios/packings/S10.txt")),
+/// The packings: (sample, grain diameter d in m, packing file name, its text). S1–S10 of
+/// Table I are of the 2 mm grains of sets A–J (`dem-adapter deposit
+/// scenarios/packings/Sk.toml`). Set K's 4 mm grains do not fit S10's 5000 disks in this
+/// domain (about 340 mm of bed under a 128 mm lattice), so its S10 is a packing of 4 mm
+/// grains deposited to S10's H_0, 1245 disks (`S10_d4.toml`); the paper ran set K with S10
+/// only (Sec. IV B).
+const PACKINGS: [(&str, f64, &str, &str); 11] = [
+    (
+        "S1",
+        2e-3,
+        "S1.txt",
+        include_str!("../../../scenarios/packings/S1.txt"),
+    ),
+    (
+        "S2",
+        2e-3,
+        "S2.txt",
+        include_str!("../../../scenarios/packings/S2.txt"),
+    ),
+    (
+        "S3",
+        2e-3,
+        "S3.txt",
+        include_str!("../../../scenarios/packings/S3.txt"),
+    ),
+    (
+        "S4",
+        2e-3,
+        "S4.txt",
+        include_str!("../../../scenarios/packings/S4.txt"),
+    ),
+    (
+        "S5",
+        2e-3,
+        "S5.txt",
+        include_str!("../../../scenarios/packings/S5.txt"),
+    ),
+    (
+        "S6",
+        2e-3,
+        "S6.txt",
+        include_str!("../../../scenarios/packings/S6.txt"),
+    ),
+    (
+        "S7",
+        2e-3,
+        "S7.txt",
+        include_str!("../../../scenarios/packings/S7.txt"),
+    ),
+    (
+        "S8",
+        2e-3,
+        "S8.txt",
+        include_str!("../../../scenarios/packings/S8.txt"),
+    ),
+    (
+        "S9",
+        2e-3,
+        "S9.txt",
+        include_str!("../../../scenarios/packings/S9.txt"),
+    ),
+    (
+        "S10",
+        2e-3,
+        "S10.txt",
+        include_str!("../../../scenarios/packings/S10.txt"),
+    ),
+    (
+        "S10",
+        4e-3,
+        "S10_d4.txt",
+        include_str!("../../../scenarios/packings/S10_d4.txt"),
+    ),
 ];
 
 /// Lattice of the paper's domain.
@@ -32,8 +94,6 @@ pub const SPACING_M: f64 = 0.16e-3;
 pub const LATTICE_SPEED_M_S: f64 = 10.0;
 /// Fluid density, kg/m³ (every set).
 pub const FLUID_DENSITY: f64 = 1000.0;
-/// Diameter of the grains of the packings S1–S10, m.
-pub const PACKING_DIAMETER_M: f64 = 2.0e-3;
 
 /// One row of Table II.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -157,14 +217,16 @@ pub struct PaperScene {
     pub toml: String,
     /// The packing file's text.
     pub packing: &'static str,
+    /// The packing's file in `scenarios/packings/`, e.g. `S10.txt`.
+    pub packing_name: &'static str,
 }
 
 /// Builds the scene of `req`, or says which argument is wrong and what is allowed.
 pub fn scene(req: &Request) -> Result<PaperScene, String> {
-    let packing = SAMPLES
+    let sample = PACKINGS
         .iter()
-        .find(|(n, _)| n.eq_ignore_ascii_case(&req.sample))
-        .map(|(_, p)| *p)
+        .find(|p| p.0.eq_ignore_ascii_case(&req.sample))
+        .map(|p| p.0)
         .ok_or_else(|| {
             format!(
                 "--sample {}: not a sample of Table I; choose S1 … S10",
@@ -185,17 +247,27 @@ pub fn scene(req: &Request) -> Result<PaperScene, String> {
                 req.params
             )
         })?;
-    if set.mean_diameter_m != PACKING_DIAMETER_M {
-        return Err(format!(
-            "--params {}: set {} has d = {} mm, but the packings S1–S10 are of d = {} mm \
-             grains; a packing of d = 4 mm to the same H_0 is not available yet \
-             (docs/fluidization.md, \"Set K\"); choose another set",
-            req.params,
-            set.name,
-            set.mean_diameter_m * 1e3,
-            PACKING_DIAMETER_M * 1e3
-        ));
-    }
+    let (_, _, packing_name, packing) = PACKINGS
+        .iter()
+        .find(|p| p.0 == sample && p.1 == set.mean_diameter_m)
+        .copied()
+        .ok_or_else(|| {
+            let with: Vec<&str> = PACKINGS
+                .iter()
+                .filter(|p| p.1 == set.mean_diameter_m)
+                .map(|p| p.0)
+                .collect();
+            format!(
+                "--sample {sample} --params {}: set {} has grains of d = {} mm, and a packing \
+                 of them exists for {} only (deposited to that sample's H_0 in this domain; \
+                 docs/fluidization.md, \"Set K\"); choose --sample {}",
+                req.params,
+                set.name,
+                set.mean_diameter_m * 1e3,
+                with.join(", "),
+                with.first().copied().unwrap_or("S10"),
+            )
+        })?;
     if !(req.velocity_m_s.is_finite() && req.velocity_m_s > 0.0) {
         return Err(format!(
             "--velocity {}: must be a positive injection velocity in m/s, e.g. 0.2",
@@ -226,7 +298,8 @@ pub fn scene(req: &Request) -> Result<PaperScene, String> {
     let toml = format!(
         r#"# Localized fluidization (Ngoma et al. 2018, Sec. III A): sample {sample}, parameter set {set}
 # (Table II: nu = {nu:e} m2/s, rho_g = {rho_g} kg/m3, g = {g} m/s2, d = {d_mm} mm), U = {u} m/s
-# through an aperture of {di} h = {di_mm:.2} mm. Written by `lbm-service fluidize`; rerun with
+# through an aperture of {di} h = {di_mm:.2} mm; packing scenarios/packings/{packing_name}.
+# Written by `lbm-service fluidize`; rerun with
 #   lbm-service run scene.toml --out .
 title = "Fluidization {sample} set {set} U = {u} m/s"
 
@@ -272,7 +345,6 @@ series_every_steps = 625
 png = true
 frame_every_steps = 6250
 "#,
-        sample = req.sample.to_uppercase(),
         set = set.name,
         nu = set.viscosity_m2_s,
         rho_g = set.grain_density_kg_m3,
@@ -290,7 +362,11 @@ frame_every_steps = 6250
         until = req.until.name(),
         closure = req.closure.tables(nx, ny, h, from, to, req.velocity_m_s),
     );
-    Ok(PaperScene { toml, packing })
+    Ok(PaperScene {
+        toml,
+        packing,
+        packing_name,
+    })
 }
 
 #[cfg(test)]
@@ -354,6 +430,50 @@ mod tests {
     }
 
     #[test]
+    fn set_k_runs_s10_on_its_packing_of_4_mm_grains_at_the_same_height() {
+        let dir = std::env::temp_dir().join(format!("chimney-paper-k-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let s = scene(&Request {
+            sample: "s10".into(),
+            params: "k".into(),
+            ..request()
+        })
+        .expect("set K resolves for S10");
+        assert_eq!(s.packing_name, "S10_d4.txt");
+        std::fs::write(dir.join("packing.txt"), s.packing).expect("packing");
+        let parsed = Scene::from_toml_str(&s.toml, &dir.join("scene.toml")).expect("valid");
+        let dem = parsed.dem.expect("dem");
+        assert_eq!(dem.contact.normal_stiffness_n_m2, 1e5 / 4e-3);
+        let k_t = dem.contact.tangential_regularization_n_s_m2.expect("K_t");
+        assert!(
+            (k_t / 800.0 - 1.0).abs() < 1e-12,
+            "K_t = k_n N_sub dt = {k_t}"
+        );
+        let fz = parsed.fluidization.expect("fluidization");
+        assert_eq!(fz.mean_diameter_m, 4e-3);
+        let header = |key: &str| -> f64 {
+            s.packing
+                .lines()
+                .find_map(|l| l.strip_prefix(&format!("# {key}: ")))
+                .and_then(|v| v.trim().parse().ok())
+                .unwrap_or_else(|| panic!("{key}"))
+        };
+        assert_eq!(header("mean_diameter_m"), 4e-3);
+        // S10's H_0 (Table I: 85.8 mm) within 1 %, with about a quarter of its grains.
+        assert!((header("bed_height_m") / 85.8e-3 - 1.0).abs() < 0.01);
+        assert_eq!(header("count"), 1245.0);
+        // The 2 mm sets keep S10 itself.
+        let a = scene(&Request {
+            params: "A".into(),
+            ..request()
+        })
+        .expect("set A");
+        assert_eq!(a.packing_name, "S10.txt");
+        assert!(a.packing.contains("count: 5000"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn bad_arguments_are_named_with_the_choices() {
         let cases = [
             (
@@ -372,10 +492,11 @@ mod tests {
             ),
             (
                 Request {
+                    sample: "S6".into(),
                     params: "K".into(),
                     ..request()
                 },
-                "Set K",
+                "exists for S10 only",
             ),
             (
                 Request {
