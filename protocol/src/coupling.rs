@@ -71,7 +71,7 @@
 //! | | `particle_count` | – | disks in the adapter's scene |
 //! | | `scene_hash` | – | [`crate::messages::scene_hash`] of the scene file's bytes |
 //! | | `capabilities` | – | `CAN_CHECKPOINT`: writes its state when asked |
-//! | | `backend` | – | contact-detection backend, for the log |
+//! | | `backend` | – | the adapter's name for itself (`dem-adapter`: its contact-detection backend); the service's messages name the adapter by it |
 //! | [`HandshakeReply`] | `accepted` | – | 1 accepted, 0 refused |
 //! | | `protocol_version` | – | the service's version |
 //! | | `reason` | – | why refused |
@@ -325,6 +325,30 @@ pub enum StepError {
     /// The transport failed (peer died, timed out, termination requested, …).
     #[error(transparent)]
     Transport(#[from] TransportError),
+    /// (Service side, after the handshake) the transport failed on account of the DEM
+    /// adapter, which the message names by the backend it announced in its [`Hello`].
+    #[error("{}", .source.naming(&adapter_label(.backend)))]
+    Adapter {
+        /// The backend the adapter announced ([`Hello::backend`]).
+        backend: String,
+        /// What failed; its peer is [`Side::Adapter`].
+        source: TransportError,
+    },
+}
+
+impl StepError {
+    /// The transport error behind this one, if the transport failed.
+    pub fn transport(&self) -> Option<&TransportError> {
+        match self {
+            StepError::Transport(e) | StepError::Adapter { source: e, .. } => Some(e),
+            _ => None,
+        }
+    }
+}
+
+/// How the service's messages call the DEM adapter once it announced `backend`.
+pub fn adapter_label(backend: &str) -> String {
+    format!("the DEM adapter (backend {backend:?})")
 }
 
 fn peer_stop(peer: Side, h: &StepHeader) -> PeerStop {
@@ -353,6 +377,8 @@ pub struct ServiceSide<T: Transport<Role = ServiceRole>> {
     timeouts: Timeouts,
     state: ServiceState,
     particle_count: usize,
+    /// The backend the accepted adapter announced.
+    backend: Option<String>,
 }
 
 impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
@@ -363,6 +389,19 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
             timeouts,
             state: ServiceState::AwaitHello,
             particle_count: 0,
+            backend: None,
+        }
+    }
+
+    /// A transport error as a [`StepError`]: once the adapter is known, a failure of the
+    /// adapter names it by its backend ([`StepError::Adapter`]).
+    fn step_error(&self, e: TransportError) -> StepError {
+        match &self.backend {
+            Some(backend) if e.peer() == Some(Side::Adapter) => StepError::Adapter {
+                backend: backend.clone(),
+                source: e,
+            },
+            _ => StepError::Transport(e),
         }
     }
 
@@ -401,6 +440,7 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
         }
         self.transport.send_handshake(&HandshakeReply::accept())?;
         self.particle_count = expected.particle_count;
+        self.backend = Some(hello.backend());
         self.state = ServiceState::AwaitStates(None);
         Ok(PeerInfo {
             protocol_version: hello.protocol_version,
@@ -426,7 +466,10 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
                 particle_count: self.particle_count,
             });
         }
-        let h = self.transport.recv_step(states, self.timeouts.step)?;
+        let h = self
+            .transport
+            .recv_step(states, self.timeouts.step)
+            .map_err(|e| self.step_error(e))?;
         if h.is_stop() {
             self.state = ServiceState::Ended;
             return Ok(Incoming::Stopped(peer_stop(Side::Adapter, &h)));
@@ -449,7 +492,9 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
     /// ([`Transport::hint_message_soon`]), so that its wake-up overlaps the rest of the
     /// fluid step; nothing changes state.
     pub fn forces_soon(&mut self) -> Result<(), StepError> {
-        Ok(self.transport.hint_message_soon()?)
+        self.transport
+            .hint_message_soon()
+            .map_err(|e| self.step_error(e))
     }
 
     /// Sends `HydroForce[n]` for the states of step `n` just received.
@@ -492,7 +537,9 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
         if checkpoint {
             header.flags |= StepHeader::CHECKPOINT;
         }
-        self.transport.send_step(&header, forces)?;
+        self.transport
+            .send_step(&header, forces)
+            .map_err(|e| self.step_error(e))?;
         self.state = ServiceState::AwaitStates(Some(n + 1));
         Ok(())
     }

@@ -392,11 +392,14 @@ fn wrong_payload_length_from_peer_is_reported() {
     let mut states = [ParticleState::default(); 2];
     assert!(matches!(
         service.recv_states(&mut states),
-        Err(StepError::Transport(TransportError::PayloadLength {
-            peer: Side::Adapter,
-            expected: 2,
-            received: 3
-        }))
+        Err(StepError::Adapter {
+            source: TransportError::PayloadLength {
+                peer: Side::Adapter,
+                expected: 2,
+                received: 3
+            },
+            ..
+        })
     ));
 }
 
@@ -406,12 +409,23 @@ fn dropped_peer_silent_peer_and_termination_are_reported() {
     let (_, _, mut service, adapter) = handshake_with(Hello::new("rapier", 1, HASH), expected(1));
     drop(adapter);
     let mut states = [ParticleState::default(); 1];
-    assert!(matches!(
-        service.recv_states(&mut states),
-        Err(StepError::Transport(TransportError::PeerGone {
-            peer: Side::Adapter
-        }))
-    ));
+    let err = service.recv_states(&mut states).unwrap_err();
+    assert!(
+        matches!(
+            &err,
+            StepError::Adapter {
+                source: TransportError::PeerGone {
+                    peer: Side::Adapter
+                },
+                backend,
+            } if backend == "rapier"
+        ),
+        "{err:?}"
+    );
+    assert_eq!(
+        err.to_string(),
+        "the DEM adapter (backend \"rapier\") closed the connection without sending a stop"
+    );
 
     // Silent: the service never answers.
     let (s, a) = pair();

@@ -176,13 +176,20 @@ fn killed_adapter_is_detected_within_2s_and_run_id_reusable() {
     assert!(
         matches!(
             err,
-            StepError::Transport(TransportError::PeerDied {
-                peer: Side::Adapter
-            })
+            StepError::Adapter {
+                source: TransportError::PeerDied {
+                    peer: Side::Adapter
+                },
+                ..
+            }
         ),
         "{err:?}"
     );
-    assert!(err.to_string().contains("DEM adapter"), "{err}");
+    // Named by the backend it announced.
+    assert!(
+        err.to_string().starts_with("the DEM adapter (backend "),
+        "{err}"
+    );
     assert!(took < Duration::from_secs(2), "detected after {took:?}");
     eprintln!("killed adapter reported after {took:?}");
     drop(svc);
@@ -272,10 +279,14 @@ fn hung_adapter_is_reported_by_the_timeout() {
     let err = svc.recv_states(&mut states).unwrap_err();
     let took = start.elapsed();
     match err {
-        StepError::Transport(TransportError::Timeout {
-            peer: Side::Adapter,
-            waited,
-        }) => assert!(waited >= t.step, "{waited:?}"),
+        StepError::Adapter {
+            source:
+                TransportError::Timeout {
+                    peer: Side::Adapter,
+                    waited,
+                },
+            ..
+        } => assert!(waited >= t.step, "{waited:?}"),
         other => panic!("{other:?}"),
     }
     assert!(took < Duration::from_secs(2), "reported after {took:?}");

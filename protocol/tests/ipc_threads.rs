@@ -157,9 +157,12 @@ fn closed_peer_is_reported_as_gone() {
     assert!(
         matches!(
             err,
-            StepError::Transport(TransportError::PeerGone {
-                peer: Side::Adapter
-            })
+            StepError::Adapter {
+                source: TransportError::PeerGone {
+                    peer: Side::Adapter
+                },
+                ..
+            }
         ),
         "{err:?}"
     );

@@ -40,7 +40,7 @@ impl fmt::Display for Side {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Side::Service => "the LBM service (lbm-service)",
-            Side::Adapter => "the DEM adapter (dem-adapter)",
+            Side::Adapter => "the DEM adapter",
         })
     }
 }
@@ -137,25 +137,22 @@ pub trait Transport {
 }
 
 /// Why a transport operation failed.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug)]
 pub enum TransportError {
     /// The peer's process ended without sending a stop (killed, crashed, exited); its
     /// stale shared-memory resources have been removed.
-    #[error("{peer} died: its process ended without sending a stop")]
     PeerDied {
         /// The side that died.
         peer: Side,
     },
     /// The peer closed its end without sending a stop while its process goes on (or, in
     /// process, dropped its end).
-    #[error("{peer} closed the connection without sending a stop")]
     PeerGone {
         /// The side that left.
         peer: Side,
     },
     /// Nothing arrived from the peer within the timeout though its process is alive: it
     /// hangs, or is slower than the timeout allows.
-    #[error("{peer} stopped answering: nothing received for {waited:?} (timeout)")]
     Timeout {
         /// The side that stopped answering.
         peer: Side,
@@ -163,7 +160,6 @@ pub enum TransportError {
         waited: Duration,
     },
     /// The peer never showed up (handshake): no process opened the other end in time.
-    #[error("{peer} did not connect within {waited:?} (is it running, with the same run id?)")]
     NoPeer {
         /// The side awaited.
         peer: Side,
@@ -171,10 +167,8 @@ pub enum TransportError {
         waited: Duration,
     },
     /// SIGINT or SIGTERM was received by this process while waiting.
-    #[error("termination requested (SIGINT/SIGTERM)")]
     TerminationRequested,
     /// A received step message's payload length differs from what the receiver expects.
-    #[error("{peer} sent {received} payload elements, expected {expected}")]
     PayloadLength {
         /// The sender.
         peer: Side,
@@ -184,7 +178,6 @@ pub enum TransportError {
         received: usize,
     },
     /// A message's header contradicts its payload (header count vs. slice length).
-    #[error("malformed message from {peer}: {detail}")]
     Malformed {
         /// The sender.
         peer: Side,
@@ -192,7 +185,6 @@ pub enum TransportError {
         detail: String,
     },
     /// The underlying iceoryx2 operation failed.
-    #[error("iceoryx2 failed to {operation}: {detail}")]
     Ipc {
         /// What was attempted.
         operation: &'static str,
@@ -201,7 +193,75 @@ pub enum TransportError {
     },
 }
 
+impl fmt::Display for TransportError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.fmt_naming(f, None)
+    }
+}
+
+impl std::error::Error for TransportError {}
+
 impl TransportError {
+    /// The message with the peer called `peer` (e.g. the DEM adapter by the backend it
+    /// announced) instead of by its side.
+    pub fn naming<'a>(&'a self, peer: &'a str) -> impl fmt::Display + 'a {
+        struct Named<'a>(&'a TransportError, &'a str);
+        impl fmt::Display for Named<'_> {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                self.0.fmt_naming(f, Some(self.1))
+            }
+        }
+        Named(self, peer)
+    }
+
+    fn fmt_naming(&self, f: &mut fmt::Formatter<'_>, name: Option<&str>) -> fmt::Result {
+        let who = |side: &Side| name.map_or_else(|| side.to_string(), str::to_string);
+        match self {
+            TransportError::PeerDied { peer } => {
+                write!(
+                    f,
+                    "{} died: its process ended without sending a stop",
+                    who(peer)
+                )
+            }
+            TransportError::PeerGone { peer } => {
+                write!(
+                    f,
+                    "{} closed the connection without sending a stop",
+                    who(peer)
+                )
+            }
+            TransportError::Timeout { peer, waited } => write!(
+                f,
+                "{} stopped answering: nothing received for {waited:?} (timeout)",
+                who(peer)
+            ),
+            TransportError::NoPeer { peer, waited } => write!(
+                f,
+                "{} did not connect within {waited:?} (is it running, with the same run id?)",
+                who(peer)
+            ),
+            TransportError::TerminationRequested => {
+                f.write_str("termination requested (SIGINT/SIGTERM)")
+            }
+            TransportError::PayloadLength {
+                peer,
+                expected,
+                received,
+            } => write!(
+                f,
+                "{} sent {received} payload elements, expected {expected}",
+                who(peer)
+            ),
+            TransportError::Malformed { peer, detail } => {
+                write!(f, "malformed message from {}: {detail}", who(peer))
+            }
+            TransportError::Ipc { operation, detail } => {
+                write!(f, "iceoryx2 failed to {operation}: {detail}")
+            }
+        }
+    }
+
     /// The side the failure is attributed to, if it is the peer's.
     pub fn peer(&self) -> Option<Side> {
         match self {
