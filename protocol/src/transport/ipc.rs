@@ -98,9 +98,13 @@ use super::{copy_payload, AdapterRole, Role, RunId, ServiceRole, Side, Transport
 use crate::messages::{HandshakeReply, Hello, HydroForce, ParticleState, StepHeader};
 
 /// The wake-up event that follows every message sent.
-const MESSAGE_EVENT: EventId = EventId::new(0);
+pub const MESSAGE_EVENT: EventId = EventId::new(0);
 /// The wake-up event of [`Transport::hint_message_soon`]: a message follows shortly.
-const HINT_EVENT: EventId = EventId::new(1);
+pub const HINT_EVENT: EventId = EventId::new(1);
+/// Samples a publisher may hold loaned at once (every publisher of a run).
+pub const MAX_LOANED_SAMPLES: usize = 1;
+/// How a slice publisher grows its segment when a larger slice is loaned.
+pub const SLICE_ALLOCATION: AllocationStrategy = AllocationStrategy::PowerOfTwo;
 
 /// Tuning of an [`Ipc`] end; [`IpcConfig::default`] is what the binaries use.
 #[derive(Debug, Clone)]
@@ -737,7 +741,7 @@ impl<R: IpcRole> Ipc<R> {
 
         let hs_pub = hs_out_svc
             .publisher_builder()
-            .max_loaned_samples(1)
+            .max_loaned_samples(MAX_LOANED_SAMPLES)
             .create()
             .map_err(|e| port_err("publisher", R::HANDSHAKE_OUT, e))?;
         let hs_sub = hs_in_svc
@@ -747,8 +751,8 @@ impl<R: IpcRole> Ipc<R> {
         let data_pub = data_out_svc
             .publisher_builder()
             .initial_max_slice_len(config.initial_max_slice_len.max(1))
-            .allocation_strategy(AllocationStrategy::PowerOfTwo)
-            .max_loaned_samples(1)
+            .allocation_strategy(SLICE_ALLOCATION)
+            .max_loaned_samples(MAX_LOANED_SAMPLES)
             .create()
             .map_err(|e| port_err("publisher", R::DATA_OUT, e))?;
         let data_sub = data_in_svc
@@ -757,7 +761,7 @@ impl<R: IpcRole> Ipc<R> {
             .map_err(|e| port_err("subscriber", R::DATA_IN, e))?;
         let stop_pub = stop_out_svc
             .publisher_builder()
-            .max_loaned_samples(1)
+            .max_loaned_samples(MAX_LOANED_SAMPLES)
             .create()
             .map_err(|e| port_err("publisher", R::STOP_OUT, e))?;
         let stop_sub = stop_in_svc
