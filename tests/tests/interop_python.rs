@@ -6,8 +6,9 @@
 //! announced), and leave no service or node of the run behind.
 //!
 //! Needs the bindings pinned in `adapters/python/requirements.txt`, in
-//! `adapters/python/.venv` (what `.ci/run` installs) or in the Python named by
-//! `CHIMNEY_PYTHON`; without them every test here fails, saying how to install them.
+//! `adapters/python/.venv` (what `.ci/run` installs, and these tests on first use when it
+//! is missing) or in the Python named by `CHIMNEY_PYTHON`; without them every test here
+//! fails, saying how to install them.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -23,18 +24,15 @@ const ICEORYX2_VERSION: &str = "0.10.0";
 const INSTALL: &str = "python3 -m venv adapters/python/.venv && \
      adapters/python/.venv/bin/pip install -r adapters/python/requirements.txt";
 
-/// The Python that has the pinned bindings; panics with the install command otherwise.
-fn python() -> PathBuf {
-    let py = std::env::var_os("CHIMNEY_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace().join("adapters/python/.venv/bin/python"));
-    let probe = Command::new(&py)
+/// The version of the iceoryx2 bindings that `py` imports, or why it has none.
+fn bindings_of(py: &Path) -> String {
+    let probe = Command::new(py)
         .args([
             "-c",
             "import importlib.metadata as m, iceoryx2; print(m.version('iceoryx2'))",
         ])
         .output();
-    let found = match &probe {
+    match &probe {
         Ok(out) if out.status.success() => String::from_utf8_lossy(&out.stdout).trim().to_string(),
         Ok(out) => format!(
             "no usable bindings: {}",
@@ -45,15 +43,62 @@ fn python() -> PathBuf {
                 .trim()
         ),
         Err(e) => format!("cannot run {}: {e}", py.display()),
+    }
+}
+
+/// Creates `adapters/python/.venv` with the pinned bindings (what `.ci/run` does), so that
+/// the README's test command works on a fresh machine; the failure's output otherwise.
+fn install_venv() -> Result<(), String> {
+    let ws = workspace();
+    let venv = ws.join("adapters/python/.venv");
+    let run = |c: &mut Command| -> Result<(), String> {
+        let out = c.output().map_err(|e| format!("cannot run {c:?}: {e}"))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            Err(String::from_utf8_lossy(&out.stderr).trim().to_string())
+        }
     };
-    assert!(
-        found == ICEORYX2_VERSION,
-        "the Python interoperability test needs the iceoryx2 Python bindings {ICEORYX2_VERSION} \
-         in {} (found: {found}); install them from the repository root with `{INSTALL}` \
-         (.ci/run does), or set CHIMNEY_PYTHON to a Python that has them",
-        py.display()
-    );
-    py
+    run(Command::new("python3").arg("-m").arg("venv").arg(&venv))?;
+    run(Command::new(venv.join("bin/pip"))
+        .args(["install", "--quiet", "--disable-pip-version-check", "-r"])
+        .arg(ws.join("adapters/python/requirements.txt")))
+}
+
+/// The Python that has the pinned bindings: `CHIMNEY_PYTHON`, or the repository's venv,
+/// installed on first use; panics with the install command if neither works. Found once
+/// per test process (the tests run in parallel).
+fn python() -> PathBuf {
+    static PYTHON: std::sync::OnceLock<Result<PathBuf, String>> = std::sync::OnceLock::new();
+    let found = PYTHON.get_or_init(|| {
+        let (py, may_install) = match std::env::var_os("CHIMNEY_PYTHON") {
+            Some(p) => (PathBuf::from(p), false),
+            None => (workspace().join("adapters/python/.venv/bin/python"), true),
+        };
+        let mut found = bindings_of(&py);
+        let mut install = String::new();
+        if found != ICEORYX2_VERSION && may_install {
+            if let Err(e) = install_venv() {
+                install = format!("; installing them failed: {e}");
+            }
+            found = bindings_of(&py);
+        }
+        if found == ICEORYX2_VERSION {
+            Ok(py)
+        } else {
+            Err(format!(
+                "the Python interoperability test needs the iceoryx2 Python bindings \
+                 {ICEORYX2_VERSION} in {} (found: {found}{install}); install them from the \
+                 repository root with `{INSTALL}` (.ci/run does), or set CHIMNEY_PYTHON to a \
+                 Python that has them",
+                py.display()
+            ))
+        }
+    });
+    match found {
+        Ok(py) => py.clone(),
+        Err(e) => panic!("{e}"),
+    }
 }
 
 fn python_adapter(scene: &Path, run_id: &str) -> Command {
