@@ -251,10 +251,12 @@ fn print_results(scene: &Scene, out: &Path, coupled: bool) {
     if !scene.probe.is_empty() {
         eprintln!("  probes/*.csv           line probes");
     }
-    if coupled && o.png {
+    // Both depend on the adapter too (`--dem connect` may bring one that draws no
+    // network or cannot checkpoint): listed only where they were written.
+    if out.join("force_network.png").is_file() {
         eprintln!("  force_network.png      normal contact forces of the final state");
     }
-    if coupled {
+    if out.join(protocol::checkpoint::FOLDER).is_dir() {
         eprintln!(
             "  checkpoints/           the newest two, for `lbm-service resume {}`",
             out.display()

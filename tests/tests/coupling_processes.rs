@@ -271,6 +271,13 @@ fn kill_one_side(kill_service: bool) {
         st.success(),
         "second run with the same run id failed: {txt}"
     );
+    // Regression: the list of results named checkpoints/ that an adapter without
+    // --checkpoint-dir had not let the service write.
+    assert!(!dir.join("again/checkpoints").exists(), "{txt}");
+    assert!(
+        txt.contains("summary.json") && !txt.contains("checkpoints/"),
+        "the results list names what was not written: {txt}"
+    );
     let (st, txt) = dem2
         .wait_for(Duration::from_secs(10))
         .expect("second adapter finishes");
