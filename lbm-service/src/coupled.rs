@@ -12,9 +12,7 @@
 
 use std::time::{Duration, Instant};
 
-use protocol::coupling::{
-    Expected, HandshakeError, Incoming, PeerStop, ServiceSide, StepError, Timeouts,
-};
+use protocol::coupling::{Expected, Incoming, ServiceSide, StepError, Timeouts};
 use protocol::messages::{HydroForce, ParticleState};
 use protocol::scene::coupling::CouplingSection;
 use protocol::scene::Scene;
@@ -22,10 +20,11 @@ use protocol::transport::{ServiceRole, Transport, TransportError};
 use protocol::units::LatticeUnits;
 use serde::Serialize;
 
-use crate::checkpoint::{CheckpointError, Restart, Schedule, ServiceState};
+use crate::checkpoint::{Restart, Schedule, ServiceState};
+pub use crate::coupled_error::CoupledError;
 use crate::fluid::Fluid;
-use crate::fluidization::control::{self, FluidizationSummary, Injection};
-use crate::guard::{self, Divergence};
+use crate::fluidization::control::{FluidizationSummary, Injection};
+use crate::guard;
 use crate::momentum_balance::body_force_input;
 use crate::output::atomic::{self, Appender, WriteError};
 use crate::output::pvd;
@@ -35,70 +34,6 @@ use crate::run::{
     progress_bar, start_output, write_fields, write_picture, write_probes, RunOptions, Status,
     Summary,
 };
-
-/// Why a coupled run failed.
-#[derive(Debug, thiserror::Error)]
-pub enum CoupledError {
-    /// The handshake failed or was refused.
-    #[error("handshake with the DEM adapter failed: {0}")]
-    Handshake(#[from] HandshakeError),
-    /// The exchange failed (the DEM adapter died, hung or broke the protocol).
-    #[error("coupling exchange failed: {0}")]
-    Exchange(#[from] StepError),
-    /// The DEM adapter stopped the run.
-    #[error("the DEM adapter stopped the run at step {}: {}", .0.step, .0.reason)]
-    AdapterStopped(PeerStop),
-    /// A stop could not be sent.
-    #[error("cannot tell the DEM adapter to stop: {0}")]
-    Transport(#[from] TransportError),
-    /// The fluid diverged (the adapter was told to stop).
-    #[error(transparent)]
-    Diverged(#[from] Divergence),
-    /// An output file could not be written.
-    #[error(transparent)]
-    Write(#[from] WriteError),
-    /// The picture could not be drawn or written.
-    #[error(transparent)]
-    Figure(#[from] figures::FigureError),
-    /// An output of the fluidization analysis could not be written.
-    #[error(transparent)]
-    Fluidization(#[from] crate::fluidization::control::OutputError),
-    /// The scene lacks a table a coupled run needs.
-    #[error("a coupled run needs both [fluid] and [dem] tables")]
-    NotCoupled,
-    /// A checkpoint could not be written (the adapter was told to stop).
-    #[error("checkpoint: {0}")]
-    Checkpoint(#[from] CheckpointError),
-    /// The checkpoint's populations do not fit the scene's lattice.
-    #[error(
-        "cannot resume: the checkpoint holds {found} populations, the scene's lattice {expected}"
-    )]
-    Populations {
-        /// Populations in the checkpoint.
-        found: usize,
-        /// Populations of the scene's lattice.
-        expected: usize,
-    },
-    /// The checkpoint's fluidization state does not fit the scene.
-    #[error("cannot resume: {0}")]
-    Restore(#[from] control::RestoreError),
-    /// The adapter started at another step than the checkpoint's.
-    #[error("the DEM adapter started at step {found}, the run continues from step {expected}: it was not given this checkpoint's dem.bin (--resume)")]
-    StartStep {
-        /// The checkpoint's step.
-        expected: u64,
-        /// The adapter's first step.
-        found: u64,
-    },
-    /// `output.track_particles` names a particle the packing lacks.
-    #[error("scene key `output.track_particles` lists particle {id}, but the run has {count} particles (ids 0..{count})")]
-    UnknownTrackedParticle {
-        /// The listed id.
-        id: usize,
-        /// Particles in the run.
-        count: usize,
-    },
-}
 
 /// Median time per coupling step of each part, in seconds.
 #[derive(Debug, Clone, Serialize)]

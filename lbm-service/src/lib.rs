@@ -7,6 +7,7 @@ pub mod boundary;
 pub mod checkpoint;
 pub mod collision;
 pub mod coupled;
+pub mod coupled_error;
 pub mod coverage;
 pub mod fluid;
 pub mod fluidization;
