@@ -200,6 +200,16 @@ fn write_state_picture(
     write_picture(fluid, units, &disks, Some(bar), title, time_s, path)
 }
 
+/// The title and simulated time of a picture after `done` steps: counted from the
+/// injection's switch-on in a fluidization run ([`Injection::picture_clock`]), from the
+/// start otherwise.
+fn picture_clock(injection: &Option<Injection>, title: &str, done: u64, dt: f64) -> (String, f64) {
+    match injection {
+        Some(inj) => inj.picture_clock(title, done),
+        None => (title.to_string(), done as f64 * dt),
+    }
+}
+
 fn records(states: &[ParticleState], forces: &[HydroForce]) -> Vec<DiskRecord> {
     states
         .iter()
@@ -633,8 +643,8 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                 source,
             })?;
             let path = dir.join(format!("frame_{done:09}.png"));
-            let time_s = done as f64 * units.dt;
-            write_state_picture(&fluid, &units, &states, &scene.title, time_s, &path)?;
+            let (title, time_s) = picture_clock(&injection, &scene.title, done, units.dt);
+            write_state_picture(&fluid, &units, &states, &title, time_s, &path)?;
             samples.pictures += t.elapsed().as_secs_f64();
         }
         if is_vtk {
@@ -710,9 +720,9 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         write_particles_csv(&out.join("particles_final.csv"), &states, &forces)?;
         write_probes(scene, &fluid, &units, &out.join("probes"))?;
         if scene.output.png {
-            let time_s = done as f64 * units.dt;
+            let (title, time_s) = picture_clock(&injection, &scene.title, done, units.dt);
             let picture = out.join("velocity.png");
-            write_state_picture(&fluid, &units, &states, &scene.title, time_s, &picture)?;
+            write_state_picture(&fluid, &units, &states, &title, time_s, &picture)?;
         }
     } else if let Some(CoupledError::Diverged(_)) = &failure {
         status = Status::Diverged;

@@ -22,7 +22,7 @@ const SAME: [&str; 4] = [
 ];
 
 /// The fluidization fields of `summary.json`.
-const FLUIDIZATION_KEYS: [&str; 12] = [
+const FLUIDIZATION_KEYS: [&str; 13] = [
     "\"regime\"",
     "\"h0_m\"",
     "\"t0_s\"",
@@ -31,6 +31,7 @@ const FLUIDIZATION_KEYS: [&str; 12] = [
     "\"bulk_void_fraction\"",
     "\"settle_time_s\"",
     "\"settled\"",
+    "\"settle_displacement_fraction\"",
     "\"injection_time_s\"",
     "\"stop_reason\"",
     "\"samples\"",

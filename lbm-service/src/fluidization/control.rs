@@ -76,6 +76,9 @@ pub struct FluidizationSummary {
     pub settle_time_s: f64,
     /// Whether the bed met the settling criterion (false: `settle.max_duration_s` ran out).
     pub settled: bool,
+    /// The grains' mean displacement over the last settling window, over `d` (null when
+    /// no window was completed).
+    pub settle_displacement_fraction: Option<f64>,
     /// Simulated time after `t = 0`, s.
     pub injection_time_s: f64,
     /// What `until` asked for.
@@ -92,7 +95,9 @@ pub struct FluidizationSummary {
 /// The two phases of the run.
 #[derive(Debug)]
 enum Phase {
-    Settling,
+    Settling {
+        window: Option<SettleWindow>,
+    },
     Injecting {
         switch_step: u64,
         detector: Box<Detector>,
@@ -115,8 +120,42 @@ pub struct InjectionState {
     pub settled: bool,
     /// The stop decided so far.
     pub stop: Option<StopReason>,
+    /// The current settling window (`None` once injecting or before the first check).
+    #[serde(default)]
+    pub settle_window: Option<SettleWindow>,
+    /// The last window's mean displacement over `d`.
+    #[serde(default)]
+    pub settle_displacement: Option<f64>,
     /// `None` while settling.
     pub injecting: Option<InjectingState>,
+}
+
+/// The start of the settling phase's current window: the grains' centres then.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SettleWindow {
+    /// The step the window began after.
+    pub step: u64,
+    /// The grains' centres `[x, y]` then, m.
+    pub centres: Vec<[f64; 2]>,
+}
+
+impl SettleWindow {
+    fn of(step: u64, states: &[ParticleState]) -> Self {
+        SettleWindow {
+            step,
+            centres: states.iter().map(|p| [p.x, p.y]).collect(),
+        }
+    }
+
+    /// The grains' mean displacement since the window began, m.
+    fn mean_displacement(&self, states: &[ParticleState]) -> f64 {
+        let sum: f64 = states
+            .iter()
+            .zip(&self.centres)
+            .map(|(p, c)| (p.x - c[0]).hypot(p.y - c[1]))
+            .sum();
+        sum / states.len().max(1) as f64
+    }
 }
 
 /// The injecting phase's part of [`InjectionState`].
@@ -168,6 +207,7 @@ pub struct Injection {
     phase: Phase,
     settle_steps: u64,
     settled: bool,
+    settle_displacement: Option<f64>,
     stop: Option<StopReason>,
 }
 
@@ -200,9 +240,10 @@ impl Injection {
             h,
             nx: fluid.nodes_x,
             ny: fluid.nodes_y,
-            phase: Phase::Settling,
+            phase: Phase::Settling { window: None },
             settle_steps: 0,
             settled: false,
+            settle_displacement: None,
             stop: None,
         })
     }
@@ -212,11 +253,25 @@ impl Injection {
         steps_of(self.section.settle.max_duration_s, self.dt) + self.duration_steps
     }
 
+    /// The title and simulated time of a picture of the state after `done` steps: while the
+    /// bed settles, `title (settling)` with the time since the start; once injecting, the
+    /// time since the switch-on, which is the run's `t = 0` (Sec. III A of the paper counts
+    /// from the start of the injection, as `space_time.csv` and `fluidized_height.csv` do).
+    pub fn picture_clock(&self, title: &str, done: u64) -> (String, f64) {
+        match &self.phase {
+            Phase::Settling { .. } => (format!("{title} (settling)"), done as f64 * self.dt),
+            Phase::Injecting { switch_step, .. } => (
+                title.to_string(),
+                done.saturating_sub(*switch_step) as f64 * self.dt,
+            ),
+        }
+    }
+
     /// Share of the injection velocity applied in the step after `done` steps: 0 while
     /// settling, then the ramp up to 1.
     pub fn strength(&self, done: u64) -> f64 {
         match &self.phase {
-            Phase::Settling => 0.0,
+            Phase::Settling { .. } => 0.0,
             Phase::Injecting { switch_step, .. } => {
                 let ramp = self.section.ramp_s;
                 if ramp <= 0.0 {
@@ -251,8 +306,13 @@ impl Injection {
             settle_steps: self.settle_steps,
             settled: self.settled,
             stop: self.stop,
+            settle_window: match &self.phase {
+                Phase::Settling { window } => window.clone(),
+                Phase::Injecting { .. } => None,
+            },
+            settle_displacement: self.settle_displacement,
             injecting: match &self.phase {
-                Phase::Settling => None,
+                Phase::Settling { .. } => None,
                 Phase::Injecting {
                     switch_step,
                     roi,
@@ -276,7 +336,7 @@ impl Injection {
     /// Syncs `space_time.csv` to disk.
     pub fn sync(&mut self) -> Result<(), WriteError> {
         match &mut self.phase {
-            Phase::Settling => Ok(()),
+            Phase::Settling { .. } => Ok(()),
             Phase::Injecting { writer, .. } => writer.sync(),
         }
     }
@@ -286,9 +346,13 @@ impl Injection {
     pub fn restore(&mut self, state: &InjectionState, out: &Path) -> Result<(), RestoreError> {
         self.settle_steps = state.settle_steps;
         self.settled = state.settled;
+        self.settle_displacement = state.settle_displacement;
         self.stop = state.stop;
         self.phase = match &state.injecting {
-            None => Phase::Settling,
+            // The checkpoint's manifest has already matched the particle count.
+            None => Phase::Settling {
+                window: state.settle_window.clone(),
+            },
             Some(s) => {
                 let first = s
                     .profiles
@@ -334,20 +398,31 @@ impl Injection {
         states: &[ParticleState],
         out: &Path,
     ) -> Result<(), WriteError> {
-        match &mut self.phase {
-            Phase::Settling => {
+        let switch = match &mut self.phase {
+            Phase::Settling { window } => {
                 if !done.is_multiple_of(self.sample_steps) {
                     return Ok(());
                 }
                 let elapsed = done as f64 * self.dt;
                 let s = &self.section.settle;
-                let mean_speed = states.iter().map(|p| p.vx.hypot(p.vy)).sum::<f64>()
-                    / states.len().max(1) as f64;
-                let settled = elapsed >= s.min_duration_s && mean_speed < s.mean_speed_m_s;
-                if settled || elapsed >= s.max_duration_s {
-                    self.settled = settled;
-                    self.switch_on(done, map, out)?;
+                let mut settled = false;
+                match window {
+                    Some(w) if done - w.step >= steps_of(s.window_s, self.dt) => {
+                        let disp = w.mean_displacement(states) / self.section.mean_diameter_m;
+                        self.settle_displacement = Some(disp);
+                        let slow = s.mean_speed_m_s.is_none_or(|v| {
+                            let sum: f64 = states.iter().map(|p| p.vx.hypot(p.vy)).sum();
+                            sum / (states.len().max(1) as f64) < v
+                        });
+                        settled = elapsed >= s.min_duration_s
+                            && disp < s.max_mean_displacement_fraction
+                            && slow;
+                        *w = SettleWindow::of(done, states);
+                    }
+                    Some(_) => {}
+                    None => *window = Some(SettleWindow::of(done, states)),
                 }
+                (settled || elapsed >= s.max_duration_s).then_some(settled)
             }
             Phase::Injecting {
                 switch_step,
@@ -381,7 +456,12 @@ impl Injection {
                 if self.stop.is_none() && n >= self.duration_steps {
                     self.stop = Some(StopReason::Duration);
                 }
+                None
             }
+        };
+        if let Some(settled) = switch {
+            self.settled = settled;
+            self.switch_on(done, map, out)?;
         }
         Ok(())
     }
@@ -443,6 +523,7 @@ impl Injection {
             aperture_m: self.aperture_m,
             settle_time_s: done as f64 * self.dt,
             settled: self.settled,
+            settle_displacement_fraction: self.settle_displacement,
             injection_time_s: 0.0,
             until: self.section.until.name(),
             stop_reason: stop,

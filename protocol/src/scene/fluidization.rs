@@ -4,8 +4,10 @@
 //! condition, whose velocity is the injection velocity `U`.
 //!
 //! The run has two phases. First the bed settles in the still fluid under its buoyant
-//! weight with the aperture closed (its velocity held at zero), until the grains' mean
-//! speed stays below `settle.mean_speed_m_s` (or `settle.max_duration_s` has passed).
+//! weight with the aperture closed (its velocity held at zero), until the grains' centres
+//! have moved by less than `settle.max_mean_displacement_fraction · d` on average over a
+//! window of `settle.window_s` (the deposition's rest criterion, docs/dem.md), or
+//! `settle.max_duration_s` has passed.
 //! Then the aperture opens: its velocity rises to `U` linearly over `ramp_s` (0: a step),
 //! and that switch is `t = 0`. `run.duration_s` (or `run.steps`) counts from `t = 0`.
 //!
@@ -48,9 +50,19 @@ impl Until {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Settle {
-    /// The bed counts as settled when the mean speed of its grains is below this.
-    #[serde(default = "default_settle_speed")]
-    pub mean_speed_m_s: f64,
+    /// The bed counts as settled when its grains' centres have moved by less than this
+    /// fraction of `mean_diameter_m`, on average, over one window: the rest criterion of
+    /// the deposition (docs/dem.md). A displacement, not a speed, because the friction's
+    /// kinetic-energy floor grows with the bed depth (S10's grains keep a mean speed
+    /// near 1 mm/s while their centres move by under 0.01 d per 0.05 s).
+    #[serde(default = "default_settle_displacement")]
+    pub max_mean_displacement_fraction: f64,
+    /// The window of the displacement criterion, s.
+    #[serde(default = "default_settle_window")]
+    pub window_s: f64,
+    /// If given, the grains' mean speed at the end of the window must also be below this.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_speed_m_s: Option<f64>,
     /// Settling lasts at least this long.
     #[serde(default = "default_settle_min")]
     pub min_duration_s: f64,
@@ -60,8 +72,11 @@ pub struct Settle {
     pub max_duration_s: f64,
 }
 
-fn default_settle_speed() -> f64 {
-    1e-3
+fn default_settle_displacement() -> f64 {
+    0.01
+}
+fn default_settle_window() -> f64 {
+    0.05
 }
 fn default_settle_min() -> f64 {
     0.02
@@ -73,7 +88,9 @@ fn default_settle_max() -> f64 {
 impl Default for Settle {
     fn default() -> Self {
         Settle {
-            mean_speed_m_s: default_settle_speed(),
+            max_mean_displacement_fraction: default_settle_displacement(),
+            window_s: default_settle_window(),
+            mean_speed_m_s: None,
             min_duration_s: default_settle_min(),
             max_duration_s: default_settle_max(),
         }
@@ -144,11 +161,15 @@ impl FluidizationSection {
     /// Checks the section on its own (the aperture is checked with the fluid table).
     pub fn validate(&self) -> Result<(), SceneError> {
         positive("fluidization.mean_diameter_m", self.mean_diameter_m)?;
-        positive(
-            "fluidization.settle.mean_speed_m_s",
-            self.settle.mean_speed_m_s,
-        )?;
         let s = &self.settle;
+        positive(
+            "fluidization.settle.max_mean_displacement_fraction",
+            s.max_mean_displacement_fraction,
+        )?;
+        positive("fluidization.settle.window_s", s.window_s)?;
+        if let Some(v) = s.mean_speed_m_s {
+            positive("fluidization.settle.mean_speed_m_s", v)?;
+        }
         if !(s.min_duration_s.is_finite() && s.min_duration_s >= 0.0) {
             return Err(SceneError::invalid(
                 "fluidization.settle.min_duration_s",
@@ -157,14 +178,12 @@ impl FluidizationSection {
                 "set `fluidization.settle.min_duration_s` to e.g. 0.02",
             ));
         }
-        if !(s.max_duration_s.is_finite() && s.max_duration_s >= s.min_duration_s) {
+        let floor = s.min_duration_s.max(s.window_s);
+        if !(s.max_duration_s.is_finite() && s.max_duration_s >= floor) {
             return Err(SceneError::invalid(
                 "fluidization.settle.max_duration_s",
                 s.max_duration_s,
-                format!(
-                    "must be at least `settle.min_duration_s` = {}",
-                    s.min_duration_s
-                ),
+                format!("must be at least `settle.min_duration_s` and `settle.window_s` ({floor})"),
                 "raise `fluidization.settle.max_duration_s` (default 0.5)",
             ));
         }
@@ -206,7 +225,7 @@ mod tests {
     fn defaults_are_valid_and_bad_values_are_named() {
         let ok = FluidizationSection::with_diameter(2e-3);
         assert!(ok.validate().is_ok());
-        let cases: [(&str, FluidizationSection); 4] = [
+        let cases: [(&str, FluidizationSection); 6] = [
             (
                 "fluidization.mean_diameter_m",
                 FluidizationSection::with_diameter(0.0),
@@ -230,6 +249,26 @@ mod tests {
                 FluidizationSection {
                     settle: Settle {
                         max_duration_s: 0.01,
+                        ..Settle::default()
+                    },
+                    ..ok.clone()
+                },
+            ),
+            (
+                "fluidization.settle.window_s",
+                FluidizationSection {
+                    settle: Settle {
+                        window_s: 0.0,
+                        ..Settle::default()
+                    },
+                    ..ok.clone()
+                },
+            ),
+            (
+                "fluidization.settle.mean_speed_m_s",
+                FluidizationSection {
+                    settle: Settle {
+                        mean_speed_m_s: Some(-1e-3),
                         ..Settle::default()
                     },
                     ..ok.clone()
