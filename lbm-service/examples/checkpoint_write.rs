@@ -48,6 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         outputs: vec![("series.csv".into(), 1 << 20)],
         resumed_from: Vec::new(),
         finished: false,
+        wall: lbm::checkpoint::WallTimes::default(),
     };
     let path = dir.join("fluid.bin");
     let mut writes = Vec::new();

@@ -20,7 +20,7 @@ use crate::fluidization::control::InjectionState;
 use crate::psm::{Disk, ParticleMap};
 
 /// Version of [`ServiceState`]'s fields.
-pub const RECORD_VERSION: u32 = 1;
+pub const RECORD_VERSION: u32 = 2;
 
 /// The service's record in `fluid.bin`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,6 +41,21 @@ pub struct ServiceState {
     pub resumed_from: Vec<u64>,
     /// Whether this is the checkpoint of the run's end.
     pub finished: bool,
+    /// Wall time of the run up to this checkpoint, over all its parts.
+    #[serde(default)]
+    pub wall: WallTimes,
+}
+
+/// Wall times of a run that has been cut into parts by restarts, s: each part adds its own
+/// up to its last checkpoint (what a killed part computed after it is lost and not counted).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct WallTimes {
+    /// The whole run loop.
+    pub run_s: f64,
+    /// The fluidization analysis.
+    pub analysis_s: f64,
+    /// The frames and the animation.
+    pub pictures_s: f64,
 }
 
 impl ServiceState {

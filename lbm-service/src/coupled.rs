@@ -20,7 +20,7 @@ use protocol::transport::{ServiceRole, Transport, TransportError};
 use protocol::units::LatticeUnits;
 use serde::Serialize;
 
-use crate::checkpoint::{Restart, Schedule, ServiceState};
+use crate::checkpoint::{Restart, Schedule, ServiceState, WallTimes};
 pub use crate::coupled_error::CoupledError;
 use crate::fluid::Fluid;
 use crate::fluidization::control::{FluidizationSummary, Injection};
@@ -87,8 +87,10 @@ pub struct CoupledSummary {
     /// height and why the run stopped.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub fluidization: Option<FluidizationSummary>,
-    /// The steps of the checkpoints this run was resumed from, oldest first (`steps`,
-    /// `wall_time_s` and `step_breakdown` then describe the last part alone).
+    /// The steps of the checkpoints this run was resumed from, oldest first (`mlups` and
+    /// `step_breakdown` then describe the last part alone; `wall_time_s`,
+    /// `analysis_wall_s` and `pictures_wall_s` add up the parts, each up to the checkpoint
+    /// the next part resumed from).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub resumed_from_steps: Vec<u64>,
     /// The newest checkpoint written, relative to the run directory.
@@ -380,6 +382,10 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         resumed_from.clone_from(&r.state.resumed_from);
         resumed_from.push(start);
     }
+    // The earlier parts' wall times, up to the checkpoint this part resumes from.
+    let before = restart
+        .as_ref()
+        .map_or(WallTimes::default(), |r| r.state.wall);
     let output_len = |name: &str| restart.as_ref().and_then(|r| r.state.output_len(name));
     // Without `[fluidization]` the run lasts `run`'s steps; with it, the controller decides.
     let total = scene.run.total_steps(units.dt);
@@ -537,6 +543,11 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                 outputs,
                 resumed_from: resumed_from.clone(),
                 finished: is_last(done, &injection),
+                wall: WallTimes {
+                    run_s: before.run_s + t0.elapsed().as_secs_f64(),
+                    analysis_s: before.analysis_s + samples.analysis,
+                    pictures_s: before.pictures_s + samples.pictures,
+                },
             };
             match sch.complete(&state, &fluid.stored_values(), &map, run_scene_hash) {
                 Ok(dir) => {
@@ -712,7 +723,8 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         figures::animate(&frames, &out.join("animation.gif"), ANIMATION_DELAY_MS)?;
         samples.pictures += t.elapsed().as_secs_f64();
     }
-    let (analysis_wall_s, pictures_wall_s) = (samples.analysis, samples.pictures);
+    let analysis_wall_s = before.analysis_s + samples.analysis;
+    let pictures_wall_s = before.pictures_s + samples.pictures;
     if failure.is_none() {
         let phi = map.solid_fraction(fl.nodes_x, n_nodes);
         write_fields(&fluid, &units, Some(&phi), &out.join("fluid_final.vti"))?;
@@ -736,7 +748,10 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     let summary = CoupledSummary {
         fluid: Summary {
             error: failure.as_ref().map(|e| e.to_string()),
-            ..Summary::of_run(scene, status, done, wall).ok_or(CoupledError::NotCoupled)?
+            // Throughput over this part's steps and wall time.
+            mlups: (n_nodes as f64) * (done - start) as f64 / wall.max(1e-12) / 1e6,
+            ..Summary::of_run(scene, status, done, before.run_s + wall)
+                .ok_or(CoupledError::NotCoupled)?
         },
         particles: particle_count,
         dem_backend: peer.backend,

@@ -12,6 +12,16 @@ pub struct StabilityArgs {
     /// Lid transits `L/U` each sweep run lasts.
     #[arg(long, default_value_t = 20.0)]
     transits: f64,
+    /// Lattice lid velocities of the sweep.
+    #[arg(long, value_delimiter = ',', default_value = "0.05,0.1,0.173")]
+    lids: Vec<f64>,
+    /// Relaxation times τ of the sweep (e.g. 0.50375: set I of the fluidization scenes).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.52,0.51,0.505,0.502,0.5005"
+    )]
+    taus: Vec<f64>,
     /// Steps of the Re 10000, 257² contrast run (0 skips it).
     #[arg(long, default_value_t = 60_000)]
     contrast_steps: u64,
@@ -37,11 +47,21 @@ pub fn stability(args: &StabilityArgs) -> Result<(), String> {
     if args.n < 5 || args.transits <= 0.0 {
         return Err("--n needs at least 5 and --transits must be positive".into());
     }
+    if let Some(u) = args.lids.iter().find(|&&u| !(u > 0.0 && u < 0.5)) {
+        return Err(format!(
+            "--lids: {u} is not a lattice velocity in (0, 0.5); give e.g. --lids 0.05,0.1"
+        ));
+    }
+    if let Some(t) = args.taus.iter().find(|&&t| !(t > 0.5 && t.is_finite())) {
+        return Err(format!(
+            "--taus: {t} is not a relaxation time above 1/2; give e.g. --taus 0.51,0.505"
+        ));
+    }
     println!("| collision | N | lid u (lattice) | Ma = u/c_s | τ | Re = uN/ν | outcome |");
     println!("|---|---|---|---|---|---|---|");
     for mrt in [false, true] {
-        for u in [0.05, 0.1, 0.173] {
-            for tau in [0.52, 0.51, 0.505, 0.502, 0.5005] {
+        for &u in &args.lids {
+            for &tau in &args.taus {
                 let steps = (args.transits * args.n as f64 / u).ceil() as u64;
                 println!("{}", row(&trial(mrt, args.n, u, tau, steps, 50)));
             }

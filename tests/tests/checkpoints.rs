@@ -204,9 +204,30 @@ fn interrupted_and_resumed(name: &str, dir: &Scratch, s: &Path) {
         .unwrap_or_else(|| panic!("no checkpoint at the interrupt: {summary}"))
         .to_string();
     println!("interrupted: {checkpoint}");
+    let first = summary_json(&out);
     let (st, text) = run_within(&mut resume_cmd(&out), Duration::from_secs(120));
     assert!(st.success(), "{text}");
     assert_identical(&reference, &out);
+    // `wall_time_s` adds the first part's wall time up to its checkpoint to the second
+    // part's; `mlups` is the second part's, over its own steps.
+    let last = summary_json(&out);
+    let num = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    let axis = |i: usize| last["nodes"][i].as_f64().unwrap_or(f64::NAN);
+    let nodes = axis(0) * axis(1);
+    let part_wall =
+        nodes * (num(&last, "steps") - num(&first, "steps")) / num(&last, "mlups") / 1e6;
+    let before = num(&last, "wall_time_s") - part_wall;
+    let first_wall = num(&first, "wall_time_s");
+    assert!(
+        before > 0.0 && before <= first_wall * (1.0 + 1e-9),
+        "the resumed run's wall time does not add the first part's ({first_wall} s, to its \
+         checkpoint {before} s): {last:#}"
+    );
+}
+
+fn summary_json(out: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("summary.json parses")
 }
 
 /// `output.checkpoint_every_steps`, and a SIGKILL of the service after its second

@@ -155,7 +155,11 @@ pub enum ReadError {
         computed: u64,
     },
     /// The record does not decode.
-    #[error("{path}: cannot decode the state record: {message}")]
+    #[error(
+        "{path}: cannot decode the state record ({message}); a checkpoint written by another \
+         version of the programs does not decode: resume it with the version that wrote it, \
+         or start the run again"
+    )]
     Decode {
         /// The file.
         path: PathBuf,
