@@ -473,8 +473,23 @@ fn serve_cmd(
     Ok(())
 }
 
+/// Lets a closed stdout pipe (`dem-adapter check S | head -1`) end the program quietly, as
+/// it does other Unix tools, instead of a panic in `println!`. Not for `serve`, which holds
+/// shared memory: it keeps SIGPIPE ignored, so that a write error cannot kill it before its
+/// resources are removed.
+fn end_quietly_on_closed_pipe() {
+    // SAFETY: restoring the default disposition of a signal at start-up, before any thread.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Serve { .. }) {
+        end_quietly_on_closed_pipe();
+    }
     let r = match &cli.command {
         Command::Check { scene, backend } => check(scene, backend),
         Command::Deposit {

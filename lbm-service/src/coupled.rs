@@ -738,6 +738,9 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         }
     } else if let Some(CoupledError::Diverged(_)) = &failure {
         status = Status::Diverged;
+        let phi = map.solid_fraction(fl.nodes_x, n_nodes);
+        let path = out.join(crate::run::DIVERGED_FIELDS);
+        write_fields(&fluid, &units, Some(&phi), &path)?;
     } else {
         status = Status::Failed;
     }

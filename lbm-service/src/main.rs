@@ -277,8 +277,26 @@ fn print_results(scene: &Scene, out: &Path, coupled: bool) {
     eprintln!("  summary.json           steps, wall time, MLUPS and more");
 }
 
+/// Lets a closed stdout pipe (`lbm-service check S | head -1`) end the program quietly, as
+/// it does other Unix tools, instead of a panic in `println!`. Not for the commands that
+/// hold shared memory (`run`, `resume`, `fluidize`): they keep SIGPIPE ignored, so that a
+/// write error cannot kill them before their resources are removed.
+fn end_quietly_on_closed_pipe() {
+    // SAFETY: restoring the default disposition of a signal at start-up, before any thread.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if !matches!(
+        cli.command,
+        Command::Run { .. } | Command::Resume(_) | Command::Fluidize(_)
+    ) {
+        end_quietly_on_closed_pipe();
+    }
     let result = match cli.command {
         Command::Run {
             scene,

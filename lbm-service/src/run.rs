@@ -256,6 +256,9 @@ pub fn write_picture(
     )
 }
 
+/// The fields of a run stopped by the guards, as they were found.
+pub const DIVERGED_FIELDS: &str = "fluid_diverged.vti";
+
 /// Width of `velocity.png` (pixels).
 pub const PICTURE_WIDTH_PX: u32 = 1200;
 
@@ -396,7 +399,10 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
         b.finish_and_clear();
     }
     series.finish()?;
-    if failure.is_none() {
+    if failure.is_some() {
+        // The fields as the guard found them, to locate the blow-up in ParaView.
+        write_fields(&fluid, &units, None, &out.join(DIVERGED_FIELDS))?;
+    } else {
         write_fields(&fluid, &units, None, &out.join("fluid_final.vti"))?;
         write_probes(scene, &fluid, &units, &out.join("probes"))?;
         if out_cfg.png {

@@ -71,5 +71,36 @@ fn blow_up_is_reported_with_step_node_value_and_key() {
             .unwrap_or(false)
     });
     assert!(!partial, "a temporary file was left behind");
+    assert!(
+        msg.contains("fluid.collision = \"mrt\""),
+        "a BGK scene is advised MRT: {msg}"
+    );
+    let fields = out.join(lbm::run::DIVERGED_FIELDS);
+    lbm::output::zlib::VtkFile::read(&fields).expect("the fields at the divergence are kept");
+    assert!(
+        !out.join("fluid_final.vti").exists(),
+        "no final fields of a diverged run"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The same blow-up with MRT at τ = 0.5001 (diverged at every Mach number of the stability
+/// study at τ ≤ 0.5005): the advice does not suggest the MRT the scene already uses.
+#[test]
+fn mrt_blow_up_is_not_advised_mrt() {
+    let scene = scene_from(&UNSTABLE.replace("collision = \"bgk\"", "collision = \"mrt\""));
+    let out = scratch("diverge-mrt");
+    let err = run_fluid(
+        &scene,
+        &RunOptions {
+            out: out.clone(),
+            progress: false,
+        },
+    )
+    .expect_err("must diverge");
+    let msg = err.to_string();
+    assert!(matches!(err, RunError::Diverged(_)), "{msg}");
+    assert!(!msg.contains("use `fluid.collision"), "{msg}");
+    assert!(msg.contains("a finer lattice"), "{msg}");
     let _ = std::fs::remove_dir_all(&out);
 }
