@@ -155,3 +155,44 @@ fn probe_outside_domain_is_refused() {
     );
     refused(&text, &["probe[0].to_m", "must lie in the domain"]);
 }
+
+/// Values that parse but mean nothing physical, each refused by name (before: τ = 3e303
+/// "completed", NaN pressure accepted, a third gravity component dropped silently).
+#[test]
+fn meaningless_values_are_refused_by_name() {
+    refused(
+        &VALID.replace("viscosity_m2_s = 1e-3", "viscosity_m2_s = 1e300"),
+        &["fluid.viscosity_m2_s", "above 10", "units"],
+    );
+    refused(
+        &VALID.replace("steps = 10", "duration_s = 1e12"),
+        &["run.duration_s", "more than 10000000000 steps"],
+    );
+    refused(
+        &VALID.replace(
+            "right = { kind = \"wall\" }",
+            "right = { kind = \"pressure\", pressure_pa = nan }",
+        ),
+        &["fluid.boundaries.right.pressure_pa", "finite"],
+    );
+    refused(
+        &VALID.replace(
+            "velocity_m_s = [1.0, 0.0]",
+            "velocity_m_s = [1.0, 0.0, 7.0]",
+        ),
+        &["expected two numbers", "found 3"],
+    );
+}
+
+/// A 200 000-element array in the wrong place gives a message of readable length.
+#[test]
+fn long_values_are_quoted_shortened() {
+    let long = vec!["1.0"; 200_000].join(", ");
+    let (ok, msg) = check(&VALID.replace(
+        "velocity_m_s = [1.0, 0.0]",
+        &format!("velocity_m_s = [{long}]"),
+    ));
+    assert!(!ok, "accepted");
+    assert!(msg.len() < 4_000, "a message of {} bytes", msg.len());
+    assert!(msg.contains("expected two numbers"), "{msg}");
+}

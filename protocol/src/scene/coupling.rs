@@ -81,11 +81,11 @@ impl CouplingSection {
                 "set `coupling.hydraulic_radius_factor` to e.g. 0.8 (the paper's value) or 1",
             ));
         }
-        if !(self.peer_timeout_s.is_finite() && self.peer_timeout_s >= 0.1) {
+        if !(self.peer_timeout_s.is_finite() && (0.1..=86_400.0).contains(&self.peer_timeout_s)) {
             return Err(SceneError::invalid(
                 "coupling.peer_timeout_s",
                 self.peer_timeout_s,
-                "must be at least 0.1 s",
+                "must lie in [0.1 s, 1 day]: a peer silent for longer is lost",
                 "set `coupling.peer_timeout_s` to a few times the longest step, e.g. 1.5",
             ));
         }
@@ -118,6 +118,18 @@ mod tests {
             ..CouplingSection::default()
         }
         .validate()
+    }
+
+    #[test]
+    fn peer_timeout_beyond_a_day_is_refused_before_it_overflows_a_duration() {
+        for bad in [0.05, 1e6, 1.8e19, f64::INFINITY, f64::NAN] {
+            let c = CouplingSection {
+                peer_timeout_s: bad,
+                ..CouplingSection::default()
+            };
+            let msg = c.validate().expect_err("refused").to_string();
+            assert!(msg.contains("coupling.peer_timeout_s"), "{bad}: {msg}");
+        }
     }
 
     #[test]

@@ -45,11 +45,25 @@ impl SceneError {
     ) -> Self {
         SceneError::Invalid {
             key: key.into(),
-            value: value.to_string(),
+            value: shortened(value.to_string()),
             allowed: allowed.into(),
             fix: fix.into(),
         }
     }
+}
+
+/// Longest value quoted in an error, in characters.
+const MAX_QUOTED: usize = 120;
+
+/// `value`, cut to [`MAX_QUOTED`] characters with the count of the rest, so that a long
+/// array in a scene gives a readable message.
+pub(crate) fn shortened(value: String) -> String {
+    let n = value.chars().count();
+    if n <= MAX_QUOTED {
+        return value;
+    }
+    let head: String = value.chars().take(MAX_QUOTED).collect();
+    format!("{head}… ({} more characters)", n - MAX_QUOTED)
 }
 
 /// Refuses a value that is not finite and strictly positive.

@@ -16,6 +16,16 @@ use crate::units::LatticeUnits;
 /// (error ∝ Ma²) and the stability study (docs/stability.md) shows BGK diverging.
 pub const MAX_PRESCRIBED_MACH: f64 = 0.35;
 
+/// Largest relaxation time accepted. The lattice-Boltzmann schemes here are used at
+/// τ ≈ 0.5–2; far above, bounce-back walls slip by an error that grows as (τ − ½)²
+/// (Ginzburg & d'Humières 2003) and a scene is almost certainly given a viscosity in the
+/// wrong units.
+pub const MAX_TAU: f64 = 10.0;
+
+/// Most steps a run may take: 10¹⁰ steps of the smallest lattice would take months here;
+/// more means a time step or duration given in the wrong units.
+pub const MAX_STEPS: u64 = 10_000_000_000;
+
 /// `[run]`: duration and stopping rules.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -210,9 +220,11 @@ pub struct FluidSection {
     pub precision: Precision,
     /// Body force density (N/m³), e.g. a pressure gradient driving a periodic channel.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::pair::exact")]
     pub body_force_n_m3: [f64; 2],
     /// Initial uniform velocity of the fluid.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::pair::exact")]
     pub initial_velocity_m_s: [f64; 2],
     /// Boundary condition on each side of the domain.
     pub boundaries: Boundaries,
@@ -337,11 +349,13 @@ pub enum Condition {
     /// (Ladd 1994): the cavity lid.
     MovingWall {
         /// Wall velocity (only the tangential component is meaningful).
+        #[serde(deserialize_with = "crate::scene::pair::exact")]
         velocity_m_s: [f64; 2],
     },
     /// Zou–He (1997) velocity boundary on the boundary nodes.
     Velocity {
         /// Velocity (the mean velocity for a parabolic profile).
+        #[serde(deserialize_with = "crate::scene::pair::exact")]
         velocity_m_s: [f64; 2],
         /// Profile across the side or patch.
         #[serde(default)]
@@ -409,6 +423,7 @@ pub enum Obstacle {
     /// A disk.
     Circle {
         /// Centre.
+        #[serde(deserialize_with = "crate::scene::pair::exact")]
         center_m: [f64; 2],
         /// Radius.
         radius_m: f64,
@@ -416,8 +431,10 @@ pub enum Obstacle {
     /// An axis-aligned rectangle.
     Rectangle {
         /// Lower-left corner.
+        #[serde(deserialize_with = "crate::scene::pair::exact")]
         min_m: [f64; 2],
         /// Upper-right corner.
+        #[serde(deserialize_with = "crate::scene::pair::exact")]
         max_m: [f64; 2],
     },
 }
@@ -468,8 +485,10 @@ pub struct Probe {
     /// File name stem; letters, digits, `_` and `-`.
     pub name: String,
     /// First end point.
+    #[serde(deserialize_with = "crate::scene::pair::exact")]
     pub from_m: [f64; 2],
     /// Second end point.
+    #[serde(deserialize_with = "crate::scene::pair::exact")]
     pub to_m: [f64; 2],
     /// Number of equally spaced points including both ends (at least 2).
     pub points: usize,
@@ -540,7 +559,7 @@ impl FluidSection {
     }
 
     /// Checks the section together with the probes that sample it.
-    pub fn validate(&self, _run: &RunSection, probes: &[Probe]) -> Result<(), SceneError> {
+    pub fn validate(&self, run: &RunSection, probes: &[Probe]) -> Result<(), SceneError> {
         for (key, n) in [
             ("fluid.nodes_x", self.nodes_x),
             ("fluid.nodes_y", self.nodes_y),
@@ -572,6 +591,37 @@ impl FluidSection {
                     units.tau
                 ),
                 "raise `fluid.viscosity_m2_s`, or lower `fluid.lattice_speed_m_s` or `fluid.spacing_m`",
+            ));
+        }
+        if units.tau > MAX_TAU {
+            return Err(SceneError::invalid(
+                "fluid.viscosity_m2_s",
+                self.viscosity_m2_s,
+                format!(
+                    "gives τ = ½ + 3ν/(h c) = {:.6e}, above {MAX_TAU}: the lattice viscosity is so \
+                     large that the bounce-back walls slip (their error grows as (τ − ½)²) and one \
+                     step spans many viscous times of a cell",
+                    units.tau
+                ),
+                "check the viscosity's units (m²/s); or raise `fluid.lattice_speed_m_s` or \
+                 `fluid.spacing_m`",
+            ));
+        }
+        let steps = run.total_steps(units.dt);
+        if steps > MAX_STEPS {
+            return Err(SceneError::invalid(
+                if run.steps.is_some() {
+                    "run.steps"
+                } else {
+                    "run.duration_s"
+                },
+                steps,
+                format!(
+                    "is more than {MAX_STEPS} steps of Δt = h/c = {:.3e} s, months of computing",
+                    units.dt
+                ),
+                "check the units of `run.duration_s`, `fluid.spacing_m` and \
+                 `fluid.lattice_speed_m_s`, or split the run",
             ));
         }
         self.mrt.validate()?;
@@ -659,6 +709,12 @@ impl FluidSection {
             }
         }
         for side in Side::ALL {
+            if let Condition::Pressure { pressure_pa } = b.side(side) {
+                finite(
+                    &format!("fluid.boundaries.{}.pressure_pa", side.name()),
+                    *pressure_pa,
+                )?;
+            }
             if let Some(v) = b.side(side).peak_velocity() {
                 self.validate_velocity(
                     &format!("fluid.boundaries.{}.velocity_m_s", side.name()),

@@ -12,6 +12,7 @@ pub mod fluid;
 pub mod fluidization;
 pub mod inlet;
 pub mod output;
+pub mod pair;
 
 use std::path::{Path, PathBuf};
 
@@ -54,7 +55,12 @@ impl Scene {
     pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self, SceneError> {
         let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
             path: origin.to_path_buf(),
-            message: e.to_string(),
+            message: e
+                .to_string()
+                .lines()
+                .map(|l| error::shortened(l.to_string()))
+                .collect::<Vec<_>>()
+                .join("\n"),
         })?;
         scene.validate(origin.parent().unwrap_or(Path::new(".")))?;
         Ok(scene)
