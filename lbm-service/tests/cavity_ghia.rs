@@ -18,7 +18,7 @@
 
 mod common;
 
-use common::{lerp, scenario, scratch, Table};
+use common::{lerp, max_or_nan, scenario, scratch, Table};
 use lbm::run::{run_fluid, RunOptions, Status};
 
 struct Outcome {
@@ -27,6 +27,8 @@ struct Outcome {
     vortex: [f64; 2],
     vortex_ref: [f64; 2],
     steps: u64,
+    /// The steady criterion's last value, `max|Δu|/max|u|` over 1000 steps.
+    residual: f64,
 }
 
 fn probe(dir: &std::path::Path, name: &str) -> Table {
@@ -91,7 +93,7 @@ fn run_cavity(re: u32, must_converge: bool) -> Outcome {
                 continue;
             }
             let dev = (lerp(&s, &v, pos[i]) - val[i]).abs();
-            max_dev[k] = max_dev[k].max(dev);
+            max_dev[k] = max_or_nan([max_dev[k], dev]);
         }
     }
     let vt = Table::reference("ghia1982_cavity_primary_vortex.csv");
@@ -108,6 +110,7 @@ fn run_cavity(re: u32, must_converge: bool) -> Outcome {
         vortex: [c[0] / l, c[1] / l],
         vortex_ref,
         steps: summary.steps,
+        residual: summary.final_residual.unwrap_or(f64::NAN),
     };
     println!(
         "RESULT Re {re}: max|u−u_Ghia| = {:.4} U, max|v−v_Ghia| = {:.4} U, vortex ({:.4}, {:.4}) vs Ghia ({:.4}, {:.4}), {} steps ({:?}, residual {:.1e}), {:.0} s",
@@ -164,8 +167,25 @@ fn cavity_re7500_matches_ghia() {
     assert_within(&run_cavity(7500, false), 0.05, 0.02);
 }
 
+/// Re 10 000 does not reach a steady state on 257² (beyond the first Hopf bifurcation near
+/// Re ≈ 8000 the flow is periodic; the residual stalls at 1.4e-2, docs/validation.md), so
+/// what is compared is the state after the scene's 10⁶ steps (390 lid transits) with Ghia's
+/// steady solution. That is meaningful only while the oscillation is small against the
+/// tolerance, and this is checked first: the residual, the largest change of the velocity
+/// over 1000 steps (0.4 lid transit, a good part of a period) relative to the largest
+/// velocity, must stay below 0.02 U (measured 1.4e-2 on 2026-12-13; the margin leaves room
+/// for the phase of the oscillation the run stops at), i.e. the snapshot is within a few
+/// hundredths of U of every other state of the cycle, below the 0.05 U bound the
+/// centrelines are held to (measured 0.033). A run that blew up or drifted to another
+/// branch fails either check.
 #[test]
 #[ignore = "long: 257², about ten minutes; see docs/validation.md"]
 fn cavity_re10000_matches_ghia() {
-    assert_within(&run_cavity(10000, false), 0.05, 0.02);
+    let o = run_cavity(10000, false);
+    assert!(
+        o.residual < 0.02,
+        "residual {}: the flow oscillates by more than the snapshot comparison allows",
+        o.residual
+    );
+    assert_within(&o, 0.05, 0.02);
 }

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{lerp, scene_from, Table};
+use common::{lerp, max_or_nan, scene_from, Table};
 use lbm::fluid::Fluid;
 
 /// Scene text of a channel `N` nodes high, `nx` long, relaxation time `tau`, with the
@@ -166,14 +166,17 @@ fn order(errors: &[f64]) -> Vec<f64> {
     errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
 }
 
-/// Issue bound: relative L2 error below 1e-3 at 32 nodes across. MRT with the default
-/// s_q (Λ = 3/16) makes half-way bounce-back exact for the parabola, so the error is at the
-/// level of round-off and the steady-state tolerance.
+/// MRT with the default s_q (Λ = 3/16) makes half-way bounce-back exact for the parabola:
+/// no wall slip, so what is left is the scheme's weak compressibility at u_max = 0.02 c
+/// and the steady-state tolerance. Measured 2026-12-17 (commit 5a71fdb): relative L2 2.4e-7.
+/// Bound 5e-7, twice that, for another target's rounding and a settle that stops at
+/// another multiple of 100 steps; the τ-dependent slip of BGK (4.5e-4 at N = 32, below)
+/// fails it by three orders of magnitude.
 #[test]
 fn force_driven_poiseuille_mrt_is_exact_at_32_nodes() {
     let e = force_driven(32, 0.8, MRT_DEFAULT);
     println!("force-driven MRT N=32: relative L2 {e:.3e}");
-    assert!(e < 1e-3, "relative L2 error {e}");
+    assert!(e < 5e-7, "relative L2 error {e}");
 }
 
 /// The same channel with the populations stored in f32 (`fluid.precision`): the error
@@ -188,15 +191,21 @@ fn force_driven_poiseuille_mrt_in_f32() {
     assert!(e < 5e-5, "relative L2 error {e}");
 }
 
+/// Measured 2026-12-17 (commit 5a71fdb): relative L2 1.68e-4, developed/imposed gradient
+/// 0.99864. Bounds: 2.5e-4 and 2e-3, the measured figures plus half, for another target's
+/// rounding and a settle that stops at another step (the run is deterministic otherwise);
+/// the error is that of the Zou–He ends' Knudsen layer reaching the mid-channel profile
+/// (4.8e-3 in a 2 H long channel, docs/validation.md), so a change of the closure or of
+/// the channel shows.
 #[test]
-fn pressure_driven_poiseuille_mrt_below_1e3_at_32_nodes() {
+fn pressure_driven_poiseuille_mrt_at_32_nodes() {
     let (e, ratio) = pressure_driven(32, 0.8, MRT_DEFAULT);
     println!(
         "pressure-driven MRT N=32: relative L2 {e:.3e}, developed/imposed gradient {ratio:.5}"
     );
-    assert!(e < 1e-3, "relative L2 error {e}");
+    assert!(e < 2.5e-4, "relative L2 error {e}");
     assert!(
-        (ratio - 1.0).abs() < 0.01,
+        (ratio - 1.0).abs() < 2e-3,
         "developed gradient {ratio} of the imposed one"
     );
 }
@@ -213,7 +222,8 @@ fn force_driven_poiseuille_bgk_converges_at_second_order() {
     let p = order(&e);
     println!("force-driven BGK τ=1: errors {}, orders {p:.3?}", sci(&e));
     assert!(p.iter().all(|&q| (q - 2.0).abs() < 0.1), "orders {p:?}");
-    assert!(e[1] < 1e-2);
+    // Measured 4.46e-4 at N = 32 (2026-12-17); bound: that plus half.
+    assert!(e[1] < 7e-4, "error at N = 32: {}", e[1]);
 }
 
 /// Pressure-driven BGK at τ = 1 over N = 16, 32, 64: at least second order.
@@ -232,13 +242,17 @@ fn pressure_driven_poiseuille_bgk_converges_at_second_order() {
     // influence on the local gradient falls faster) make the observed order 2.3–3 here:
     // demand at least second order.
     assert!(p.iter().all(|&q| q > 1.9), "orders {p:?}");
-    assert!(e[1] < 1e-2);
+    // Measured 8.52e-4 at N = 32 (2026-12-17); bound: that plus half.
+    assert!(e[1] < 1.3e-3, "error at N = 32: {}", e[1]);
 }
 
 /// Couette start-up: the upper wall moves at U from t = 0. Profiles at t* = ν t / H²
 /// = 0.01 … 0.5 and steady against the exact series in `analytic_plane_couette_startup.csv`.
-/// Tolerance 0.005 U at N = 64: the early profiles have a boundary layer √(ν t) ≈ 0.1 H
-/// = 6 nodes thick whose second-order discretisation error is a few 1e-3 U.
+/// The early profiles have a boundary layer √(ν t) ≈ 0.1 H = 6 nodes thick, whose
+/// discretisation error dominates: measured 2026-12-17 (commit 5a71fdb) a max deviation
+/// of 7.6e-4 U at t* = 0.01, falling to 6.5e-8 U at steady state. Bound 1e-3 U, the
+/// measured figure plus 30 % for another target's rounding (the run is deterministic
+/// otherwise).
 #[test]
 fn couette_startup_matches_exact_series() {
     let n = 64;
@@ -274,14 +288,14 @@ top = {{ kind = "moving_wall", velocity_m_s = [{u_wall}, 0.0] }}"#
         let ys: Vec<f64> = (0..n).map(|j| (j as f64 + 0.5) / n as f64).collect();
         let us: Vec<f64> = (0..n).map(|j| fluid.node(1, j).ux / u_wall).collect();
         let r = t.num(col);
-        let mut dev: f64 = 0.0;
-        for (e, v) in eta.iter().zip(&r) {
-            if *e > 0.0 && *e < 1.0 {
-                dev = dev.max((lerp(&ys, &us, *e) - v).abs());
-            }
-        }
+        let dev = max_or_nan(
+            eta.iter()
+                .zip(&r)
+                .filter(|(e, _)| **e > 0.0 && **e < 1.0)
+                .map(|(e, v)| (lerp(&ys, &us, *e) - v).abs()),
+        );
         println!("Couette t* = {tstar}: max deviation {dev:.2e} U");
-        worst = worst.max(dev);
+        worst = max_or_nan([worst, dev]);
     }
-    assert!(worst < 5e-3, "max deviation {worst} U");
+    assert!(worst < 1e-3, "max deviation {worst} U");
 }

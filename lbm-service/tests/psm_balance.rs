@@ -3,6 +3,7 @@
 
 mod common;
 
+use common::max_or_nan;
 use lbm::boundary::Edge;
 use lbm::fluid::Fluid;
 use lbm::geometry::Geometry;
@@ -19,15 +20,24 @@ fn periodic_box(n: usize, mrt: bool, tau: f64, precision: Precision) -> Fluid {
 }
 
 /// Closed periodic box, free disks moving through the fluid, no gravity: the total momentum
-/// of fluid plus disks changes by no more than round-off per step (relative 1e-12 of the
-/// momentum scale) and does not drift over the run. The disks are advanced here with the
-/// hydrodynamic force (explicit Euler, `m dV = F`): what is tested is that the force the
-/// coupling reports is exactly the momentum it removed from the fluid.
+/// of fluid plus disks changes by no more than round-off per step and does not drift over
+/// the run. The disks are advanced here with the hydrodynamic force (explicit Euler,
+/// `m dV = F`): what is tested is that the force the coupling reports is exactly the
+/// momentum it removed from the fluid.
+///
+/// Measured 2026-12-17 (commit 5a71fdb, 2-core development machine): a worst per-step
+/// change of 4.2e-15 and a drift of 1.1e-15 over the 2000 steps, relative to the disks'
+/// momentum scale. Bounds: 4e-14 per step, ten times the measured round-off of summing
+/// 2304 nodes (another target's rounding or order of summation moves it by a small
+/// factor); the drift bound is that per-step bound accumulated as a random walk over the
+/// 2000 steps (√2000 × 4e-14 ≈ 1.8e-12, taken as 2e-12). A force that is not exactly the
+/// momentum removed from the fluid shows at the size of the disks' momentum change, 1e-6
+/// or more.
 #[test]
 fn periodic_box_conserves_total_momentum() {
     let (worst_step, drift) = box_momentum(Precision::F64);
-    assert!(worst_step < 1e-12, "per-step change {worst_step}");
-    assert!(drift < 1e-10, "drift {drift}");
+    assert!(worst_step < 4e-14, "per-step change {worst_step}");
+    assert!(drift < 2e-12, "drift {drift}");
 }
 
 /// The same box with the populations stored in f32: each store rounds a population's
@@ -103,10 +113,17 @@ fn box_momentum(precision: Precision) -> (f64, f64) {
             d.y = (d.y + d.vy).rem_euclid(n as f64);
         }
         let now = total(&fluid, &disks);
-        worst_step = worst_step.max((now[0] - prev[0]).abs().max((now[1] - prev[1]).abs()) / scale);
+        worst_step = max_or_nan([
+            worst_step,
+            (now[0] - prev[0]).abs() / scale,
+            (now[1] - prev[1]).abs() / scale,
+        ]);
         prev = now;
     }
-    let drift = (prev[0] - start[0]).abs().max((prev[1] - start[1]).abs()) / scale;
+    let drift = max_or_nan([
+        (prev[0] - start[0]).abs() / scale,
+        (prev[1] - start[1]).abs() / scale,
+    ]);
     println!(
         "{precision:?}: worst step change {worst_step:.2e}, drift over 2000 steps {drift:.2e} (relative)"
     );
@@ -117,8 +134,14 @@ fn box_momentum(precision: Precision) -> (f64, f64) {
 /// state the momentum the body force puts into the fluid per step, `Σ_cells (1 − B) g`,
 /// equals the drag on the disk plus the wall shear, both measured independently (the disk
 /// force from the coupling, the wall force from the populations crossing the walls,
-/// `momentum_balance::wall_force`), within
-/// 0.5 % (issue bound; the residual imbalance is the unsteadiness left after settling).
+/// `momentum_balance::wall_force`).
+///
+/// Measured 2026-12-17 (commit 5a71fdb): imbalance −5.1e-12 of the body force after the
+/// 40 000 steps (the transient left, which decays exponentially with the step count, plus
+/// round-off of the sums over 3280 nodes). Bound 5e-11, ten times that, for another
+/// target's rounding and order of summation; a missing or wrong term of the balance (the
+/// wall's `2 c f*`, the `(1 − B)` weight of the body force in a covered cell) shows at 1e-3
+/// of the body force or more.
 #[test]
 fn fixed_disk_in_channel_balances_body_force() {
     let (nx, ny) = (80, 41);
@@ -148,7 +171,7 @@ fn fixed_disk_in_channel_balances_body_force() {
         drag > 0.1 * input,
         "the disk must carry a real share of the load"
     );
-    assert!(imbalance.abs() < 5e-3, "imbalance {imbalance}");
+    assert!(imbalance.abs() < 5e-11, "imbalance {imbalance}");
 }
 
 /// Stokes drag of a fixed disk (R = 10 h, exact solid fraction, k = 1) in a square array at

@@ -4,6 +4,9 @@
 //! (fractions recomputed every step). The reference is therefore the method's own δ = 0
 //! result, not published data: what is measured is how much the shortcut changes it.
 
+mod common;
+
+use common::max_or_nan;
 use lbm::boundary::Edge;
 use lbm::fluid::Fluid;
 use lbm::geometry::Geometry;
@@ -40,41 +43,93 @@ fn dragged_disk(tolerance: f64, steps: usize) -> (Vec<f64>, usize) {
     (force, remapped)
 }
 
-/// δ = 1e-2 h (the default) changes the drag of the slowly dragged disk by less than 5e-4
-/// of its mean, step by step over the last half of the run (measured 1.9e-4; the bound the
-/// scene key's doc states, with a margin of 2.5 for other velocities and sizes); other δ
-/// trade error for recomputations, printed as a table (docs/validation.md).
+/// One row of the table in docs/validation.md: δ, footprints recomputed over the 12 000
+/// steps, and the bounds on the largest and on the mean relative change of the drag.
+struct Row {
+    tolerance: f64,
+    recomputed: usize,
+    max_bound: f64,
+    mean_bound: f64,
+}
+
+/// Every row of the table in docs/validation.md, asserted. Measured 2026-12-17 on the
+/// 2-core development machine (commit 5a71fdb): recomputations 12000 / 2400 / 240 / 80 / 25;
+/// max |ΔF|/|F̄| 0 / 1.04e-5 / 1.89e-4 / 6.83e-4 / 3.04e-3; mean ΔF/|F̄| 0 / −1.49e-7 /
+/// −1.96e-6 / −6.18e-6 / −1.99e-5.
+///
+/// The recomputation counts depend only on the disk's f64 path and are asserted exactly.
+/// δ = 1e-4 h is below the disk's displacement per step (2.01e-4 h), so its run is the δ = 0
+/// run bit for bit. The other bounds are the measured figure plus 10 %: the figures are
+/// differences between two runs of the same f64 code, which another target's rounding (with
+/// or without fused multiply–add) moves in their tenth digit, so the margin only absorbs
+/// that and the rounding of the recorded figure; a change of the footprint logic that
+/// moves the error by more than 10 % is meant to fail here and be re-measured. The
+/// default δ = 1e-2 h must skip at least nine recomputations in ten.
 #[test]
-fn default_tolerance_changes_the_drag_by_less_than_5e_4() {
+fn footprint_tolerance_table() {
     let steps = 12_000;
     let (reference, every) = dragged_disk(0.0, steps);
     assert_eq!(every, steps, "δ = 0 recomputes every step of a moving disk");
     let half = &reference[steps / 2..];
     let mean = half.iter().sum::<f64>() / half.len() as f64;
     assert!(mean < 0.0, "the fluid resists the dragged disk: {mean}");
+    let rows = [
+        Row {
+            tolerance: 1e-4,
+            recomputed: steps,
+            max_bound: 0.0,
+            mean_bound: 0.0,
+        },
+        Row {
+            tolerance: 1e-3,
+            recomputed: 2400,
+            max_bound: 1.15e-5,
+            mean_bound: 1.65e-7,
+        },
+        Row {
+            tolerance: 1e-2,
+            recomputed: 240,
+            max_bound: 2.1e-4,
+            mean_bound: 2.2e-6,
+        },
+        Row {
+            tolerance: 3e-2,
+            recomputed: 80,
+            max_bound: 7.5e-4,
+            mean_bound: 6.8e-6,
+        },
+        Row {
+            tolerance: 0.1,
+            recomputed: 25,
+            max_bound: 3.35e-3,
+            mean_bound: 2.2e-5,
+        },
+    ];
     println!("| δ (h) | footprints recomputed / steps | max |ΔF| / |F̄| | mean ΔF / |F̄| |");
     println!("|---|---|---|---|");
-    let mut at_default = f64::NAN;
-    for tolerance in [1e-4, 1e-3, 1e-2, 3e-2, 0.1] {
-        let (force, remapped) = dragged_disk(tolerance, steps);
+    let mut failures = Vec::new();
+    for row in &rows {
+        let (force, remapped) = dragged_disk(row.tolerance, steps);
         let diff: Vec<f64> = force[steps / 2..]
             .iter()
             .zip(half)
             .map(|(a, b)| (a - b) / mean.abs())
             .collect();
-        let max = diff.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        let max = max_or_nan(diff.iter().map(|d| d.abs()));
         let avg = diff.iter().sum::<f64>() / diff.len() as f64;
         println!(
-            "| {tolerance:.0e} | {:.4} | {max:.2e} | {avg:+.2e} |",
+            "| {:.0e} | {:.4} ({remapped}) | {max:.2e} | {avg:+.2e} |",
+            row.tolerance,
             remapped as f64 / steps as f64
         );
-        if tolerance == 1e-2 {
-            at_default = max;
-            assert!(remapped < steps / 10, "δ = 1e-2 must skip recomputations");
+        // `!(x <= b)` so that NaN fails.
+        if remapped != row.recomputed || !(max <= row.max_bound) || !(avg.abs() <= row.mean_bound) {
+            failures.push(format!(
+                "δ = {:e}: {remapped} recomputations (expected {}), max {max:e} (bound {:e}), \
+                 mean {avg:e} (bound ±{:e})",
+                row.tolerance, row.recomputed, row.max_bound, row.mean_bound
+            ));
         }
     }
-    assert!(
-        at_default < 5e-4,
-        "δ = 1e-2: max relative change {at_default:e}"
-    );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
