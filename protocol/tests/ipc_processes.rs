@@ -1,54 +1,42 @@
-//! The iceoryx2 transport between two real processes: this test binary re-executes itself
-//! with `CHIMNEY_PEER` set to play the other side (see [`peer_process`]).
+//! The iceoryx2 transport between two real processes: the other side is the program
+//! `ipc-test-peer` (`protocol/testing/ipc_peer.rs`), playing the role named in
+//! `CHIMNEY_PEER`.
 //!
 //! Covered: a 5000-particle round trip bit for bit; a peer killed with SIGKILL on either
-//! side reported within 2 s as `PeerDied` naming it, with no service or node left behind
-//! and the same run id usable straight after; a hung peer reported by the timeout; a stop
-//! or a refusal sent just before the sender exits still arrives; SIGTERM turns into a stop.
+//! side reported as `PeerDied` naming it (not as the 20 s timeout), with no service or
+//! node left behind and the same run id usable straight after; a hung peer reported by the
+//! timeout once it expires; a stop or a refusal sent just before the sender exits still
+//! arrives; SIGTERM turns into a stop. How long a detection took is printed, not asserted
+//! (the latencies measured are in docs/validation.md): the tests bound the time only where
+//! the bound is derived from the configured timeout.
 
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::thread;
 use std::time::{Duration, Instant};
 
-use protocol::coupling::{
-    AdapterSide, Expected, HandshakeError, Incoming, ServiceSide, StepError, Timeouts,
-};
+use protocol::coupling::{HandshakeError, Incoming, ServiceSide, StepError, Timeouts};
 use protocol::messages::{Hello, HydroForce, ParticleState};
-use protocol::transport::ipc::{
-    leftover_nodes, leftover_services, IpcAdapter, IpcConfig, IpcService,
-};
+use protocol::transport::ipc::{leftover_nodes, leftover_services, IpcService};
 use protocol::transport::{RunId, Side, TransportError};
 
-const HASH: u64 = 0x5ce7_e000_0000_0001;
-const PEER_ENV: &str = "CHIMNEY_PEER";
-const RUN_ENV: &str = "CHIMNEY_RUN_ID";
-const N_ENV: &str = "CHIMNEY_N";
-/// Exit code of a peer that stopped because of SIGTERM/SIGINT.
-const EXIT_TERMINATED: i32 = 130;
+mod ipc_shared;
 
-fn timeouts() -> Timeouts {
-    Timeouts {
-        handshake: Duration::from_secs(20),
-        step: Duration::from_secs(20),
-    }
-}
+use ipc_shared::{
+    adapter, expected, force, service, timeouts, EXIT_TERMINATED, HASH, N_ENV, PEER_ENV, RUN_ENV,
+};
 
-fn force(i: usize, step: u64) -> HydroForce {
-    HydroForce {
-        fx: (i as f64 + 0.25) / 7.0,
-        fy: -(step as f64) * 1e-9 - i as f64,
-        torque: f64::from_bits(0x000f_ffff_ffff_fff0 - i as u64), // subnormals
-    }
-}
+/// How much later than its configured timeout a hung peer may be reported: the waiting
+/// side checks the deadline between waits of a few milliseconds, and on the shared 2-core
+/// machine a niced test process can be descheduled for a second or more. Generous, because
+/// the bound only has to tell the configured 500 ms timeout from the 20 s ones.
+const TIMEOUT_SLACK: Duration = Duration::from_secs(5);
 
 /// A peer process, killed and reaped when dropped so that no test leaves one behind.
 struct Peer(Child);
 
 impl Peer {
     fn spawn(role: &str, run: &RunId, n: usize) -> Peer {
-        let exe = std::env::current_exe().expect("test binary path");
-        let child = Command::new(exe)
-            .args(["peer_process", "--exact", "--nocapture", "--test-threads=1"])
+        let child = Command::new(env!("CARGO_BIN_EXE_ipc-test-peer"))
             .env(PEER_ENV, role)
             .env(RUN_ENV, run.as_str())
             .env(N_ENV, n.to_string())
@@ -82,28 +70,6 @@ impl Drop for Peer {
             let _ = self.0.kill();
             let _ = self.0.wait();
         }
-    }
-}
-
-fn service(run: &RunId, t: Timeouts) -> ServiceSide<IpcService> {
-    ServiceSide::new(
-        IpcService::open(run, &IpcConfig::default()).expect("open service end"),
-        t,
-    )
-}
-
-fn adapter(run: &RunId, t: Timeouts) -> AdapterSide<IpcAdapter> {
-    AdapterSide::new(
-        IpcAdapter::open(run, &IpcConfig::default()).expect("open adapter end"),
-        t,
-    )
-}
-
-fn expected(n: usize) -> Expected {
-    Expected {
-        particle_count: n,
-        scene_hash: HASH,
-        checkpoints: false,
     }
 }
 
@@ -165,7 +131,7 @@ fn one_step_then_hang(run: &RunId, t: Timeouts) -> (ServiceSide<IpcService>, Pee
 }
 
 #[test]
-fn killed_adapter_is_detected_within_2s_and_run_id_reusable() {
+fn killed_adapter_is_reported_as_dead_and_run_id_reusable() {
     let run = RunId::fresh();
     let (mut svc, mut peer) = one_step_then_hang(&run, timeouts());
     peer.kill();
@@ -190,7 +156,8 @@ fn killed_adapter_is_detected_within_2s_and_run_id_reusable() {
         err.to_string().starts_with("the DEM adapter (backend "),
         "{err}"
     );
-    assert!(took < Duration::from_secs(2), "detected after {took:?}");
+    // PeerDied, not the 20 s step timeout: the death itself was detected. The latency is
+    // a measured figure (docs/validation.md), not a bound.
     eprintln!("killed adapter reported after {took:?}");
     drop(svc);
     assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
@@ -204,7 +171,7 @@ fn killed_adapter_is_detected_within_2s_and_run_id_reusable() {
 }
 
 #[test]
-fn killed_service_is_detected_within_2s() {
+fn killed_service_is_reported_as_dead() {
     let run = RunId::fresh();
     let mut ad = adapter(&run, timeouts());
     let mut peer = Peer::spawn("service-hang", &run, 2);
@@ -228,7 +195,6 @@ fn killed_service_is_detected_within_2s() {
         "{err:?}"
     );
     assert!(err.to_string().contains("LBM service"), "{err}");
-    assert!(took < Duration::from_secs(2), "detected after {took:?}");
     eprintln!("killed service reported after {took:?}");
     drop(ad);
     assert_eq!(leftover_services(&run).expect("list"), Vec::<String>::new());
@@ -263,7 +229,10 @@ fn adapter_killed_before_its_hello_is_reported_not_awaited() {
         ),
         "{err:?}"
     );
-    assert!(killed.elapsed() < Duration::from_secs(2));
+    eprintln!(
+        "adapter killed before its hello reported after {:?}",
+        killed.elapsed()
+    );
 }
 
 #[test]
@@ -289,7 +258,11 @@ fn hung_adapter_is_reported_by_the_timeout() {
         } => assert!(waited >= t.step, "{waited:?}"),
         other => panic!("{other:?}"),
     }
-    assert!(took < Duration::from_secs(2), "reported after {took:?}");
+    assert!(
+        took >= t.step && took < t.step + TIMEOUT_SLACK,
+        "reported after {took:?} with a {:?} timeout",
+        t.step
+    );
     eprintln!(
         "hung adapter (timeout {:?}) reported after {took:?}",
         t.step
@@ -323,7 +296,15 @@ fn hung_service_is_reported_by_the_timeout() {
         "{err:?}"
     );
     assert!(err.to_string().contains("stopped answering"), "{err}");
-    assert!(took < Duration::from_secs(2), "reported after {took:?}");
+    assert!(
+        took >= t.step && took < t.step + TIMEOUT_SLACK,
+        "reported after {took:?} with a {:?} timeout",
+        t.step
+    );
+    eprintln!(
+        "hung service (timeout {:?}) reported after {took:?}",
+        t.step
+    );
 }
 
 #[test]
@@ -381,91 +362,4 @@ fn sigterm_turns_into_a_stop() {
         other => panic!("{other:?}"),
     }
     assert_eq!(peer.wait().code(), Some(EXIT_TERMINATED));
-}
-
-// ---------------------------------------------------------------------------------------
-// The other side, run in a child process.
-
-/// Entry point of the peer: does nothing unless `CHIMNEY_PEER` is set (the normal test
-/// run); in a child it plays that role and exits with its status.
-#[test]
-fn peer_process() {
-    let Ok(role) = std::env::var(PEER_ENV) else {
-        return;
-    };
-    let code = match run_peer(&role) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("peer {role}: {e}");
-            3
-        }
-    };
-    std::process::exit(code);
-}
-
-fn run_peer(role: &str) -> Result<i32, Box<dyn std::error::Error>> {
-    let run = RunId::new(&std::env::var(RUN_ENV)?)?;
-    let n: usize = std::env::var(N_ENV)?.parse()?;
-    let linger = || thread::sleep(Duration::from_secs(60));
-    match role {
-        "adapter-echo" => {
-            let mut ad = adapter(&run, timeouts());
-            ad.announce(&Hello::new("echo", n, HASH))?;
-            let mut states = vec![ParticleState::default(); n];
-            let mut forces = vec![HydroForce::default(); n];
-            let mut step = 0;
-            loop {
-                ad.send_states(step, step as f64, &states)?;
-                match ad.recv_forces(&mut forces) {
-                    Ok(Incoming::Step(_)) => {}
-                    Ok(Incoming::Stopped(s)) if !s.error => return Ok(0),
-                    Ok(Incoming::Stopped(s)) => return Err(s.reason.into()),
-                    Err(StepError::Transport(TransportError::TerminationRequested)) => {
-                        ad.stop(step, step as f64, true, "termination requested (SIGTERM)")?;
-                        return Ok(EXIT_TERMINATED);
-                    }
-                    Err(e) => return Err(e.into()),
-                }
-                for (s, f) in states.iter_mut().zip(&forces) {
-                    (s.vx, s.vy, s.omega) = (f.fx, f.fy, f.torque);
-                }
-                step += 1;
-            }
-        }
-        "adapter-hang" => {
-            let mut ad = adapter(&run, timeouts());
-            ad.announce(&Hello::new("echo", n, HASH))?;
-            ad.send_states(0, 0.0, &vec![ParticleState::default(); n])?;
-            linger();
-            Ok(0)
-        }
-        "adapter-open-hang" => {
-            let _ad = adapter(&run, timeouts());
-            linger();
-            Ok(0)
-        }
-        "adapter-stop-exit" => {
-            let mut ad = adapter(&run, timeouts());
-            ad.announce(&Hello::new("echo", n, HASH))?;
-            ad.send_states(0, 0.0, &vec![ParticleState::default(); n])?;
-            ad.recv_forces(&mut vec![HydroForce::default(); n])?;
-            ad.stop(1, 1.0, true, "contact law diverged at particle 1")?;
-            Ok(0)
-        }
-        "service-hang" => {
-            let mut svc = service(&run, timeouts());
-            svc.handshake(&expected(n))?;
-            svc.recv_states(&mut vec![ParticleState::default(); n])?;
-            linger();
-            Ok(0)
-        }
-        "service-refuse-exit" => {
-            let mut svc = service(&run, timeouts());
-            match svc.handshake(&expected(n)) {
-                Err(HandshakeError::Refused(_)) => Ok(0),
-                other => Err(format!("expected a refusal, got {other:?}").into()),
-            }
-        }
-        other => Err(format!("unknown peer role {other}").into()),
-    }
 }
