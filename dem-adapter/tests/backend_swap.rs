@@ -1,16 +1,19 @@
 //! Backend swap: on random packings both detectors find every touching pair (the cell
 //! list through the shared geometry, rapier through its own narrow phase: same contact
 //! set, overlaps and normals to 1e-12), and, with the canonical contact order, a
-//! 2000-step deposition gives bit-identical trajectories with either backend.
+//! deposition with the production contact law follows the same path, bit for bit at every
+//! step, with either backend.
 
 mod common;
 
 use dem::contact::disk_disk_geometry;
 use dem::detect::{Candidates, CellList, ContactDetector, RapierDetector};
+use dem::setup;
 use dem::walls::container;
-use dem::{Dem, Disk};
+use dem::Dem;
 use proptest::prelude::*;
 use protocol::scene::dem::DemBackend;
+use protocol::scene::Scene;
 
 /// Exact contacts by brute force through the shared geometry: (wall, i, j, overlap, n).
 fn brute(
@@ -83,53 +86,54 @@ proptest! {
     }
 }
 
+/// The README's "both give bit-identical trajectories", as stated: the whole path, every
+/// step's positions, velocities and spins by their bits, with the production contact law.
+/// The scene is `scenarios/packings/mini.toml` (150 disks of d = 2 mm ± 20 % deposited
+/// from its grid: k_n = 5e7 N/m², e = 0.2, μ = 0.3, K_t = 1600 N s/m², Δt = 0.1 Δt_cr),
+/// loaded through the same setup as `dem-adapter`, stepped with either backend in lockstep
+/// for 20 000 steps (0.13 s: the grid falls onto the floor and piles up).
 #[test]
-fn deposition_2000_steps_bit_identical_between_backends() {
-    let width = 0.03;
-    let mut g = dem::rng::SplitMix64::new(11);
-    let mut disks = Vec::new();
-    for row in 0..12 {
-        for col in 0..11 {
-            let d = 2e-3 * (0.8 + 0.4 * g.uniform());
-            disks.push(Disk::at_rest(
-                [
-                    (col as f64 + 0.5) * width / 11.0 + 2e-4 * (g.uniform() - 0.5),
-                    1.4e-3 + row as f64 * 2.7e-3,
-                ],
-                0.5 * d,
-            ));
+fn deposition_bit_identical_between_backends_at_every_step() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/packings");
+    let scene = Scene::load(&dir.join("mini.toml")).expect("scene");
+    let make = |backend: DemBackend| {
+        let s = setup::load(&scene, &dir, Some(backend)).expect("setup");
+        assert_eq!(s.params.law.tangential.k_t, 1600.0, "the scene's K_t");
+        Dem::new(&s.disks, s.params).expect("builds")
+    };
+    let mut a = make(DemBackend::CellList);
+    let mut b = make(DemBackend::Rapier);
+    assert_eq!(
+        (a.backend_name(), b.backend_name()),
+        ("cell_list", "rapier")
+    );
+    let mut most_contacts = 0;
+    for step in 1..=20_000u64 {
+        a.advance(1).expect("stable");
+        b.advance(1).expect("stable");
+        most_contacts = most_contacts.max(a.stats().contacts);
+        let bits = |d: &Dem| -> Vec<u64> {
+            d.positions()
+                .iter()
+                .zip(d.velocities())
+                .zip(d.omegas())
+                .flat_map(|((p, v), w)| [p[0], p[1], v[0], v[1], *w])
+                .map(f64::to_bits)
+                .collect()
+        };
+        let (x, y) = (bits(&a), bits(&b));
+        if x != y {
+            let k = x.iter().zip(&y).position(|(p, q)| p != q).unwrap_or(0);
+            panic!(
+                "step {step}: particle {} differs ({} of x, y, vx, vy, ω)",
+                k / 5,
+                k % 5
+            );
         }
     }
-    let run = |backend: DemBackend| {
-        let mut p = common::params(0.2, 0.3, 3.2, false, 5e-5, container(width, 0.1));
-        p.gravity = [0.0, -9.81];
-        p.buoyancy_density = 1000.0;
-        p.backend = backend;
-        let mut dem = Dem::new(&disks, p).expect("builds");
-        dem.advance(2000).expect("stable");
-        assert!(dem.stats().contacts > 100, "the bed must have formed");
-        (
-            dem.positions().to_vec(),
-            dem.velocities().to_vec(),
-            dem.omegas().to_vec(),
-            dem.backend_name(),
-        )
-    };
-    let a = run(DemBackend::CellList);
-    let b = run(DemBackend::Rapier);
-    assert_eq!((a.3, b.3), ("cell_list", "rapier"));
-    for k in 0..disks.len() {
-        assert_eq!(
-            a.0[k][0].to_bits(),
-            b.0[k][0].to_bits(),
-            "x of particle {k}"
-        );
-        assert_eq!(
-            a.0[k][1].to_bits(),
-            b.0[k][1].to_bits(),
-            "y of particle {k}"
-        );
-        assert_eq!(a.1[k], b.1[k], "velocity of particle {k}");
-        assert_eq!(a.2[k].to_bits(), b.2[k].to_bits(), "spin of particle {k}");
-    }
+    assert_eq!(a.stats().contacts, b.stats().contacts);
+    assert!(
+        most_contacts > 150,
+        "the bed must have formed: at most {most_contacts} contacts"
+    );
 }
