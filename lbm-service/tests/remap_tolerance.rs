@@ -122,8 +122,12 @@ fn footprint_tolerance_table() {
             row.tolerance,
             remapped as f64 / steps as f64
         );
-        // `!(x <= b)` so that NaN fails.
-        if remapped != row.recomputed || !(max <= row.max_bound) || !(avg.abs() <= row.mean_bound) {
+        // NaN fails.
+        let exceeds = |x: f64, bound: f64| x.is_nan() || x > bound;
+        if remapped != row.recomputed
+            || exceeds(max, row.max_bound)
+            || exceeds(avg.abs(), row.mean_bound)
+        {
             failures.push(format!(
                 "δ = {:e}: {remapped} recomputations (expected {}), max {max:e} (bound {:e}), \
                  mean {avg:e} (bound ±{:e})",
