@@ -172,3 +172,15 @@ pub fn write_packing(path: &Path, disks: &[[f64; 3]]) {
     }
     std::fs::write(path, s).expect("packing");
 }
+
+/// The largest of `values` (0 for none), NaN as soon as one is NaN: `f64::max` returns the
+/// other operand when one is NaN, so a maximum folded with it passes a field that blew up.
+pub fn max_or_nan(values: impl IntoIterator<Item = f64>) -> f64 {
+    values.into_iter().fold(0.0, |m: f64, v| {
+        if m.is_nan() || v.is_nan() {
+            f64::NAN
+        } else {
+            m.max(v)
+        }
+    })
+}

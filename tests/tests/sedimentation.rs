@@ -8,7 +8,8 @@
 //!   `quick_re0_5.toml` (h = d/10, L/d = 24 instead of d/40 and 50) against Faxén's
 //!   creeping-flow drag of a cylinder midway between two walls at d/W = 0.125.
 //! * `table_*` (`#[ignore]`d): one scene of the Re ≈ 0.5 … 100 table each, printing C_D,
-//!   Re, the references and the wall time: `cargo test --release -p chimney-tests --test
+//!   Re, the references and the wall time, and asserting the figures docs/validation.md
+//!   records for that scene ([`table`]): `cargo test --release -p chimney-tests --test
 //!   sedimentation -- --ignored --nocapture --test-threads 1 table_h10` (`table_h20`,
 //!   `table_h40` for h = d/20 and the paper's d/40).
 
@@ -16,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use chimney_tests::{binary, run_within, workspace, Scratch};
+use chimney_tests::{binary, max_or_nan, run_within, workspace, Scratch};
 use protocol::scene::Scene;
 
 #[allow(dead_code)]
@@ -24,19 +25,28 @@ use protocol::scene::Scene;
 mod track;
 
 /// Faxén (1946), as quoted by Happel & Brenner (1965) and Ben Richou et al. (2005): drag
-/// per unit length `F/(μU)` of a cylinder translating midway between two plane walls,
-/// `k = d/W` (`reference/cylinder_confined_faxen_stokes.csv`, whose header says the
-/// coefficients were not checked against the original).
+/// per unit length `λ = F/(μU)` of a cylinder translating midway between two plane walls,
+/// at `k = d/W`, the row of `reference/cylinder_confined_faxen_stokes.csv` for that k
+/// (whose header gives the formula the rows were computed from and says its coefficients
+/// were not checked against the original).
 fn faxen_lambda(k: f64) -> f64 {
-    let k2 = k * k;
-    4.0 * std::f64::consts::PI
-        / ((1.0 / k).ln() - 0.9157 + 1.7244 * k2 - 1.7302 * k2 * k2 + 2.4056 * k2.powi(3)
-            - 4.5913 * k2.powi(4))
+    reference("cylinder_confined_faxen_stokes.csv")
+        .iter()
+        .find(|r| (r[0] - k).abs() < 1e-9)
+        .map(|r| r[1])
+        .unwrap_or_else(|| panic!("no row k = {k} in cylinder_confined_faxen_stokes.csv"))
 }
 
-/// Lamb (1911), unbounded Oseen drag: `C_D = 8π / (Re (½ − γ + ln(8/Re)))`.
+/// Lamb (1911), unbounded Oseen drag `C_D(Re)`, interpolated log–log between the rows of
+/// `reference/cylinder_drag_lamb_stokes_formula.csv` (0.2 % off the formula at Re 0.54).
 fn lamb_cd(re: f64) -> f64 {
-    8.0 * std::f64::consts::PI / (re * (0.5 - 0.577_215_664_9 + (8.0 / re).ln()))
+    let rows = reference("cylinder_drag_lamb_stokes_formula.csv");
+    let w = rows
+        .windows(2)
+        .find(|w| w[0][0] <= re && re <= w[1][0])
+        .unwrap_or_else(|| panic!("Re {re} outside the Lamb table"));
+    let s = (re / w[0][0]).ln() / (w[1][0] / w[0][0]).ln();
+    (w[0][1].ln() + s * (w[1][1] / w[0][1]).ln()).exp()
 }
 
 /// Data rows of a reference CSV (comment lines `#` and the header skipped).
@@ -96,7 +106,8 @@ fn scene_path(name: &str) -> PathBuf {
         .join(format!("{name}.toml"))
 }
 
-/// Runs `scenarios/sedimentation/<name>.toml` and extracts U, C_D, Re.
+/// Runs `scenarios/sedimentation/<name>.toml` and extracts U, C_D, Re. `limit` guards
+/// against a hung run only (the process is killed past it); it claims no speed.
 fn run(name: &str, limit: Duration) -> Outcome {
     let path = scene_path(name);
     let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -143,10 +154,7 @@ fn run(name: &str, limit: Duration) -> Outcome {
     let terminal = track::terminal_velocity(&rows, 0, &crit).unwrap();
     let u = terminal.vy.abs();
     let weight = (rho_s - rho_f) * g * std::f64::consts::PI * radius * radius;
-    let drift_d = rows
-        .iter()
-        .map(|r| (r.x - width / 2.0).abs() / d)
-        .fold(0.0, f64::max);
+    let drift_d = max_or_nan(rows.iter().map(|r| (r.x - width / 2.0).abs() / d));
     Outcome {
         scene: name.to_string(),
         d_over_h: d / fl.spacing_m,
@@ -207,25 +215,6 @@ fn print_row(o: &Outcome) {
     );
 }
 
-/// The Faxén coefficients as used here reproduce the reference file's table (which was
-/// computed from the same formula), and the formula behaves as confinement must: it
-/// tends to the unbounded-like logarithmic drag as k → 0 and grows with k.
-#[test]
-fn faxen_formula_matches_its_reference_table() {
-    let rows = reference("cylinder_confined_faxen_stokes.csv");
-    assert!(rows.len() >= 10);
-    for r in &rows {
-        let l = faxen_lambda(r[0]);
-        assert!((l / r[1] - 1.0).abs() < 1e-4, "k {}: {l} vs {}", r[0], r[1]);
-    }
-    for w in rows.windows(2) {
-        assert!(w[1][1] > w[0][1]);
-    }
-    // At k = 0.02 the polynomial terms are < 1e-3 of the log: 4π/(ln 50 − 0.9157).
-    let lead = 4.0 * std::f64::consts::PI / ((50f64).ln() - 0.9157);
-    assert!((faxen_lambda(0.02) / lead - 1.0).abs() < 1e-3);
-}
-
 /// Reduced low-Re case against Faxén (d/W = 0.125), default suite.
 ///
 /// Scene `quick_re0_5.toml`: h = d/10 (R/h = 5) instead of the paper's d/40, and
@@ -233,21 +222,33 @@ fn faxen_formula_matches_its_reference_table() {
 /// the floor and 8 d below the lid), τ = 1, ρ_s/ρ_f ≈ 1.2, target Re 0.5; some 10 000
 /// steps of 80 × 240 nodes (≈ 15 s alone on one core).
 ///
-/// Tolerance on C_D (equivalently on λ = F/(μU) = C_D Re/2, since the comparison is at the
-/// measured Re): 10 %. Budget: (i) resolution: with R/h = 5 the partially saturated
-/// disk's effective radius can differ from R by a few tenths of h, δR/R ≈ 2–6 %, which
-/// moves λ by (λ/4π) δR/R ≈ 0.84 δR/R, i.e. 2–5 %; (ii) inertia: Faxén is creeping flow,
-/// at Re ≈ 0.5 the Oseen length d/Re = 2 d is inside the half-width 4 d, an O(Re/10)
-/// correction of a few %; (iii) the coefficients themselves are quoted, not re-derived
-/// (see the reference file's caveat); only the leading log and −0.9157 matter at
-/// k = 0.125 (the k² terms add 0.027 to a denominator of 1.19), so an error in the
-/// quoted higher coefficients would be below 2 %. A gate tighter than 10 % would test
-/// the coefficients and the resolution more than the coupling.
+/// Measured 2026-12-17 (commit 5a71fdb, the 2-core development machine): Re 0.542, C_D
+/// 38.363 against Faxén's 38.931 (−1.46 %; docs/validation.md records −1.5 %), drift
+/// 1.2e-4 between the last two windows, force balance −4.0e-4, the disk on the axis to the
+/// last digit of `tracks.csv`. Bounds:
+///
+/// * C_D within 2 % of Faxén (λ = F/(μU) = C_D Re/2 equivalently, since the comparison is at
+///   the measured Re): the measured 1.46 % plus half a point for another target's rounding
+///   and for a re-tuned window. The run is deterministic otherwise; what this gate cannot
+///   say is whether Faxén's quoted coefficients are right (the reference file's caveat):
+///   the agreement is that of this model with that formula, at R/h = 5, where the finer
+///   lattices land at +0.29 % and +0.73 % (docs/validation.md, resolution table).
+/// * The 0.1 % terminal-velocity criterion met.
+/// * Force balance 1e-3: the measured 4e-4 with room for the window's phase against the
+///   0.35 % wobble of a disk crossing cells at R/h = 5 (the spread).
+/// * Lateral drift 1e-9 d: the start is exactly symmetric and stays so to round-off
+///   (docs: |v_x| ≤ 1.3e-16 m/s); an asymmetric wake would move the disk by orders of
+///   magnitude more.
+/// * C_D above Lamb's unbounded value (Fig. 7's trend at low Re).
+///
+/// The process limit of 900 s guards against a hung run; the wall time is printed, not
+/// asserted (5–15 s on the loaded 2-core machine, docs/validation.md).
 #[test]
 fn low_re_matches_faxen_confined_drag() {
-    let o = run("quick_re0_5", Duration::from_secs(240));
+    let o = run("quick_re0_5", Duration::from_secs(900));
     println!("| scene | h | Re | C_D | Faxén | Tritton | Tritton×wall | drift | spread | force balance | wall s |");
     print_row(&o);
+    println!("lateral drift {:e} d", o.drift_d);
     assert!(o.terminal.converged, "not at terminal velocity: {o:?}");
     assert!(o.terminal.vy < 0.0, "the disk must fall: {o:?}");
     assert!(
@@ -257,24 +258,28 @@ fn low_re_matches_faxen_confined_drag() {
     );
     // Steady: the hydrodynamic force balances the buoyant weight (DEM side of Eq. 27).
     assert!(
-        o.balance.abs() < 1e-2,
+        o.balance.abs() < 1e-3,
         "force balance {:e}: {o:?}",
         o.balance
     );
     // Released on the axis: symmetric, no lateral drift.
-    assert!(o.drift_d < 0.02, "lateral drift {} d", o.drift_d);
+    assert!(o.drift_d <= 1e-9, "lateral drift {} d", o.drift_d);
     let fax = 2.0 * faxen_lambda(o.k) / o.re;
     let err = o.cd / fax - 1.0;
     println!("C_D {:.4} vs Faxén {fax:.4}: {:+.2} %", o.cd, 100.0 * err);
     assert!(
-        err.abs() < 0.10,
-        "C_D {} vs Faxén {fax}: {:+.1} %",
+        err.abs() < 0.02,
+        "C_D {} vs Faxén {fax}: {:+.2} %",
         o.cd,
         100.0 * err
     );
     // Confinement raises the drag above the unbounded value (Fig. 7's trend at low Re).
-    assert!(o.cd > lamb_cd(o.re));
-    assert!(o.wall_s < 240.0);
+    assert!(
+        o.cd > lamb_cd(o.re),
+        "C_D {} vs Lamb {}",
+        o.cd,
+        lamb_cd(o.re)
+    );
 }
 
 /// A tracked id beyond the packing is refused before anything runs.
@@ -305,33 +310,125 @@ fn unknown_tracked_particle_is_refused() {
     assert!(err.to_string().contains("output.track_particles"), "{err}");
 }
 
-/// One table row: the window mean within 1 % of the window before (the printed drift says
-/// whether the 0.1 % criterion was met: at Re ≳ 20 the wake is still growing when the disk
-/// reaches the floor gap of the L/d = 50 box), the mean force balancing the buoyant
-/// weight to 2 %, and Fig. 7's trend: the confined drag lies above the unbounded data
-/// (−5 % for their scatter) and within a factor 3 of it.
+/// `value` fails the upper bound `bound`: above it, or NaN.
+fn exceeds(value: f64, bound: f64) -> bool {
+    value.is_nan() || value > bound
+}
+
+/// How far the terminal velocity of a table row had settled when it was recorded.
+#[derive(Clone, Copy, Debug)]
+enum Settled {
+    /// The 0.1 % criterion was met (drift between the last two windows ≤ 1e-3).
+    Converged,
+    /// Not met: the wake still grows when the disk reaches the floor gap (Re 20–40 in the
+    /// L/d = 50 box); the drift must stay below this bound.
+    DriftBelow(f64),
+}
+
+/// The figures docs/validation.md records for a table scene: Re, C_D, and how far the
+/// terminal velocity had settled.
+fn recorded(scene: &str) -> (f64, f64, Settled) {
+    use Settled::{Converged, DriftBelow};
+    // Re 20–40 rows: recorded drifts 2.0e-3 (re20_h10), 2.5e-3 (re40_h10) and 4.1e-3
+    // (re40, h = d/40; re20's was not kept); 5e-3 is the largest of them plus 20 %.
+    let unsettled = DriftBelow(5e-3);
+    match scene {
+        "re0_5_h10" => (0.542, 38.41, Converged),
+        "re1_h10" => (1.107, 19.31, Converged),
+        "re2_h10" => (2.209, 10.46, Converged),
+        "re5_h10" => (5.247, 5.502, Converged),
+        "re10_h10" => (9.995, 3.714, Converged),
+        "re20_h10" => (19.20, 2.657, unsettled),
+        "re40_h10" => (37.15, 2.017, unsettled),
+        "re100_h10" => (88.08, 1.572, Converged),
+        "re0_5_h20" => (0.533, 39.73, Converged),
+        "re1_h20" => (1.089, 19.96, Converged),
+        "re2_h20" => (2.181, 10.74, Converged),
+        "re5_h20" => (5.226, 5.546, Converged),
+        "re0_5" => (0.531, 40.09, Converged),
+        "re1" => (1.084, 20.13, Converged),
+        "re2" => (2.172, 10.82, Converged),
+        "re5" => (5.214, 5.573, Converged),
+        "re10" => (10.006, 3.706, Converged),
+        "re20" => (19.37, 2.609, unsettled),
+        "re40" => (37.93, 1.935, unsettled),
+        "re100" => (92.85, 1.415, Converged),
+        other => panic!("no recorded figures for {other}"),
+    }
+}
+
+/// One table row against the figures docs/validation.md records for it (the tables of
+/// "Coupling: sedimentation of a disk in a channel"; the h = d/20 figures are those of the
+/// resolution table), with these tolerances:
+///
+/// * Re and C_D within 0.5 % of the recorded figures. A run is deterministic for a given
+///   thread count, and what else changes the result (the thread count, another target's
+///   rounding) moves it by round-off only; the figures are recorded to four digits
+///   (≤ 0.013 %). The 0.5 % leaves room for that and for a kernel change that alters
+///   rounding; a change of the physics or of the terminal-velocity extraction by more
+///   fails and must be re-measured and re-recorded.
+/// * Settling as recorded: the 0.1 % criterion met, or for Re 20–40 the drift below
+///   [`Settled::DriftBelow`]. Where the drift was not kept (docs: h = d/20 rows, re2–re100 at
+///   d/40 but re40), the row is held to what the same Re gave at the other resolutions.
+/// * The mean hydrodynamic force balances the buoyant weight to 0.4 % (docs: "better than
+///   0.4 %" in every row; 4e-6 and 2e-6 at h = d/40, Re 1 and 0.5).
+/// * The disk stays on the axis: |x − W/2| ≤ 1e-9 d (docs: "exactly", |v_x| ≤ 1.3e-16 m/s
+///   in the tracks inspected; an asymmetric wake would move it by orders of magnitude more).
+/// * Fig. 7's trend against Tritton's unbounded data: the confined drag lies above them
+///   (recorded ratios 1.10–2.54).
+/// * For Re ≤ 0.6, inside Faxén's creeping-flow range, within 2 % of Faxén (recorded
+///   −1.4 %, +0.29 %, +0.73 % at h = d/10, d/20, d/40).
+///
+/// These long runs were not re-run when the bounds were written (2026-12-17); the bounds
+/// come from the recorded figures.
 fn table(name: &str) {
+    // Hang guard only: the longest recorded run took 3912 s.
     let o = run(name, Duration::from_secs(36_000));
     println!("| scene | h | Re | C_D | Faxén | Tritton | Tritton×wall | drift | spread | force balance | wall s |");
     print_row(&o);
-    println!(
-        "{}: 0.1 % criterion {}",
-        o.scene,
-        if o.terminal.converged {
-            "met"
-        } else {
-            "NOT met"
-        }
-    );
-    assert!(o.terminal.drift <= 1e-2, "{o:?}");
-    assert!(o.balance.abs() < 2e-2, "{o:?}");
-    if let Some(t) = tritton_cd(o.re) {
-        assert!(
-            o.cd > t * 0.95 && o.cd < 3.0 * t,
-            "C_D {} vs Tritton {t}",
-            o.cd
-        );
+    let (re, cd, settled) = recorded(name);
+    let mut failures = Vec::new();
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    if exceeds(rel(o.re, re), 5e-3) {
+        failures.push(format!("Re {} against the recorded {re}", o.re));
     }
+    if exceeds(rel(o.cd, cd), 5e-3) {
+        failures.push(format!("C_D {} against the recorded {cd}", o.cd));
+    }
+    match settled {
+        Settled::Converged if !o.terminal.converged => failures.push(format!(
+            "0.1 % criterion not met: drift {:e}",
+            o.terminal.drift
+        )),
+        Settled::DriftBelow(b) if exceeds(o.terminal.drift, b) => {
+            failures.push(format!("drift {:e} above {b:e}", o.terminal.drift))
+        }
+        _ => {}
+    }
+    if exceeds(o.balance.abs(), 4e-3) {
+        failures.push(format!("force balance {:e}", o.balance));
+    }
+    if exceeds(o.drift_d, 1e-9) {
+        failures.push(format!("lateral drift {:e} d", o.drift_d));
+    }
+    match tritton_cd(o.re) {
+        Some(t) if o.cd.is_nan() || o.cd <= t => {
+            failures.push(format!("C_D {} below Tritton's {t}", o.cd))
+        }
+        Some(_) => {}
+        None => failures.push(format!("Re {} outside Tritton's data", o.re)),
+    }
+    if o.re <= 0.6 {
+        let fax = 2.0 * faxen_lambda(o.k) / o.re;
+        if exceeds(rel(o.cd, fax), 0.02) {
+            failures.push(format!("C_D {} against Faxén's {fax}", o.cd));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{name}: {}\n{o:?}",
+        failures.join("; ")
+    );
 }
 
 macro_rules! table_tests {
