@@ -1,0 +1,278 @@
+//! A crashed or killed peer in the mode the README describes, `lbm-service run SCENE`
+//! spawning `dem-adapter serve` itself: the survivor stops, non-zero where it is the
+//! service, with a message that reports the peer's death, and no shared-memory file is
+//! left behind.
+//!
+//! The files are looked at directly, not through iceoryx2's own view: each run executes
+//! in a private user and mount namespace (`unshare -rm`) with fresh tmpfs mounts on
+//! `/dev/shm` and `/tmp/iceoryx2`, so that every file there belongs to this run and none
+//! of the machine's other runs is seen or touched. The script inside lists the files while
+//! the exchange runs (they must be there, or the final check would prove nothing) and
+//! again once no process of the run is left; the one machine-wide file of iceoryx2, which
+//! a normal run leaves as well, is not the run's ([`is_machine_wide`]). Needs unprivileged user namespaces (a test
+//! fails, saying so, where `unshare -rm` is refused).
+//!
+//! Each run uses its own run id and scratch directory; the test ends every process of its
+//! run (the service, and the adapter it spawned, which outlives a killed service) however
+//! it ends. How long the survivor took is printed, not asserted (docs/validation.md).
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use chimney_tests::{binary, unique, write_packing, Proc, Scratch};
+
+/// The shell run inside the namespace: mounts, starts the service, lists the shared-memory
+/// files once the exchange runs (`during`), signals `ready`, waits for the service (its
+/// exit code in `rc`) and for every process of the run, and lists the files again
+/// (`after`). Inputs come from the environment, so no argument carries the run id.
+const SCRIPT: &str = r#"
+set -u
+mount -t tmpfs tmpfs /dev/shm || exit 90
+mkdir -p /tmp/iceoryx2 && mount -t tmpfs tmpfs /tmp/iceoryx2 || exit 91
+"$SVC" run "$SCENE" --out "$OUT" --quiet --run-id "$ID" > "$DIR/log" 2>&1 &
+svc=$!
+echo "$svc" > "$DIR/svc.pid"
+i=0
+while [ ! -e "$OUT/series.csv.partial" ] && [ $i -lt 3000 ]; do sleep 0.01; i=$((i+1)); done
+sleep 0.3
+find /dev/shm /tmp/iceoryx2 -type f > "$DIR/during"
+touch "$DIR/ready"
+wait "$svc"
+echo $? > "$DIR/rc"
+i=0
+while pgrep -f -- "$ID" > /dev/null && [ $i -lt 3000 ]; do sleep 0.01; i=$((i+1)); done
+find /dev/shm /tmp/iceoryx2 -type f > "$DIR/after"
+"#;
+
+/// Which process is ended, and how.
+#[derive(Clone, Copy, Debug)]
+enum Fault {
+    /// SIGKILL to the spawned adapter.
+    KillAdapter,
+    /// SIGILL to the spawned adapter: a crash, as the illegal instruction of Rust's abort
+    /// intrinsic raises it. (SIGSEGV, SIGBUS, SIGABRT or SIGQUIT sent from outside would not
+    /// do: the handler iceoryx2 installs for them records the signal and returns, and the
+    /// process runs on.)
+    CrashAdapter,
+    /// SIGKILL to the service; its adapter survives it.
+    KillService,
+}
+
+/// Sends `sig` (e.g. `-KILL`) to `pid`.
+fn signal(pid: u32, sig: &str) {
+    let st = Command::new("kill")
+        .args([sig, &pid.to_string()])
+        .status()
+        .expect("run kill");
+    assert!(st.success(), "kill {sig} {pid} failed");
+}
+
+/// Pids of the processes whose command line holds `needle` and `word` (the run id is
+/// unique, so these are this test's processes).
+fn pids_with(needle: &str, word: &str) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|n| n.parse::<u32>().ok()) else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|b| *b == 0)
+            .map(|a| String::from_utf8_lossy(a).to_string())
+            .collect();
+        if args.iter().any(|a| a == needle) && args.iter().any(|a| a == word) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// SIGKILLs, on drop, every process left whose command line holds the run id.
+struct EndRun(String);
+
+impl Drop for EndRun {
+    fn drop(&mut self) {
+        for word in ["run", "serve"] {
+            for pid in pids_with(&self.0, word) {
+                let _ = Command::new("kill")
+                    .args(["-KILL", &pid.to_string()])
+                    .status();
+            }
+        }
+    }
+}
+
+/// iceoryx2's one machine-wide file, `iox2_<hash>_node.<…>.global_mgmt` (16 bytes, the
+/// counter the node ids are drawn from): every iceoryx2 process shares it, none removes
+/// it, and a run that ends normally leaves it too. It holds nothing of a run.
+fn is_machine_wide(file: &str) -> bool {
+    file.ends_with(".global_mgmt")
+}
+
+/// The files of `path`'s listing that belong to a run.
+fn run_files(path: &Path) -> Vec<String> {
+    lines(path)
+        .into_iter()
+        .filter(|f| !is_machine_wide(f))
+        .collect()
+}
+
+fn lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+/// Waits up to `limit` for `path` to exist.
+fn wait_for_file(path: &Path, limit: Duration) -> bool {
+    let t = Instant::now();
+    while !path.exists() {
+        if t.elapsed() > limit {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    true
+}
+
+fn fault(f: Fault) {
+    let probe = Command::new("unshare")
+        .args(["-rm", "true"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    assert!(
+        probe,
+        "`unshare -rm true` failed: this test needs unprivileged user namespaces"
+    );
+    let dir = Scratch::new("spawned-fault");
+    write_packing(&dir.join("one.txt"), &[[0.032, 0.032, 0.004]]);
+    let scene = dir.join("long.toml");
+    std::fs::write(
+        &scene,
+        r#"
+[run]
+steps = 10000000
+[fluid]
+nodes_x = 64
+nodes_y = 64
+spacing_m = 1e-3
+lattice_speed_m_s = 1.0
+density_kg_m3 = 1000.0
+viscosity_m2_s = 1e-4
+body_force_n_m3 = [1.0, 0.0]
+[fluid.boundaries]
+left = { kind = "periodic" }
+right = { kind = "periodic" }
+bottom = { kind = "periodic" }
+top = { kind = "periodic" }
+[dem]
+density_kg_m3 = 2000.0
+gravity_m_s2 = [0.0, 0.0]
+substeps = 4
+packing_file = "one.txt"
+[dem.contact]
+normal_stiffness_n_m2 = 1.0e5
+restitution = 0.5
+friction = 0.3
+[dem.container]
+width_m = 0.064
+height_m = 0.064
+[output]
+series_every_steps = 1000
+png = false
+"#,
+    )
+    .expect("scene");
+    let id = unique("spawned");
+    let _end = EndRun(id.clone());
+    let out = dir.join("out");
+    let mut sh = Command::new("unshare");
+    sh.args(["-rm", "sh", "-c", SCRIPT])
+        .env("SVC", binary("lbm-service"))
+        .env("SCENE", &scene)
+        .env("OUT", &out)
+        .env("ID", &id)
+        .env("DIR", &dir.0);
+    let mut sh = Proc::spawn(&mut sh);
+    // Hang guards, generous: the exchange starts within seconds.
+    assert!(
+        wait_for_file(&dir.join("ready"), Duration::from_secs(60)),
+        "the run did not start: {}",
+        std::fs::read_to_string(dir.join("log")).unwrap_or_default()
+    );
+    let during = run_files(&dir.join("during"));
+    assert!(
+        !during.is_empty(),
+        "no shared-memory file seen while the run exchanges: the final check would prove nothing"
+    );
+    let adapters = pids_with(&id, "serve");
+    println!(
+        "{f:?}: {} files of the run while it exchanges",
+        during.len()
+    );
+    let services: Vec<u32> = lines(&dir.join("svc.pid"))
+        .iter()
+        .filter_map(|l| l.trim().parse().ok())
+        .collect();
+    assert_eq!(adapters.len(), 1, "the spawned adapter: {adapters:?}");
+    assert_eq!(services.len(), 1, "the service: {services:?}");
+    let (victim, dead_name, sig) = match f {
+        Fault::KillAdapter => (adapters[0], "the DEM adapter", "-KILL"),
+        Fault::CrashAdapter => (adapters[0], "the DEM adapter", "-ILL"),
+        Fault::KillService => (services[0], "the LBM service", "-KILL"),
+    };
+    signal(victim, sig);
+    let t = Instant::now();
+    let (st, text) = sh
+        .wait_for(Duration::from_secs(60))
+        .expect("the run's processes end after the fault");
+    println!(
+        "{f:?}: all of the run ended {:?} after the signal",
+        t.elapsed()
+    );
+    assert!(st.success(), "the namespace script failed ({st}): {text}");
+    let log = std::fs::read_to_string(dir.join("log")).expect("log");
+    println!("{f:?}: {log}");
+    let rc: i32 = lines(&dir.join("rc"))[0].trim().parse().expect("exit code");
+    match f {
+        Fault::KillAdapter | Fault::CrashAdapter => {
+            assert_eq!(rc, 1, "the service's exit code: {log}")
+        }
+        // Killed by the signal: the shell reports 128 + 9.
+        Fault::KillService => assert_eq!(rc, 137, "{log}"),
+    }
+    assert!(
+        log.contains(dead_name) && log.contains("died"),
+        "the survivor does not report {dead_name}'s death: {log}"
+    );
+    assert!(
+        pids_with(&id, "serve").is_empty() && pids_with(&id, "run").is_empty(),
+        "a process of the run is still there"
+    );
+    let after = run_files(&dir.join("after"));
+    assert!(
+        after.is_empty(),
+        "shared-memory files left after {f:?}: {after:?}"
+    );
+}
+
+#[test]
+fn spawned_adapter_killed_is_reported_and_leaves_no_files() {
+    fault(Fault::KillAdapter);
+}
+
+#[test]
+fn spawned_adapter_crashed_is_reported_and_leaves_no_files() {
+    fault(Fault::CrashAdapter);
+}
+
+#[test]
+fn service_killed_is_reported_by_its_spawned_adapter_and_leaves_no_files() {
+    fault(Fault::KillService);
+}
