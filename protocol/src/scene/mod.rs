@@ -13,6 +13,7 @@ pub mod fluidization;
 pub mod inlet;
 pub mod output;
 pub mod pair;
+pub mod run;
 
 use std::path::{Path, PathBuf};
 
@@ -28,7 +29,7 @@ pub struct Scene {
     #[serde(default)]
     pub title: String,
     /// How long the run lasts and when it stops.
-    pub run: fluid::RunSection,
+    pub run: run::RunSection,
     /// The fluid: lattice, material, collision operator, boundaries. Absent: no lattice.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fluid: Option<fluid::FluidSection>,
