@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use protocol::scene::dem::{DemBackend, DemSection};
+use protocol::scene::fluid::MAX_STEPS;
 use protocol::scene::{Scene, SceneError};
 
 use crate::contact::{ContactLaw, LinearSpringDashpot, RegularizedCoulomb};
@@ -106,6 +107,18 @@ pub enum SetupError {
     /// No disks.
     #[error("the packing has no particles; fix: `dem.packing_file` must list at least one disk")]
     Empty,
+    /// The run would take more steps than any run can.
+    #[error(
+        "the run needs {steps} DEM steps of Δt_D = {dt:e} s, more than {MAX_STEPS} (months of \
+         computing); fix: check the units of `dem.contact.normal_stiffness_n_m2` (a stiffer \
+         contact shortens Δt_cr = 2π√(m/k_n)) and of `run.duration_s`"
+    )]
+    TooManySteps {
+        /// Steps the run would take.
+        steps: u64,
+        /// The DEM time step.
+        dt: f64,
+    },
 }
 
 /// `(Δt_D, Δt_cr, m_min)` for the smallest radius `r_min`: `Δt_cr = 2π √(m_min/k_n)`
@@ -232,6 +245,15 @@ pub fn load(
     let radii: Vec<f64> = disks.iter().map(|d| d.radius).collect();
     let fluid = scene.fluid.as_ref().map(|f| f.density_kg_m3);
     let (params, derived) = params(dem, fluid, &radii, backend)?;
+    // A DEM-only run lasts `run` at the DEM's own step (a coupled one at the fluid's, which
+    // the fluid's validation bounds).
+    let steps = scene.run.total_steps(params.dt);
+    if scene.fluid.is_none() && steps > MAX_STEPS {
+        return Err(SetupError::TooManySteps {
+            steps,
+            dt: params.dt,
+        });
+    }
     Ok(Setup {
         params,
         disks,

@@ -116,3 +116,31 @@ fn external_forces_are_checked_and_held() {
     assert!((dem.omegas()[0] - 10.0 * t).abs() < 1e-10);
     assert!((dem.positions()[0][0] - t * t).abs() < 1e-12);
 }
+
+/// An absurd stiffness (1e300 N/m², Δt_D ≈ 1e-152 s) would run forever: refused with the
+/// step count and the keys to check.
+#[test]
+fn a_run_of_absurdly_many_steps_is_refused() {
+    let text = r#"
+        [run]
+        duration_s = 1.0
+        [dem]
+        density_kg_m3 = 2500.0
+        [dem.contact]
+        normal_stiffness_n_m2 = 1.0e300
+        restitution = 0.2
+        friction = 0.3
+        [dem.container]
+        width_m = 0.05
+        height_m = 0.1
+        [dem.deposit]
+        count = 40
+        mean_diameter_m = 0.002
+        seed = 1
+        "#;
+    let s = Scene::from_toml_str(text, Path::new("test.toml")).expect("valid scene");
+    let err = setup::load(&s, Path::new("."), None).unwrap_err();
+    assert!(matches!(err, SetupError::TooManySteps { .. }), "{err}");
+    let msg = err.to_string();
+    assert!(msg.contains("dem.contact.normal_stiffness_n_m2"), "{msg}");
+}

@@ -118,6 +118,11 @@ fn unknown_keys_are_refused() {
         &VALID.replace("kind = \"wall\" }", "kind = \"wal\" }"),
         &["wal"],
     );
+    // The parser's list of the keys the table accepts is kept whole, to its last key.
+    refused(
+        &format!("{VALID}[output]\nseries_every_s = 1\n"),
+        &["unknown field", "series_every_s", "checkpoint_every_minutes"],
+    );
 }
 
 #[test]
@@ -193,6 +198,8 @@ fn long_values_are_quoted_shortened() {
         &format!("velocity_m_s = [{long}]"),
     ));
     assert!(!ok, "accepted");
-    assert!(msg.len() < 4_000, "a message of {} bytes", msg.len());
+    // The parser's message has five lines, each kept to at most 1000 characters (its
+    // list of the keys a table accepts fits); before, the array was quoted whole (2 MB).
+    assert!(msg.len() < 8_000, "a message of {} bytes", msg.len());
     assert!(msg.contains("expected two numbers"), "{msg}");
 }

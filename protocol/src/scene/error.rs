@@ -45,7 +45,7 @@ impl SceneError {
     ) -> Self {
         SceneError::Invalid {
             key: key.into(),
-            value: shortened(value.to_string()),
+            value: shortened(value.to_string(), MAX_QUOTED),
             allowed: allowed.into(),
             fix: fix.into(),
         }
@@ -55,15 +55,19 @@ impl SceneError {
 /// Longest value quoted in an error, in characters.
 const MAX_QUOTED: usize = 120;
 
-/// `value`, cut to [`MAX_QUOTED`] characters with the count of the rest, so that a long
-/// array in a scene gives a readable message.
-pub(crate) fn shortened(value: String) -> String {
+/// Longest line of a parser's message kept, in characters: long enough for the list of the
+/// keys a table accepts, short of the megabytes of a huge array quoted whole.
+pub(crate) const MAX_PARSE_LINE: usize = 1000;
+
+/// `value`, cut to `limit` characters with the count of the rest, so that a long array in a
+/// scene gives a readable message.
+pub(crate) fn shortened(value: String, limit: usize) -> String {
     let n = value.chars().count();
-    if n <= MAX_QUOTED {
+    if n <= limit {
         return value;
     }
-    let head: String = value.chars().take(MAX_QUOTED).collect();
-    format!("{head}… ({} more characters)", n - MAX_QUOTED)
+    let head: String = value.chars().take(limit).collect();
+    format!("{head}… ({} more characters)", n - limit)
 }
 
 /// Refuses a value that is not finite and strictly positive.

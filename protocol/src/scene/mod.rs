@@ -59,7 +59,7 @@ impl Scene {
             message: e
                 .to_string()
                 .lines()
-                .map(|l| error::shortened(l.to_string()))
+                .map(|l| error::shortened(l.to_string(), error::MAX_PARSE_LINE))
                 .collect::<Vec<_>>()
                 .join("\n"),
         })?;
