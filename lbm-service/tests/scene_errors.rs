@@ -121,7 +121,11 @@ fn unknown_keys_are_refused() {
     // The parser's list of the keys the table accepts is kept whole, to its last key.
     refused(
         &format!("{VALID}[output]\nseries_every_s = 1\n"),
-        &["unknown field", "series_every_s", "checkpoint_every_minutes"],
+        &[
+            "unknown field",
+            "series_every_s",
+            "checkpoint_every_minutes",
+        ],
     );
 }
 
