@@ -173,7 +173,7 @@ fn cavity_re7500_matches_ghia() {
 /// steady solution. That is meaningful only while the oscillation is small against the
 /// tolerance, and this is checked first: the residual, the largest change of the velocity
 /// over 1000 steps (0.4 lid transit, a good part of a period) relative to the largest
-/// velocity, must stay below 0.02 U (measured 1.4e-2 on 2026-12-13; the margin leaves room
+/// velocity, must stay below 0.02 U (measured 1.4e-2; the margin leaves room
 /// for the phase of the oscillation the run stops at), i.e. the snapshot is within a few
 /// hundredths of U of every other state of the cycle, below the 0.05 U bound the
 /// centrelines are held to (measured 0.033). A run that blew up or drifted to another

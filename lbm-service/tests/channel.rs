@@ -168,7 +168,7 @@ fn order(errors: &[f64]) -> Vec<f64> {
 
 /// MRT with the default s_q (Λ = 3/16) makes half-way bounce-back exact for the parabola:
 /// no wall slip, so what is left is the scheme's weak compressibility at u_max = 0.02 c
-/// and the steady-state tolerance. Measured 2026-12-17 (commit 5a71fdb): relative L2 2.4e-7.
+/// and the steady-state tolerance. The figure docs/validation.md records: relative L2 2.4e-7.
 /// Bound 5e-7, twice that, for another target's rounding and a settle that stops at
 /// another multiple of 100 steps; the τ-dependent slip of BGK (4.5e-4 at N = 32, below)
 /// fails it by three orders of magnitude.
@@ -191,7 +191,7 @@ fn force_driven_poiseuille_mrt_in_f32() {
     assert!(e < 5e-5, "relative L2 error {e}");
 }
 
-/// Measured 2026-12-17 (commit 5a71fdb): relative L2 1.68e-4, developed/imposed gradient
+/// The figure docs/validation.md records: relative L2 1.68e-4, developed/imposed gradient
 /// 0.99864. Bounds: 2.5e-4 and 2e-3, the measured figures plus half, for another target's
 /// rounding and a settle that stops at another step (the run is deterministic otherwise);
 /// the error is that of the Zou–He ends' Knudsen layer reaching the mid-channel profile
@@ -222,7 +222,7 @@ fn force_driven_poiseuille_bgk_converges_at_second_order() {
     let p = order(&e);
     println!("force-driven BGK τ=1: errors {}, orders {p:.3?}", sci(&e));
     assert!(p.iter().all(|&q| (q - 2.0).abs() < 0.1), "orders {p:?}");
-    // Measured 4.46e-4 at N = 32 (2026-12-17); bound: that plus half.
+    // Measured 4.46e-4 at N = 32; bound: that plus half.
     assert!(e[1] < 7e-4, "error at N = 32: {}", e[1]);
 }
 
@@ -242,14 +242,14 @@ fn pressure_driven_poiseuille_bgk_converges_at_second_order() {
     // influence on the local gradient falls faster) make the observed order 2.3–3 here:
     // demand at least second order.
     assert!(p.iter().all(|&q| q > 1.9), "orders {p:?}");
-    // Measured 8.52e-4 at N = 32 (2026-12-17); bound: that plus half.
+    // Measured 8.52e-4 at N = 32; bound: that plus half.
     assert!(e[1] < 1.3e-3, "error at N = 32: {}", e[1]);
 }
 
 /// Couette start-up: the upper wall moves at U from t = 0. Profiles at t* = ν t / H²
 /// = 0.01 … 0.5 and steady against the exact series in `analytic_plane_couette_startup.csv`.
 /// The early profiles have a boundary layer √(ν t) ≈ 0.1 H = 6 nodes thick, whose
-/// discretisation error dominates: measured 2026-12-17 (commit 5a71fdb) a max deviation
+/// discretisation error dominates: docs/validation.md records a max deviation
 /// of 7.6e-4 U at t* = 0.01, falling to 6.5e-8 U at steady state. Bound 1e-3 U, the
 /// measured figure plus 30 % for another target's rounding (the run is deterministic
 /// otherwise).

@@ -25,7 +25,7 @@ fn periodic_box(n: usize, mrt: bool, tau: f64, precision: Precision) -> Fluid {
 /// `m dV = F`): what is tested is that the force the coupling reports is exactly the
 /// momentum it removed from the fluid.
 ///
-/// Measured 2026-12-17 (commit 5a71fdb, 2-core development machine): a worst per-step
+/// The figure docs/validation.md records: a worst per-step
 /// change of 4.2e-15 and a drift of 1.1e-15 over the 2000 steps, relative to the disks'
 /// momentum scale. Bounds: 4e-14 per step, ten times the measured round-off of summing
 /// 2304 nodes (another target's rounding or order of summation moves it by a small
@@ -136,7 +136,7 @@ fn box_momentum(precision: Precision) -> (f64, f64) {
 /// force from the coupling, the wall force from the populations crossing the walls,
 /// `momentum_balance::wall_force`).
 ///
-/// Measured 2026-12-17 (commit 5a71fdb): imbalance −5.1e-12 of the body force after the
+/// The figure docs/validation.md records: imbalance −5.1e-12 of the body force after the
 /// 40 000 steps (the transient left, which decays exponentially with the step count, plus
 /// round-off of the sums over 3280 nodes). Bound 5e-11, ten times that, for another
 /// target's rounding and order of summation; a missing or wrong term of the balance (the

@@ -52,8 +52,8 @@ struct Row {
     mean_bound: f64,
 }
 
-/// Every row of the table in docs/validation.md, asserted. Measured 2026-12-17 on the
-/// 2-core development machine (commit 5a71fdb): recomputations 12000 / 2400 / 240 / 80 / 25;
+/// Every row of the table in docs/validation.md, asserted. The figures docs/validation.md
+/// records: recomputations 12000 / 2400 / 240 / 80 / 25;
 /// max |ΔF|/|F̄| 0 / 1.04e-5 / 1.89e-4 / 6.83e-4 / 3.04e-3; mean ΔF/|F̄| 0 / −1.49e-7 /
 /// −1.96e-6 / −6.18e-6 / −1.99e-5.
 ///

@@ -28,7 +28,8 @@ use ipc_shared::{
 /// How much later than its configured timeout a hung peer may be reported: the waiting
 /// side checks the deadline between waits of a few milliseconds, and on the shared 2-core
 /// machine a niced test process can be descheduled for a second or more. Generous, because
-/// the bound only has to tell the configured 500 ms timeout from the 20 s ones.
+/// the bound only has to tell a report at the short configured timeout from one at the long
+/// timeouts of the other phases, or none.
 const TIMEOUT_SLACK: Duration = Duration::from_secs(5);
 
 /// A peer process, killed and reaped when dropped so that no test leaves one behind.
