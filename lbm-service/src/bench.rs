@@ -25,7 +25,7 @@ pub fn bytes_per_node(precision: Precision) -> f64 {
 }
 
 /// The streaming pattern of the kernel (`stream_collide`), as the bench reports it.
-pub const PATTERN: &str = "in-place, lagged row write-back";
+pub const PATTERN: &str = "in-place, AA";
 
 /// Memory traffic (GB/s) of the copies measured as bytes read plus written: an ordinary
 /// copy also reads each destination line before writing it (× 3/2), a non-temporal one

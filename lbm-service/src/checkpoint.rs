@@ -2,8 +2,9 @@
 //! restart from the newest one (see `protocol::checkpoint` for the directory layout and
 //! `protocol::coupling` for the exchange that cuts the run).
 //!
-//! `fluid.bin` holds, after `n` coupling steps: the populations `Fluid::f` (raw `f64`,
-//! `[y][i][x]`), the centre and radius each particle footprint of the map was computed at
+//! `fluid.bin` holds, after `n` coupling steps: the post-collision populations
+//! (`Fluid::stored_values`: raw `f64`, `[y][i][x]`, whatever layout the in-place array
+//! holds them in), the centre and radius each particle footprint of the map was computed at
 //! (so that a restart keeps the same footprints and recomputes them at the same steps),
 //! and a record ([`ServiceState`]) with the fluidization controller's state and the
 //! lengths of the files written row by row, which a restart cuts back to.

@@ -10,10 +10,9 @@ use crate::collision::{Bgk, Mrt};
 use crate::geometry::Geometry;
 use crate::lattice::{equilibrium, CX, CY, Q};
 use crate::momentum_balance;
-use crate::populations::Populations;
 use crate::psm::{self, Disk, ParticleMap};
 use crate::storage::{Precision, Stored};
-use crate::stream_collide::{self, Particles, Workspace};
+use crate::stream_collide::{self, InPlace, Particles};
 use std::time::{Duration, Instant};
 
 /// The collision operator chosen by a scene.
@@ -50,54 +49,50 @@ pub struct Fluid {
     pub force: [f64; 2],
     /// Nodes held at a velocity after every step (`[[fluid.inlet]]`).
     pub inlets: Vec<InletNodes>,
-    /// Post-collision populations of the current step, layout `[y][i][x]`, and the buffers
-    /// of the in-place step.
+    /// Post-collision populations of the current step, in the in-place kernel's array.
     lattice: Lattice,
     /// Per-span and per-cover force buffers of the coupled step, reused between steps.
     span_forces: Vec<[f64; 3]>,
     cover_forces: Vec<[f64; 3]>,
 }
 
-/// The stored populations in their precision, with the step's buffers.
+/// The stored populations in their precision.
 #[derive(Debug, Clone)]
 enum Lattice {
-    F64(Populations<f64>, Workspace<f64>),
-    F32(Populations<f32>, Workspace<f32>),
+    F64(InPlace<f64>),
+    F32(InPlace<f32>),
 }
 
-/// Runs `$body` with `($f, $w)` bound to the populations and buffers of either precision.
+/// Runs `$body` with `$f` bound to the populations of either precision.
 macro_rules! on_lattice {
-    ($lattice:expr, ($f:pat, $w:pat) => $body:expr) => {
+    ($lattice:expr, $f:pat => $body:expr) => {
         match $lattice {
-            Lattice::F64($f, $w) => $body,
-            Lattice::F32($f, $w) => $body,
+            Lattice::F64($f) => $body,
+            Lattice::F32($f) => $body,
         }
     };
 }
 
 /// The populations of `geo` at equilibrium `feq` (static solid nodes at rest), stored as `S`.
-fn at_equilibrium<S: Stored>(geo: &Geometry, feq: &[f64; Q]) -> Populations<S> {
-    let (nx, ny) = (geo.nx, geo.ny);
+fn at_equilibrium<S: Stored>(geo: &Geometry, feq: &[f64; Q]) -> InPlace<S> {
     let zero = equilibrium(1.0, 0.0, 0.0);
-    let mut f = Populations::filled(S::default(), nx * ny * Q);
-    for y in 0..ny {
-        for x in 0..nx {
-            let e = if geo.solid[y * nx + x] { &zero } else { feq };
-            for i in 0..Q {
-                f[geo.idx(x, y, i)] = S::store(e[i], i);
-            }
-        }
-    }
-    f
+    InPlace::new(geo, |x, y, i| {
+        let e = if geo.solid[y * geo.nx + x] {
+            &zero
+        } else {
+            feq
+        };
+        S::store(e[i], i)
+    })
 }
 
-/// Total momentum `Σ_nodes Σ_i c_i f_i` of stored populations `f` on `geo`.
-fn momentum_of<S: Stored>(geo: &Geometry, f: &[S]) -> [f64; 2] {
+/// Total momentum `Σ_nodes Σ_i c_i f_i` of populations `f` on `geo`.
+fn momentum_of<S: Stored>(geo: &Geometry, f: &InPlace<S>) -> [f64; 2] {
     let mut m = [0.0; 2];
     for y in 0..geo.ny {
         for x in 0..geo.nx {
             for i in 1..Q {
-                let v = f[geo.idx(x, y, i)].load(i);
+                let v = f.post(geo, x, y, i);
                 m[0] += CX[i] as f64 * v;
                 m[1] += CY[i] as f64 * v;
             }
@@ -133,8 +128,8 @@ impl Fluid {
     ) -> Self {
         let feq = equilibrium(1.0, u0[0], u0[1]);
         let lattice = match precision {
-            Precision::F64 => Lattice::F64(at_equilibrium(&geo, &feq), Workspace::default()),
-            Precision::F32 => Lattice::F32(at_equilibrium(&geo, &feq), Workspace::default()),
+            Precision::F64 => Lattice::F64(at_equilibrium(&geo, &feq)),
+            Precision::F32 => Lattice::F32(at_equilibrium(&geo, &feq)),
         };
         Fluid {
             geo,
@@ -158,29 +153,30 @@ impl Fluid {
     /// Post-collision population `f*_i` of node `(x, y)`.
     #[inline]
     pub fn population(&self, x: usize, y: usize, i: usize) -> f64 {
-        let k = self.geo.idx(x, y, i);
-        on_lattice!(&self.lattice, (f, _) => f[k].load(i))
+        on_lattice!(&self.lattice, f => f.post(&self.geo, x, y, i))
     }
 
     /// The stored values of the populations, exactly, as f64 (the populations themselves
     /// in f64 storage, their deviations `f_i − w_i` in f32), layout `[y][i][x]`: what a
     /// checkpoint saves.
-    pub fn stored_values(&self) -> std::borrow::Cow<'_, [f64]> {
-        match &self.lattice {
-            Lattice::F64(f, _) => std::borrow::Cow::Borrowed(&f[..]),
-            Lattice::F32(f, _) => f.iter().map(|v| v.raw()).collect(),
-        }
+    pub fn stored_values(&self) -> Vec<f64> {
+        on_lattice!(&self.lattice, f => f.canonical_with(&self.geo, Stored::raw))
     }
 
     /// Sets the populations from [`Fluid::stored_values`] of a fluid of the same lattice
     /// and precision; `false` (and nothing changed) if the length does not match.
     pub fn restore_stored_values(&mut self, values: &[f64]) -> bool {
-        on_lattice!(&mut self.lattice, (f, _) => {
+        let geo = &self.geo;
+        on_lattice!(&mut self.lattice, f => {
             if f.len() != values.len() {
                 return false;
             }
-            for (s, v) in f.iter_mut().zip(values) {
-                *s = Stored::from_raw(*v);
+            for y in 0..geo.ny {
+                for x in 0..geo.nx {
+                    for i in 0..Q {
+                        f.set(geo, x, y, i, Stored::from_raw(values[geo.idx(x, y, i)]));
+                    }
+                }
             }
         });
         true
@@ -189,7 +185,7 @@ impl Fluid {
     /// Momentum the fluid gave the bounce-back walls in the last streaming step
     /// ([`momentum_balance::wall_force`]).
     pub fn wall_force(&self) -> [f64; 2] {
-        on_lattice!(&self.lattice, (f, _) => momentum_balance::wall_force(&self.geo, f))
+        on_lattice!(&self.lattice, f => momentum_balance::wall_force(&self.geo, f))
     }
 
     /// The fluid of a scene's `[fluid]` table.
@@ -218,9 +214,9 @@ impl Fluid {
     pub fn step(&mut self) {
         let [fx, fy] = self.force;
         let geo = &self.geo;
-        on_lattice!(&mut self.lattice, (f, work) => match self.op {
-            Operator::Bgk(op) => stream_collide::step(geo, op, fx, fy, f, work),
-            Operator::Mrt(op) => stream_collide::step(geo, op, fx, fy, f, work),
+        on_lattice!(&mut self.lattice, f => match self.op {
+            Operator::Bgk(op) => stream_collide::step(geo, op, fx, fy, f),
+            Operator::Mrt(op) => stream_collide::step(geo, op, fx, fy, f),
         });
         self.impose_inlets();
     }
@@ -229,7 +225,7 @@ impl Fluid {
     /// post-collision populations stream the inlet's momentum out).
     fn impose_inlets(&mut self) {
         for inlet in &self.inlets {
-            on_lattice!(&mut self.lattice, (f, _) => inlet.impose(&self.geo, f));
+            on_lattice!(&mut self.lattice, f => inlet.impose(&self.geo, f));
         }
     }
 
@@ -300,15 +296,15 @@ impl Fluid {
             cover_forces: &mut self.cover_forces,
         };
         let geo = &self.geo;
-        on_lattice!(&mut self.lattice, (f, work) => {
-            stream_collide::step_with(geo, op, fx, fy, f, work, Some(particles))
+        on_lattice!(&mut self.lattice, f => {
+            stream_collide::step_with(geo, op, fx, fy, f, Some(particles))
         });
         self.impose_inlets();
     }
 
     /// Total fluid momentum `Σ_nodes Σ_i c_i f_i` of the stored populations, lattice units.
     pub fn momentum(&self) -> [f64; 2] {
-        on_lattice!(&self.lattice, (f, _) => momentum_of(&self.geo, f))
+        on_lattice!(&self.lattice, f => momentum_of(&self.geo, f))
     }
 
     /// Density and velocity at node `(x, y)`; `u = (Σ c f* − F/2)/ρ` from the stored

@@ -9,6 +9,7 @@ use crate::geometry::{Geometry, Link};
 use crate::lattice::{CX, CY, OPP};
 use crate::psm::{weight, ParticleMap};
 use crate::storage::Stored;
+use crate::stream_collide::InPlace;
 
 /// Momentum the body force `g` puts into the fluid in one step:
 /// `Σ_fluid nodes (1 − Σ_s B_s) g = g (N_fluid − Σ_covered cells B(ε, τ))`, the Noble–Torczynski
@@ -21,7 +22,7 @@ pub fn body_force_input(geo: &Geometry, g: [f64; 2], map: &ParticleMap, tau: f64
 }
 
 /// Momentum the fluid gives to the bounce-back walls in one streaming step, taken from the
-/// post-collision populations `f` (layout of `Fluid::f`).
+/// post-collision populations `f`.
 ///
 /// Every population `f*_o` that leaves a fluid node through a `Wall` or `Moving` side, or
 /// towards a static solid node, comes back as `f_i = f*_o + 6 w_i ρ_w (c_i·u_w)`
@@ -30,7 +31,7 @@ pub fn body_force_input(geo: &Geometry, g: [f64; 2], map: &ParticleMap, tau: f64
 /// returning population a Zou–He side replaces, and periodic links, carry nothing to a
 /// wall. A link crossing two sides takes the rule of the top or bottom side, as in
 /// `stream_collide::gather`.
-pub fn wall_force<S: Stored>(geo: &Geometry, f: &[S]) -> [f64; 2] {
+pub fn wall_force<S: Stored>(geo: &Geometry, f: &InPlace<S>) -> [f64; 2] {
     let mut force = [0.0; 2];
     for y in 0..geo.ny {
         // Interior columns of plain rows have no link to a side or a solid node.
@@ -49,7 +50,7 @@ pub fn wall_force<S: Stored>(geo: &Geometry, f: &[S]) -> [f64; 2] {
                 if zou_he_replaces(geo, x, y, i) {
                     continue;
                 }
-                let leaving = f[geo.idx(x, y, o)].load(o);
+                let leaving = f.post(geo, x, y, o);
                 let back = bounce_back::moving_wall(i, leaving, ux, uy);
                 force[0] += CX[o] as f64 * (leaving + back);
                 force[1] += CY[o] as f64 * (leaving + back);
@@ -74,19 +75,11 @@ fn zou_he_replaces(geo: &Geometry, x: usize, y: usize, i: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lattice::{equilibrium, Q};
+    use crate::lattice::equilibrium;
 
-    fn fill(geo: &Geometry, rho: f64, ux: f64, uy: f64) -> Vec<f64> {
-        let mut f = vec![0.0; geo.nx * geo.ny * Q];
+    fn fill(geo: &Geometry, rho: f64, ux: f64, uy: f64) -> InPlace<f64> {
         let e = equilibrium(rho, ux, uy);
-        for y in 0..geo.ny {
-            for x in 0..geo.nx {
-                for i in 0..Q {
-                    f[geo.idx(x, y, i)] = e[i];
-                }
-            }
-        }
-        f
+        InPlace::new(geo, |_, _, i| e[i])
     }
 
     /// Fluid at rest in a closed box: each wall receives the pressure `ρ c_s²` per unit

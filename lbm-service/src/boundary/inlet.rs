@@ -21,6 +21,7 @@
 use crate::geometry::Geometry;
 use crate::lattice::{equilibrium, CX, CY, Q};
 use crate::storage::Stored;
+use crate::stream_collide::InPlace;
 
 /// A set of nodes of one row injecting upwards at one mean velocity.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,23 +40,23 @@ fn equilibrium_velocity(rho: f64, u: f64, down: f64) -> f64 {
 }
 
 impl InletNodes {
-    /// Sets the nodes' populations in `f` (layout of `geo`), see the module doc.
-    pub fn impose<S: Stored>(&self, geo: &Geometry, f: &mut [S]) {
+    /// Sets the nodes' post-collision populations in `f`, see the module doc.
+    pub fn impose<S: Stored>(&self, geo: &Geometry, f: &mut InPlace<S>) {
         for &(x, y) in &self.nodes {
-            let rho: f64 = (0..Q).map(|i| f[geo.idx(x, y, i)].load(i)).sum();
+            let rho: f64 = (0..Q).map(|i| f.post(geo, x, y, i)).sum();
             let above = (y + 1) % geo.ny;
             let down: f64 = (0..Q)
                 .filter(|&i| CY[i] == -1)
                 .filter_map(|i| {
                     let sx = x as isize - CX[i] as isize;
                     let sx = usize::try_from(sx).ok().filter(|&sx| sx < geo.nx)?;
-                    (!geo.solid[above * geo.nx + sx]).then(|| f[geo.idx(sx, above, i)].load(i))
+                    (!geo.solid[above * geo.nx + sx]).then(|| f.post(geo, sx, above, i))
                 })
                 .sum();
             let v = equilibrium_velocity(rho, self.u, down);
             let feq = equilibrium(rho, 0.0, v);
             for (i, value) in feq.iter().enumerate() {
-                f[geo.idx(x, y, i)] = S::store(*value, i);
+                f.set(geo, x, y, i, S::store(*value, i));
             }
         }
     }
@@ -70,15 +71,16 @@ mod tests {
     fn keeps_the_density_and_moves_exactly_rho_u_across_the_top_face() {
         let (nx, ny) = (6, 4);
         let geo = Geometry::open(nx, ny, Edge::Periodic, Edge::Periodic);
-        let mut f: Vec<f64> = (0..nx * ny * Q)
+        let before: Vec<f64> = (0..nx * ny * Q)
             .map(|k| 0.1 + 0.013 * (k % 11) as f64)
             .collect();
-        let before = f.clone();
+        let mut lattice = InPlace::new(&geo, |x, y, i| before[geo.idx(x, y, i)]);
         let inlet = InletNodes {
             nodes: vec![(2, 3), (3, 3)],
             u: 0.02,
         };
-        inlet.impose(&geo, &mut f);
+        inlet.impose(&geo, &mut lattice);
+        let f = lattice.canonical(&geo);
         for &(x, y) in &inlet.nodes {
             let rho0: f64 = (0..Q).map(|i| before[geo.idx(x, y, i)]).sum();
             let rho: f64 = (0..Q).map(|i| f[geo.idx(x, y, i)]).sum();

@@ -2,8 +2,9 @@
 //! covered spans of one or more disks (see `map`) and the short fluid gaps between them.
 //!
 //! Same collision as [`super::collide_cell`] with one cover per cell, written as one
-//! straight-line pass over the run: the populations are pulled from equal-length shifted
-//! row slices (no per-link boundary tests, as in the kernel's fast path), the fluid
+//! straight-line pass over the run: the populations are read from and written back to the
+//! run's nine equal-length slot slices (no per-link boundary tests, as in the kernel's
+//! fast path), the fluid
 //! collision is computed for every cell and weighted by `1 − B` (zero in fully covered
 //! cells, one in the gaps) rather than branched on, the solid fraction comes from the
 //! map's block of the run, the solid velocity from the rigid motion of the cell's span
@@ -23,10 +24,9 @@ use std::ops::Range;
 use super::map::{same_run, ParticleMap, Span, MAX_RUN_SPANS};
 use super::{prefetch_all, weight, Disk};
 use crate::collision::Collide;
-use crate::geometry::Geometry;
 use crate::lattice::Q;
 use crate::storage::Stored;
-use crate::stream_collide::Window;
+use crate::stream_collide::aa::Shared;
 
 /// Consecutive runs of `spans` (sorted by x) whose gaps are at most [`super::MAX_GAP`]
 /// cells, each of at most [`super::MAX_RUN_SPANS`] spans (`map::same_run`).
@@ -92,9 +92,7 @@ pub fn collide_spans<S: Stored, C: Collide>(
     op: C,
     force: [f64; 2],
     tau: f64,
-    geo: &Geometry,
-    win: &Window<S>,
-    row: &mut [S],
+    lattice: &Shared<S>,
     y: usize,
     map: &ParticleMap,
     spans: &[Span],
@@ -129,7 +127,9 @@ pub fn collide_spans<S: Stored, C: Collide>(
             px,
             py,
         };
-        collide_run(op, force, tau, geo, win, row, a, motion, cells);
+        // SAFETY: the run's cells are updated here only, and the slices end with the call.
+        let slots = unsafe { lattice.lanes(y, a, n) };
+        collide_run(op, force, tau, slots, motion, cells);
         for (s, out) in spans.iter().zip(forces.iter_mut()) {
             let [rx0, ry] = s.arm(&disks[s.particle]);
             let cells = s.x - a..s.x - a + s.len;
@@ -177,10 +177,10 @@ struct RunCells<'a> {
     py: &'a mut [f64],
 }
 
-/// Collides cells `a..a + n` of a row (`n` the length of `cells`) from the streamed
-/// populations of `win` into the row's post-collision populations `row` by
-/// [`Collide::collide_partial`] (a gap cell, B = 0, is bit for bit the fluid update), the
-/// solid velocity of each cell from its span's `motion`.
+/// Collides the cells of a run (`n` the length of `cells`) in their slot slices `slots`
+/// (element `k` of `slots[i]` holds the population arriving at cell `k` along `i` and
+/// receives `f*_{−i}`, `aa`) by [`Collide::collide_partial`] (a gap cell, B = 0, is bit
+/// for bit the fluid update), the solid velocity of each cell from its span's `motion`.
 ///
 /// Not inlined: `motion` must reach the loop as a reference argument of its own, which the
 /// compiler knows no store of the loop can change; without that knowledge (inlined into
@@ -191,18 +191,23 @@ fn collide_run<S: Stored, C: Collide>(
     op: C,
     force: [f64; 2],
     tau: f64,
-    geo: &Geometry,
-    win: &Window<S>,
-    row: &mut [S],
-    a: usize,
+    slots: [&mut [S]; Q],
     motion: &RunMotion,
     cells: RunCells,
 ) {
-    let (nx, n) = (geo.nx, cells.eps.len());
-    let s: [&[S]; Q] = std::array::from_fn(|i| win.incoming(i, a, n));
-    let mut rows = row.chunks_exact_mut(nx).map(|r| &mut r[a..a + n]);
-    let [d0, d1, d2, d3, d4, d5, d6, d7, d8]: [&mut [S]; Q] =
-        std::array::from_fn(|_| rows.next().expect("a row has nine population arrays"));
+    let n = cells.eps.len();
+    let [p0, p1, p2, p3, p4, p5, p6, p7, p8] = slots;
+    let (p0, p1, p2, p3, p4, p5, p6, p7, p8) = (
+        &mut p0[..n],
+        &mut p1[..n],
+        &mut p2[..n],
+        &mut p3[..n],
+        &mut p4[..n],
+        &mut p5[..n],
+        &mut p6[..n],
+        &mut p7[..n],
+        &mut p8[..n],
+    );
     let RunCells {
         eps,
         span_of,
@@ -211,19 +216,30 @@ fn collide_run<S: Stored, C: Collide>(
     } = cells;
     let (span_of, px, py) = (&span_of[..n], &mut px[..n], &mut py[..n]);
     for k in 0..n {
-        let mut out: [f64; Q] = std::array::from_fn(|i| s[i][k].load(i));
+        let mut out = [
+            p0[k].load(0),
+            p1[k].load(1),
+            p2[k].load(2),
+            p3[k].load(3),
+            p4[k].load(4),
+            p5[k].load(5),
+            p6[k].load(6),
+            p7[k].load(7),
+            p8[k].load(8),
+        ];
         let j = span_of[k] as usize;
         let us = [motion.ux[j], motion.uy[j] + motion.omega[j] * k as f64];
         let [mx, my] = op.collide_partial(&mut out, force, weight(eps[k], tau), us);
-        d0[k] = S::store(out[0], 0);
-        d1[k] = S::store(out[1], 1);
-        d2[k] = S::store(out[2], 2);
-        d3[k] = S::store(out[3], 3);
-        d4[k] = S::store(out[4], 4);
-        d5[k] = S::store(out[5], 5);
-        d6[k] = S::store(out[6], 6);
-        d7[k] = S::store(out[7], 7);
-        d8[k] = S::store(out[8], 8);
+        // f*_i goes where f_{−i} came from.
+        p0[k] = S::store(out[0], 0);
+        p1[k] = S::store(out[3], 3);
+        p2[k] = S::store(out[4], 4);
+        p3[k] = S::store(out[1], 1);
+        p4[k] = S::store(out[2], 2);
+        p5[k] = S::store(out[7], 7);
+        p6[k] = S::store(out[8], 8);
+        p7[k] = S::store(out[5], 5);
+        p8[k] = S::store(out[6], 6);
         px[k] = mx;
         py[k] = my;
     }
@@ -236,7 +252,7 @@ mod tests {
     use crate::geometry::Geometry;
     use crate::lattice::{equilibrium, Q};
     use crate::psm::{collide_cell, Cover, Disk, ParticleMap};
-    use crate::stream_collide::{gather, step, step_with, Particles, Window, Workspace};
+    use crate::stream_collide::{gather, step, step_with, InPlace, Layout, Particles, Pull};
     use protocol::scene::coupling::SolidFraction;
 
     /// Every span cell of a step equals the general path's collision of the same cell
@@ -325,7 +341,30 @@ mod tests {
         compare(&long, &disks, 600);
     }
 
+    /// [`compare_in`] from both layouts of the in-place array (`aa`).
     fn compare(geo: &Geometry, disks: &[Disk], min_spans: usize) {
+        compare_in(geo, disks, min_spans, Layout::Streamed);
+        compare_in(geo, disks, min_spans, Layout::Swapped);
+    }
+
+    /// `values` (layout of `Geometry::idx`) in an in-place array whose populations are in
+    /// `layout`.
+    fn in_layout(geo: &Geometry, values: &[f64], layout: Layout) -> InPlace<f64> {
+        let mut lattice = InPlace::new(geo, |x, y, i| values[geo.idx(x, y, i)]);
+        if layout == Layout::Swapped {
+            step(geo, Mrt::new(1.0, 1.0, 1.0, 1.0), 0.0, 0.0, &mut lattice);
+            for y in 0..geo.ny {
+                for x in 0..geo.nx {
+                    for i in 0..Q {
+                        lattice.set(geo, x, y, i, values[geo.idx(x, y, i)]);
+                    }
+                }
+            }
+        }
+        lattice
+    }
+
+    fn compare_in(geo: &Geometry, disks: &[Disk], min_spans: usize, layout: Layout) {
         let (nx, ny) = (geo.nx, geo.ny);
         let mut src = vec![0.0; nx * ny * Q];
         for y in 0..ny {
@@ -347,7 +386,7 @@ mod tests {
         );
         let op = Mrt::new(1.64, 1.54, 1.2, 1.0 / 0.7);
         let (fx, fy, tau) = (1e-5, -2e-5, 0.7);
-        let mut dst = src.clone();
+        let mut dst = in_layout(geo, &src, layout);
         let mut span_forces = vec![[0.0; 3]; map.all_spans().count()];
         let mut cover_forces = vec![[0.0; 3]; map.all_covers().count()];
         let particles = Particles {
@@ -357,22 +396,15 @@ mod tests {
             span_forces: &mut span_forces,
             cover_forces: &mut cover_forces,
         };
-        step_with(
-            geo,
-            op,
-            fx,
-            fy,
-            &mut dst,
-            &mut Workspace::default(),
-            Some(particles),
-        );
+        step_with(geo, op, fx, fy, &mut dst, Some(particles));
+        let dst = dst.canonical(geo);
+        let pull = Pull { f: &src, geo };
         let mut expected = vec![[0.0; 3]; disks.len()];
         for y in 0..ny {
             for s in map.spans(y) {
                 for (c, &eps) in map.span_eps(y, s).iter().enumerate() {
                     let x = s.x + c;
-                    let mut f =
-                        gather(geo, &Window::of_lattice(geo, &src, y), x, y).expect("fluid node");
+                    let mut f = gather(geo, &pull, x, y).expect("fluid node");
                     let cover = Cover {
                         node: y * nx + x,
                         particle: s.particle,
@@ -400,8 +432,7 @@ mod tests {
         for y in 0..ny {
             for cell in map.covers(y).chunk_by(|a, b| a.node == b.node) {
                 let x = cell[0].node - y * nx;
-                let mut f =
-                    gather(geo, &Window::of_lattice(geo, &src, y), x, y).expect("fluid node");
+                let mut f = gather(geo, &pull, x, y).expect("fluid node");
                 let mut out = vec![[0.0; 3]; cell.len()];
                 collide_cell(op, tau, [fx, fy], &mut f, cell, disks, &mut out);
                 for i in 0..Q {
@@ -410,8 +441,9 @@ mod tests {
             }
         }
         // Uncovered cells, the gaps inside runs included, are the fluid update bit for bit.
-        let mut fluid_only = src.clone();
-        step(geo, op, fx, fy, &mut fluid_only, &mut Workspace::default());
+        let mut fluid_only = in_layout(geo, &src, layout);
+        step(geo, op, fx, fy, &mut fluid_only);
+        let fluid_only = fluid_only.canonical(geo);
         let covered: std::collections::HashSet<usize> = map.cells(nx).map(|c| c.0).collect();
         for node in (0..nx * ny).filter(|n| !covered.contains(n)) {
             let (x, y) = (node % nx, node / nx);

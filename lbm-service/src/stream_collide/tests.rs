@@ -1,9 +1,10 @@
-//! The in-place kernel against a two-lattice reference written node by node.
+//! The in-place kernel against a two-lattice reference written node by node, over odd and
+//! even numbers of steps (both layouts of `aa`).
 
 use super::*;
 use crate::boundary::Edge;
 use crate::collision::{Bgk, Mrt};
-use crate::lattice::equilibrium;
+use crate::lattice::{equilibrium, Q};
 use crate::storage::Stored;
 
 /// The two-lattice scheme in its plainest form: every node gathered from `src` through the
@@ -16,10 +17,10 @@ fn reference_step<S: Stored, C: Collide>(
     src: &[S],
 ) -> Vec<S> {
     let mut dst = vec![S::default(); src.len()];
+    let pull = Pull { f: src, geo };
     for y in 0..geo.ny {
-        let win = Window::of_lattice(geo, src, y);
         for x in 0..geo.nx {
-            match gather(geo, &win, x, y) {
+            match gather(geo, &pull, x, y) {
                 Some(mut p) => {
                     op.collide(&mut p, fx, fy);
                     for (i, v) in p.iter().enumerate() {
@@ -75,14 +76,14 @@ fn matches_reference_in<S: Stored, C: Collide>(
             .num_threads(threads)
             .build()
             .expect("a thread pool");
-        let mut f = field::<S>(geo);
-        let mut work = Workspace::default();
+        let start = field::<S>(geo);
+        let mut f = InPlace::new(geo, |x, y, i| start[geo.idx(x, y, i)]);
         pool.install(|| {
             for _ in 0..steps {
-                step(geo, op, force[0], force[1], &mut f, &mut work);
+                step(geo, op, force[0], force[1], &mut f);
             }
         });
-        for (k, (got, want)) in f.iter().zip(&expected).enumerate() {
+        for (k, (got, want)) in f.canonical(geo).iter().zip(&expected).enumerate() {
             let (row, i, x) = (k / (Q * geo.nx), k / geo.nx % Q, k % geo.nx);
             assert_eq!(
                 got.raw().to_bits(),
@@ -156,8 +157,7 @@ fn open_ends_and_obstacles_match_the_two_lattice_reference() {
     matches_reference(&geo, op, [0.0, -1e-5], 5);
 }
 
-/// Rows fewer than the bands a pool would cut: every band is one row, its two halos both
-/// used.
+/// Rows fewer than the bands a pool would cut: every band is one row.
 #[test]
 fn one_row_bands_match_the_two_lattice_reference() {
     let geo = Geometry::open(12, 5, Edge::Periodic, Edge::Periodic);
