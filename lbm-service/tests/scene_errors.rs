@@ -231,3 +231,25 @@ fn a_cell_reynolds_number_beyond_the_stability_study_is_warned_of_not_refused() 
     let (ok, msg) = check(VALID);
     assert!(ok && !msg.contains("warning"), "{msg}");
 }
+
+/// A coupled scene whose DEM container is wider than the lattice would let grains leave
+/// the fluid: refused with the lattice's width.
+#[test]
+fn a_container_wider_than_the_lattice_is_refused() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios");
+    let demo = std::fs::read_to_string(format!("{root}/fluidization/demo.toml"))
+        .expect("the demo scene")
+        .replace("\"../packings/", &format!("\"{root}/packings/"));
+    let (ok, msg) = check(&demo);
+    assert!(ok, "{msg}");
+    for width in ["1e7", "1e100"] {
+        refused(
+            &demo.replace("width_m = 0.064", &format!("width_m = {width}")),
+            &[
+                "dem.container.width_m",
+                "exceeds the fluid domain's width",
+                "6.4e-2",
+            ],
+        );
+    }
+}

@@ -14,8 +14,8 @@
 //! (together with fluid gaps of up to `map::MAX_GAP` cells between them, which then pay
 //! the solid-term arithmetic with B = 0), and the remaining covered cells — edge rows and
 //! columns, rows next to static obstacles, cells covered by several disks — are recomputed
-//! by [`collide_cell`] from the same pre-collision populations after the row has been
-//! updated as fluid; the populations are not read twice from memory.
+//! by [`collide_cell`] after the row has been updated as fluid, from their arriving
+//! populations gathered before the row's update overwrote them in place.
 //!
 //! ε is the exact area fraction of the cell inside the disk (`coverage`), or, as the
 //! cruder alternative for the work–precision study, 1 or 0 as the cell centre lies inside

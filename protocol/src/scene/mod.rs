@@ -112,6 +112,24 @@ impl Scene {
         if let Some(dem) = &self.dem {
             dem.validate(base_dir)?;
         }
+        if let (Some(fluid), Some(dem), Some(_)) = (&self.fluid, &self.dem, &self.coupling) {
+            // The container's side walls stand at x = 0 and x = width; grains beyond the
+            // lattice's width would leave the fluid (a narrower box is a choice, a wider one
+            // an error). Half a node of slack for decimal widths.
+            let lattice_width = fluid.size_m()[0];
+            let width = dem.container.width_m;
+            if width > lattice_width + 0.5 * fluid.spacing_m {
+                return Err(SceneError::invalid(
+                    "dem.container.width_m",
+                    width,
+                    format!(
+                        "exceeds the fluid domain's width, `fluid.nodes_x` × `fluid.spacing_m` \
+                         = {lattice_width:e} m: grains beyond it would leave the lattice"
+                    ),
+                    format!("set `dem.container.width_m` to at most {lattice_width:e}"),
+                ));
+            }
+        }
         if let Some(fz) = &self.fluidization {
             fz.validate()?;
             let fluid = match (&self.fluid, &self.dem) {
