@@ -6,7 +6,8 @@ benchmark lattice of `lbm-service bench` (1385 × 801, periodic), beside that be
     python3 -m venv /tmp/lbmpy-venv          # Python >= 3.12 for lbmpy 2.1; 3.11 gets 2.0
     /tmp/lbmpy-venv/bin/pip install lbmpy py-cpuinfo
     /tmp/lbmpy-venv/bin/python scripts/lbmpy_peer.py \
-        --lbm-service target/release/lbm-service [--json] [--steps 10] [--reps 7]
+        --lbm-service target/release/lbm-service [--service-first] [--json] \
+        [--steps 10] [--reps 7]
 
 py-cpuinfo is what pystencils asks to detect the host's SIMD instruction sets; without it
 no vector target is found. Generating the six kernels takes one to two minutes (sympy);
@@ -211,20 +212,38 @@ def time_case(case, steps, reps):
     return NX * NY * steps / statistics.median(times) / 1e6
 
 
+def lbmpy_rows(steps, reps, threads):
+    """MLUPS of the four lbmpy cases, each checked after its timing."""
+    target = ps.Target.auto_cpu()
+    rows = []
+    for precision in ("f64", "f32"):
+        for pattern in ("pull", "aa"):
+            case = Case(pattern, precision, threads, target)
+            mlups = time_case(case, steps, reps)
+            case.check()
+            rows.append({"code": "lbmpy", "pattern": pattern, "precision": precision,
+                         "threads": threads, "mlups": mlups})
+    return rows
+
+
 def lbm_service_rows(path, steps, reps):
-    """`PATH bench --json`'s MRT 2-thread periodic rows, MLUPS by precision."""
+    """`PATH bench --json`'s MRT 2-thread periodic rows."""
     out = subprocess.run([path, "bench", "--json", "--steps", str(steps), "--reps", str(reps),
                           "--size", str(NX), str(NY)],
                          check=True, capture_output=True, text=True).stdout
-    return {c["precision"]: c["mlups"] for c in json.loads(out)["cases"]
-            if c["collision"] == "mrt" and c["threads"] == 2
-            and c["boundaries"] == "periodic"}
+    return [{"code": "lbm-service", "pattern": "in-place", "precision": c["precision"],
+             "threads": 2, "mlups": c["mlups"]}
+            for c in json.loads(out)["cases"]
+            if c["collision"] == "mrt" and c["threads"] == 2 and c["boundaries"] == "periodic"]
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--lbm-service", metavar="PATH",
                         help="also run PATH bench --json and print its MRT 2-thread rows")
+    parser.add_argument("--service-first", action="store_true",
+                        help="run PATH bench before the lbmpy cases (to alternate the order "
+                             "between runs)")
     parser.add_argument("--steps", type=int, default=10, help="steps per repetition (even)")
     parser.add_argument("--reps", type=int, default=7, help="timed repetitions per case")
     parser.add_argument("--threads", type=int, default=2, help="OpenMP threads")
@@ -233,23 +252,15 @@ def main():
     if args.steps < 2 or args.steps % 2 or args.reps < 1:
         parser.error("--steps must be even and at least 2, --reps at least 1")
 
-    target = ps.Target.auto_cpu()
-    rows = []
-    for precision in ("f64", "f32"):
-        for pattern in ("pull", "aa"):
-            case = Case(pattern, precision, args.threads, target)
-            mlups = time_case(case, args.steps, args.reps)
-            case.check()
-            rows.append({"code": "lbmpy", "pattern": pattern, "precision": precision,
-                         "threads": args.threads, "mlups": mlups})
+    runs = [lambda: lbmpy_rows(args.steps, args.reps, args.threads)]
     if args.lbm_service:
-        for precision, mlups in lbm_service_rows(args.lbm_service, args.steps,
-                                                 args.reps).items():
-            rows.append({"code": "lbm-service", "pattern": "in-place",
-                         "precision": precision, "threads": 2, "mlups": mlups})
+        runs.append(lambda: lbm_service_rows(args.lbm_service, args.steps, args.reps))
+        if args.service_first:
+            runs.reverse()
+    rows = [row for run in runs for row in run()]
 
     report = {"lbmpy": lbmpy.__version__, "pystencils": ps.__version__,
-              "python": platform.python_version(), "target": target.name,
+              "python": platform.python_version(), "target": ps.Target.auto_cpu().name,
               "cxxflags": " ".join(CompilerInfo.get_default().cxxflags()),
               "lattice": [NX, NY], "tau": TAU,
               "rates": {"s_nu": S_NU, "s_e": S_E, "s_eps": S_EPS, "s_q": S_Q},
