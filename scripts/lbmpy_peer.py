@@ -10,9 +10,10 @@ benchmark lattice of `lbm-service bench` (1385 × 801, periodic), beside that be
         [--steps 10] [--reps 7]
 
 py-cpuinfo is what pystencils asks to detect the host's SIMD instruction sets; without it
-no vector target is found. Generating the six kernels takes one to two minutes (sympy);
-g++ with OpenMP must be on the PATH. Measured with lbmpy 2.1.1 and pystencils 2.1
-(Python 3.12); lbmpy 2.0 / pystencils 2.0 on Python 3.11 run the script unchanged.
+no vector target is found. Generating the six kernels takes one to two minutes (sympy;
+later runs reuse the compiled kernels from the user cache); g++ with OpenMP must be on
+the PATH. Measured with lbmpy 2.1.1 and pystencils 2.1 (Python 3.12); lbmpy 2.0 /
+pystencils 2.0 on Python 3.11 run the script unchanged.
 
 The method, as `lbm-service/src/collision/mrt.rs`: lbmpy's `Method.MRT` with
 `weighted=False`, whose unweighted Gram-Schmidt basis for D2Q9 is exactly the
