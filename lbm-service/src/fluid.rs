@@ -1,6 +1,8 @@
 //! The fluid state of one lattice and its construction from a scene.
 
-use protocol::scene::fluid::{self as scene, Collision, Condition, FluidSection, Profile, Side};
+use protocol::scene::fluid::{
+    self as scene, Collision, Condition, FluidSection, InitialFlow, Profile, Side,
+};
 use protocol::units::LatticeUnits;
 
 use crate::boundary::inlet::InletNodes;
@@ -189,7 +191,8 @@ impl Fluid {
     }
 
     /// The fluid of a scene's `[fluid]` table.
-    pub fn from_scene(fluid: &FluidSection) -> Self {
+    pub fn from_scene(section: &FluidSection) -> Self {
+        let fluid = section;
         let units = fluid.units();
         let geo = geometry_from_scene(fluid, &units);
         let op = Operator::from_scene(fluid, units.tau);
@@ -204,10 +207,41 @@ impl Fluid {
             scene::Precision::F64 => Precision::F64,
             scene::Precision::F32 => Precision::F32,
         };
-        Fluid {
+        let mut fluid = Fluid {
             inlets,
             ..Fluid::with_precision(geo, op, force, u0, precision)
+        };
+        if let Some(flow) = &section.initial {
+            fluid.set_initial_flow(flow, section, &units);
         }
+        fluid
+    }
+
+    /// Sets every node to the equilibrium of `flow`'s density and velocity (the pressure
+    /// deviation `p` as the density `1 + 3 p / (ρ_f c²)`, paper Eq. 9 with `c_s² = c²/3`).
+    fn set_initial_flow(
+        &mut self,
+        flow: &InitialFlow,
+        section: &FluidSection,
+        units: &LatticeUnits,
+    ) {
+        let (h, size, rho_f) = (section.spacing_m, section.size_m(), section.density_kg_m3);
+        let state = |x: usize, y: usize| {
+            let (u, p) = flow.at((x as f64 + 0.5) * h, (y as f64 + 0.5) * h, size, rho_f);
+            let rho = 1.0 + 3.0 * p / (rho_f * units.c * units.c);
+            equilibrium(
+                rho,
+                units.velocity_to_lattice(u[0]),
+                units.velocity_to_lattice(u[1]),
+            )
+        };
+        let geo = &self.geo;
+        self.lattice = match self.lattice {
+            Lattice::F64(_) => Lattice::F64(InPlace::new(geo, |x, y, i| state(x, y)[i])),
+            Lattice::F32(_) => Lattice::F32(InPlace::new(geo, |x, y, i| {
+                Stored::store(state(x, y)[i], i)
+            })),
+        };
     }
 
     /// Advances one time step.

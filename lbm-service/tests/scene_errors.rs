@@ -253,3 +253,52 @@ fn a_container_wider_than_the_lattice_is_refused() {
         );
     }
 }
+
+/// An analytic initial flow needs a lattice periodic on all sides and no uniform initial
+/// velocity beside it; its peak speed obeys the Mach limit.
+#[test]
+fn an_initial_flow_is_refused_where_it_is_no_exact_solution() {
+    let periodic = VALID
+        .replace(
+            "left = { kind = \"wall\" }",
+            "left = { kind = \"periodic\" }",
+        )
+        .replace(
+            "right = { kind = \"wall\" }",
+            "right = { kind = \"periodic\" }",
+        )
+        .replace(
+            "bottom = { kind = \"wall\" }",
+            "bottom = { kind = \"periodic\" }",
+        )
+        .replace(
+            "top = { kind = \"moving_wall\", velocity_m_s = [1.0, 0.0] }",
+            "top = { kind = \"periodic\" }",
+        );
+    let tg = |amplitude: &str| {
+        periodic.replace(
+            "viscosity_m2_s = 1e-3",
+            &format!(
+                "viscosity_m2_s = 1e-3\ninitial = {{ kind = \"taylor_green\", amplitude_m_s = {amplitude} }}"
+            ),
+        )
+    };
+    let (ok, msg) = check(&tg("0.1"));
+    assert!(ok, "{msg}");
+    refused(
+        &VALID.replace(
+            "viscosity_m2_s = 1e-3",
+            "viscosity_m2_s = 1e-3\ninitial = { kind = \"shear_wave\", amplitude_m_s = 0.1 }",
+        ),
+        &["fluid.initial", "periodic on all sides"],
+    );
+    refused(
+        &tg("0.1").replace(
+            "viscosity_m2_s = 1e-3",
+            "viscosity_m2_s = 1e-3\ninitial_velocity_m_s = [0.1, 0.0]",
+        ),
+        &["fluid.initial_velocity_m_s", "cannot be combined"],
+    );
+    refused(&tg("50.0"), &["fluid.initial.amplitude_m_s", "Mach"]);
+    refused(&tg("nan"), &["fluid.initial.amplitude_m_s", "finite"]);
+}

@@ -152,7 +152,9 @@ impl ContactSection {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContainerSection {
-    /// Distance between the side walls (x = 0 and x = width).
+    /// Distance between the side walls (x = 0 and x = width); in a coupled scene at most
+    /// the lattice's width `fluid.nodes_x × fluid.spacing_m`, so that no grain leaves the
+    /// fluid.
     pub width_m: f64,
     /// Height of the side walls.
     pub height_m: f64,

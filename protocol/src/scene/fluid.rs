@@ -153,6 +153,9 @@ pub struct FluidSection {
     #[serde(default)]
     #[serde(deserialize_with = "crate::scene::pair::exact")]
     pub initial_velocity_m_s: [f64; 2],
+    /// An analytic initial flow in place of the uniform one (`[fluid.initial]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial: Option<InitialFlow>,
     /// Boundary condition on each side of the domain.
     pub boundaries: Boundaries,
     /// Static solid obstacles.
@@ -164,6 +167,78 @@ pub struct FluidSection {
     /// Divergence guards.
     #[serde(default)]
     pub guards: Guards,
+}
+
+/// `[fluid.initial]`: an analytic initial flow on a lattice periodic on all sides, one
+/// period across the domain (`k_x = 2π/L_x`, `k_y = 2π/L_y`, node centres at
+/// `(i + ½) h`), whose exact decay under the Navier–Stokes equations measures the
+/// viscosity the lattice realises (docs/validation.md, "Viscosity from decaying flows").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum InitialFlow {
+    /// The Taylor–Green vortex (Taylor & Green 1937, Proc. R. Soc. A 158, 499):
+    /// `u_x = −U √(k_y/k_x) cos(k_x x) sin(k_y y)`, `u_y = U √(k_x/k_y) sin(k_x x) cos(k_y y)`,
+    /// `p = −ρ U²/4 [(k_y/k_x) cos(2 k_x x) + (k_x/k_y) cos(2 k_y y)]`; the velocity decays as
+    /// `exp(−ν (k_x² + k_y²) t)`.
+    TaylorGreen {
+        /// Amplitude `U`.
+        amplitude_m_s: f64,
+    },
+    /// A shear wave: `u_x = U sin(k_y y)`, `u_y = 0`, uniform pressure; decays as
+    /// `exp(−ν k_y² t)`.
+    ShearWave {
+        /// Amplitude `U`.
+        amplitude_m_s: f64,
+    },
+}
+
+impl InitialFlow {
+    /// Velocity `(u_x, u_y)` and pressure deviation `p − p_0` at `(x, y)` of a domain of
+    /// size `l` (SI units, fluid density `rho`).
+    pub fn at(&self, x: f64, y: f64, l: [f64; 2], rho: f64) -> ([f64; 2], f64) {
+        let tau = std::f64::consts::TAU;
+        let (kx, ky) = (tau / l[0], tau / l[1]);
+        match *self {
+            InitialFlow::TaylorGreen { amplitude_m_s: u } => {
+                let (ax, ay) = ((ky / kx).sqrt(), (kx / ky).sqrt());
+                let vel = [
+                    -u * ax * (kx * x).cos() * (ky * y).sin(),
+                    u * ay * (kx * x).sin() * (ky * y).cos(),
+                ];
+                let p = -rho * u * u / 4.0
+                    * ((ky / kx) * (2.0 * kx * x).cos() + (kx / ky) * (2.0 * ky * y).cos());
+                (vel, p)
+            }
+            InitialFlow::ShearWave { amplitude_m_s: u } => ([u * (ky * y).sin(), 0.0], 0.0),
+        }
+    }
+
+    /// The velocity's exponential decay rate `ν k²` for viscosity `nu` (1/s).
+    pub fn decay_rate(&self, nu: f64, l: [f64; 2]) -> f64 {
+        let tau = std::f64::consts::TAU;
+        let (kx, ky) = (tau / l[0], tau / l[1]);
+        match self {
+            InitialFlow::TaylorGreen { .. } => nu * (kx * kx + ky * ky),
+            InitialFlow::ShearWave { .. } => nu * ky * ky,
+        }
+    }
+
+    /// The peak speed of the initial field.
+    pub fn peak_speed(&self, l: [f64; 2]) -> f64 {
+        match *self {
+            InitialFlow::TaylorGreen { amplitude_m_s: u } => {
+                u.abs() * (l[0] / l[1]).max(l[1] / l[0]).sqrt()
+            }
+            InitialFlow::ShearWave { amplitude_m_s: u } => u.abs(),
+        }
+    }
+
+    fn amplitude(&self) -> f64 {
+        match *self {
+            InitialFlow::TaylorGreen { amplitude_m_s }
+            | InitialFlow::ShearWave { amplitude_m_s } => amplitude_m_s,
+        }
+    }
 }
 
 /// `[fluid.guards]`: when a run is declared diverged.
@@ -567,6 +642,9 @@ impl FluidSection {
             self.initial_velocity_m_s,
             &units,
         )?;
+        if let Some(flow) = &self.initial {
+            self.validate_initial(flow, &units)?;
+        }
         self.validate_obstacles()?;
         for (k, inlet) in self.inlet.iter().enumerate() {
             let key = format!("fluid.inlet[{k}]");
@@ -584,6 +662,38 @@ impl FluidSection {
             }
         }
         self.validate_probes(probes)
+    }
+
+    fn validate_initial(&self, flow: &InitialFlow, units: &LatticeUnits) -> Result<(), SceneError> {
+        let key = "fluid.initial.amplitude_m_s";
+        finite(key, flow.amplitude())?;
+        let b = &self.boundaries;
+        if Side::ALL
+            .iter()
+            .any(|&s| !matches!(b.side(s), Condition::Periodic))
+            || !b.patch.is_empty()
+            || !self.obstacle.is_empty()
+            || !self.inlet.is_empty()
+        {
+            return Err(SceneError::invalid(
+                "fluid.initial",
+                "present",
+                "an analytic initial flow is one period of a lattice periodic on all sides, \
+                 with no obstacle, inlet or patch",
+                "make all four `fluid.boundaries` periodic and remove obstacles, inlets and \
+                 patches, or remove `[fluid.initial]`",
+            ));
+        }
+        if self.initial_velocity_m_s != [0.0, 0.0] {
+            return Err(SceneError::invalid(
+                "fluid.initial_velocity_m_s",
+                format!("{:?}", self.initial_velocity_m_s),
+                "cannot be combined with `[fluid.initial]`",
+                "remove one of them",
+            ));
+        }
+        let peak = flow.peak_speed(self.size_m());
+        self.validate_velocity(key, [peak, 0.0], units)
     }
 
     fn validate_velocity(
