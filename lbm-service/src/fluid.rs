@@ -51,11 +51,21 @@ pub struct Fluid {
     pub force: [f64; 2],
     /// Nodes held at a velocity after every step (`[[fluid.inlet]]`).
     pub inlets: Vec<InletNodes>,
+    /// The static obstacles' solid nodes (each node's obstacle, `u32::MAX` for none) and the
+    /// points their torques are taken about (lattice coordinates, node `x` at `x + ½`).
+    obstacles: Obstacles,
     /// Post-collision populations of the current step, in the in-place kernel's array.
     lattice: Lattice,
     /// Per-span and per-cover force buffers of the coupled step, reused between steps.
     span_forces: Vec<[f64; 3]>,
     cover_forces: Vec<[f64; 3]>,
+}
+
+/// Which obstacle each solid node belongs to, and each obstacle's torque centre.
+#[derive(Debug, Clone, Default)]
+struct Obstacles {
+    owner: Vec<u32>,
+    centres: Vec<[f64; 2]>,
 }
 
 /// The stored populations in their precision.
@@ -138,6 +148,7 @@ impl Fluid {
             op,
             force,
             inlets: Vec::new(),
+            obstacles: Obstacles::default(),
             lattice,
             span_forces: Vec::new(),
             cover_forces: Vec::new(),
@@ -190,6 +201,24 @@ impl Fluid {
         on_lattice!(&self.lattice, f => momentum_balance::wall_force(&self.geo, f))
     }
 
+    /// The force `(F_x, F_y)` and the torque about its centre that the fluid exerted on
+    /// each `[[fluid.obstacle]]` of the scene in the last streaming step, lattice units, by
+    /// momentum exchange ([`momentum_balance::obstacle_forces`]).
+    pub fn obstacle_loads(&self) -> Vec<[f64; 3]> {
+        let Obstacles { owner, centres } = &self.obstacles;
+        if centres.is_empty() {
+            return Vec::new();
+        }
+        let loads = on_lattice!(&self.lattice, f => {
+            momentum_balance::obstacle_forces(&self.geo, f, owner, centres.len())
+        });
+        loads
+            .iter()
+            .zip(centres)
+            .map(|(&[fx, fy, m], &[cx, cy])| [fx, fy, m - (cx * fy - cy * fx)])
+            .collect()
+    }
+
     /// The fluid of a scene's `[fluid]` table.
     pub fn from_scene(section: &FluidSection) -> Self {
         let fluid = section;
@@ -207,8 +236,23 @@ impl Fluid {
             scene::Precision::F64 => Precision::F64,
             scene::Precision::F32 => Precision::F32,
         };
+        let h = fluid.spacing_m;
+        let owner = (0..geo.ny)
+            .flat_map(|y| (0..geo.nx).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let centre = [(x as f64 + 0.5) * h, (y as f64 + 0.5) * h];
+                let k = fluid.obstacle.iter().position(|o| o.contains(centre));
+                k.map_or(u32::MAX, |k| k as u32)
+            })
+            .collect();
+        let centres = fluid
+            .obstacle
+            .iter()
+            .map(|o| o.centre().map(|c| c / h))
+            .collect();
         let mut fluid = Fluid {
             inlets,
+            obstacles: Obstacles { owner, centres },
             ..Fluid::with_precision(geo, op, force, u0, precision)
         };
         if let Some(flow) = &section.initial {

@@ -17,6 +17,7 @@ pub mod interrupt;
 pub mod lattice;
 pub mod memory;
 pub mod momentum_balance;
+pub mod obstacle_loads;
 pub mod output;
 pub mod periodic_array;
 pub mod populations;

@@ -33,31 +33,70 @@ pub fn body_force_input(geo: &Geometry, g: [f64; 2], map: &ParticleMap, tau: f64
 /// `stream_collide::gather`.
 pub fn wall_force<S: Stored>(geo: &Geometry, f: &InPlace<S>) -> [f64; 2] {
     let mut force = [0.0; 2];
-    for y in 0..geo.ny {
-        // Interior columns of plain rows have no link to a side or a solid node.
-        let plain = geo.plain_row[y];
-        for x in (0..geo.nx).filter(|&x| !plain || x == 0 || x + 1 == geo.nx) {
-            if geo.solid[y * geo.nx + x] {
-                continue;
-            }
-            for (i, &o) in OPP.iter().enumerate().skip(1) {
-                // `i` arrives from `x − c_i`, where the outgoing `o = −i` went.
-                let (ux, uy) = match geo.link(x, y, i) {
-                    Link::Solid | Link::Side(Edge::Wall) => (0.0, 0.0),
-                    Link::Side(Edge::Moving { ux, uy }) => (ux, uy),
-                    Link::Node(..) | Link::Side(_) => continue,
-                };
-                if zou_he_replaces(geo, x, y, i) {
-                    continue;
-                }
-                let leaving = f.post(geo, x, y, o);
-                let back = bounce_back::moving_wall(i, leaving, ux, uy);
-                force[0] += CX[o] as f64 * (leaving + back);
-                force[1] += CY[o] as f64 * (leaving + back);
-            }
+    for (x, y, i, link) in outer_links(geo) {
+        // `i` arrives from `x − c_i`, where the outgoing `o = −i` went.
+        let (ux, uy) = match link {
+            Link::Solid | Link::Side(Edge::Wall) => (0.0, 0.0),
+            Link::Side(Edge::Moving { ux, uy }) => (ux, uy),
+            Link::Node(..) | Link::Side(_) => continue,
+        };
+        if zou_he_replaces(geo, x, y, i) {
+            continue;
         }
+        let o = OPP[i];
+        let leaving = f.post(geo, x, y, o);
+        let back = bounce_back::moving_wall(i, leaving, ux, uy);
+        force[0] += CX[o] as f64 * (leaving + back);
+        force[1] += CY[o] as f64 * (leaving + back);
     }
     force
+}
+
+/// The force `(F_x, F_y)` the fluid exerts on each static obstacle in one streaming step,
+/// and its moment `M = Σ p × F` about the lattice origin (node `(x, y)` centred at
+/// `(x + ½, y + ½)`), lattice units: `owner` gives each solid node's obstacle (`u32::MAX`
+/// for none) of `n` obstacles. Momentum exchange (Ladd 1994, J. Fluid Mech. 271, 285): a
+/// population `f*_o` that leaves fluid node `x` towards a solid node comes back as
+/// `f*_o`, so the solid takes `2 c_o f*_o`, applied at the link's midpoint `x + c_o/2`.
+pub fn obstacle_forces<S: Stored>(
+    geo: &Geometry,
+    f: &InPlace<S>,
+    owner: &[u32],
+    n: usize,
+) -> Vec<[f64; 3]> {
+    let mut out = vec![[0.0; 3]; n];
+    let (nx, ny) = (geo.nx as isize, geo.ny as isize);
+    for (x, y, i, link) in outer_links(geo) {
+        if link != Link::Solid {
+            continue;
+        }
+        let o = OPP[i];
+        let sx = (x as isize + CX[o] as isize).rem_euclid(nx) as usize;
+        let sy = (y as isize + CY[o] as isize).rem_euclid(ny) as usize;
+        let Some(load) = out.get_mut(owner[sy * geo.nx + sx] as usize) else {
+            continue;
+        };
+        let push = 2.0 * f.post(geo, x, y, o);
+        let (fx, fy) = (CX[o] as f64 * push, CY[o] as f64 * push);
+        let px = x as f64 + 0.5 + 0.5 * CX[o] as f64;
+        let py = y as f64 + 0.5 + 0.5 * CY[o] as f64;
+        load[0] += fx;
+        load[1] += fy;
+        load[2] += px * fy - py * fx;
+    }
+    out
+}
+
+/// Every link `i` of the fluid nodes that may end outside the fluid, with its
+/// [`Geometry::link`]: all links of the edge columns and of the rows that are not plain
+/// (the interior columns of plain rows have no link to a side or a solid node).
+fn outer_links(geo: &Geometry) -> impl Iterator<Item = (usize, usize, usize, Link)> + '_ {
+    (0..geo.ny).flat_map(move |y| {
+        let plain = geo.plain_row[y];
+        (0..geo.nx)
+            .filter(move |&x| (!plain || x == 0 || x + 1 == geo.nx) && !geo.solid[y * geo.nx + x])
+            .flat_map(move |x| (1..crate::lattice::Q).map(move |i| (x, y, i, geo.link(x, y, i))))
+    })
 }
 
 /// Whether a Zou–He side at node `(x, y)` overwrites the arriving population `i`.

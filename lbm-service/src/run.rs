@@ -12,6 +12,7 @@ use serde::Serialize;
 
 use crate::fluid::Fluid;
 use crate::guard::{self, Divergence};
+use crate::obstacle_loads::{self, ObstacleLoad};
 use crate::output::atomic::{self, Appender, WriteError};
 use crate::output::pvd;
 use crate::output::vti::{self, Field};
@@ -93,6 +94,9 @@ pub struct Summary {
     /// The guard's message when the run diverged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// The loads on the scene's obstacles in the last step, in their order.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<ObstacleLoad>,
 }
 
 impl Summary {
@@ -120,6 +124,7 @@ impl Summary {
             vortex_center_m: None,
             vortex_psi_m2_s: None,
             error: None,
+            obstacles: Vec::new(),
         })
     }
 }
@@ -330,7 +335,10 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
     let out_cfg = &scene.output;
     let mut series = Appender::create(
         &out.join("series.csv"),
-        "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,residual",
+        &format!(
+            "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,residual{}",
+            obstacle_loads::header(fl)
+        ),
     )?;
     let n_nodes = fl.nodes_x * fl.nodes_y;
     let mut prev = vec![(0.0, 0.0); n_nodes];
@@ -359,14 +367,15 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
                 Ok(scan) => {
                     if is_series || steady_now {
                         series.line(&format!(
-                            "{step},{:.9e},{:.12e},{:.9e},{:.6e},{}",
+                            "{step},{:.9e},{:.12e},{:.9e},{:.6e},{}{}",
                             step as f64 * units.dt,
                             scan.mass * cell_mass,
                             units.velocity_to_si(scan.max_speed),
                             scan.max_speed * 3f64.sqrt(),
                             last_residual
                                 .map(|r| format!("{r:.6e}"))
-                                .unwrap_or_default()
+                                .unwrap_or_default(),
+                            obstacle_loads::row(&obstacle_loads::loads(&fluid, fl)),
                         ))?;
                     }
                 }
@@ -428,6 +437,7 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
         vortex_center_m: vortex.map(|v| [v.x * units.h, v.y * units.h]),
         vortex_psi_m2_s: vortex.map(|v| units.velocity_to_si(v.psi) * units.h),
         error: failure.as_ref().map(|d| d.to_string()),
+        obstacles: obstacle_loads::loads(&fluid, fl),
         ..Summary::of_run(scene, status, step, wall).ok_or(RunError::NoFluid)?
     };
     let json = serde_json::to_string_pretty(&summary).unwrap_or_default();

@@ -161,12 +161,26 @@ pub struct FluidSection {
     /// Static solid obstacles.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub obstacle: Vec<Obstacle>,
+    /// The reference velocity and length of the obstacles' drag and lift coefficients.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_coefficients: Option<ForceCoefficients>,
     /// Rectangles of nodes held at a velocity (the aperture of a periodic domain).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub inlet: Vec<super::inlet::Inlet>,
     /// Divergence guards.
     #[serde(default)]
     pub guards: Guards,
+}
+
+/// `[fluid.force_coefficients]`: each obstacle's force per unit depth `(F_x, F_y)` as the
+/// drag and lift coefficients `c_D = 2 F_x / (ρ U² L)`, `c_L = 2 F_y / (ρ U² L)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceCoefficients {
+    /// Reference velocity `U` (e.g. the mean inflow velocity).
+    pub velocity_m_s: f64,
+    /// Reference length `L` (e.g. a cylinder's diameter).
+    pub length_m: f64,
 }
 
 /// `[fluid.initial]`: an analytic initial flow on a lattice periodic on all sides, one
@@ -464,6 +478,16 @@ pub enum ApertureSource {
 }
 
 impl Obstacle {
+    /// The point torques are taken about: the disk's centre, the rectangle's.
+    pub fn centre(&self) -> [f64; 2] {
+        match *self {
+            Obstacle::Circle { center_m, .. } => center_m,
+            Obstacle::Rectangle { min_m, max_m } => {
+                [0.5 * (min_m[0] + max_m[0]), 0.5 * (min_m[1] + max_m[1])]
+            }
+        }
+    }
+
     /// Whether the point `p` (m) lies inside (boundary included); a node is solid when its
     /// centre does.
     pub fn contains(&self, p: [f64; 2]) -> bool {
@@ -644,6 +668,19 @@ impl FluidSection {
         )?;
         if let Some(flow) = &self.initial {
             self.validate_initial(flow, &units)?;
+        }
+        if let Some(c) = &self.force_coefficients {
+            positive("fluid.force_coefficients.velocity_m_s", c.velocity_m_s)?;
+            positive("fluid.force_coefficients.length_m", c.length_m)?;
+            if self.obstacle.is_empty() {
+                return Err(SceneError::invalid(
+                    "fluid.force_coefficients",
+                    "present",
+                    "the coefficients are those of the `[[fluid.obstacle]]`s, of which the \
+                     scene has none",
+                    "add an obstacle, or remove `[fluid.force_coefficients]`",
+                ));
+            }
         }
         self.validate_obstacles()?;
         for (k, inlet) in self.inlet.iter().enumerate() {
