@@ -13,7 +13,9 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use super::{copy_payload, AdapterRole, Role, ServiceRole, Transport, TransportError};
+use super::{
+    check_send_count, copy_payload, AdapterRole, Role, ServiceRole, Transport, TransportError,
+};
 use crate::messages::StepHeader;
 
 /// Granularity at which a blocked receive looks at the termination flag.
@@ -146,16 +148,7 @@ impl<R: Role> Transport for InProcess<R> {
     }
 
     fn send_step(&mut self, header: &StepHeader, payload: &[R::Out]) -> Result<(), TransportError> {
-        if header.count != payload.len() as u64 {
-            return Err(TransportError::Malformed {
-                peer: R::SIDE,
-                detail: format!(
-                    "sending header count {} with {} elements",
-                    header.count,
-                    payload.len()
-                ),
-            });
-        }
+        check_send_count(R::SIDE, header, payload)?;
         self.send(Msg::Step(Box::new(*header), payload.to_vec()))
     }
 

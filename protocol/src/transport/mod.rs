@@ -366,6 +366,26 @@ impl std::str::FromStr for RunId {
     }
 }
 
+/// Checks a step message about to be sent by `side`: its header's count must equal the
+/// payload's length. Shared by the implementations so that they refuse the same messages.
+pub(crate) fn check_send_count<T>(
+    side: Side,
+    header: &StepHeader,
+    payload: &[T],
+) -> Result<(), TransportError> {
+    if header.count != payload.len() as u64 {
+        return Err(TransportError::Malformed {
+            peer: side,
+            detail: format!(
+                "sending header count {} with {} elements",
+                header.count,
+                payload.len()
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Checks a received step message against the receiver's buffer and copies it in; shared
 /// by the implementations so that they agree on what is malformed.
 pub(crate) fn copy_payload<T: Copy>(
