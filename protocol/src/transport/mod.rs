@@ -166,7 +166,7 @@ pub enum TransportError {
         /// How long this end waited.
         waited: Duration,
     },
-    /// The peer's process, which this end started ([`ipc::IpcConfig::peer_process`]),
+    /// The peer's process, which this end started ([`ipc::Ipc::watch_peer_process`]),
     /// exited before it connected.
     PeerExitedEarly {
         /// The side awaited.
