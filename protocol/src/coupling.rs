@@ -384,38 +384,149 @@ fn peer_stop(peer: Side, h: &StepHeader) -> PeerStop {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum ServiceState {
-    AwaitHello,
-    /// Awaiting states of the given step (`None`: the first, any step).
-    AwaitStates(Option<u64>),
-    /// States of the step received; its forces are due.
-    OweForces(u64),
-    Ended,
+mod states {
+    //! The two sides' state machines, named by [`super::ServiceSide`] and
+    //! [`super::AdapterSide`]: public in this private module, so that the aliases can name
+    //! them while nothing outside can build or inspect a state.
+
+    use crate::transport::{AdapterRole, Role, ServiceRole};
+
+    /// A side's state machine: its role, where it starts and where it ends.
+    pub trait Phase: Copy + PartialEq {
+        /// The role of the transport end the side drives.
+        type Role: Role;
+        /// Before the handshake.
+        const START: Self;
+        /// After a stop (sent or received) or a failed handshake: nothing more to exchange.
+        const ENDED: Self;
+    }
+
+    /// Where the LBM service is in the exchange.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub enum ServiceState {
+        /// Awaiting the adapter's hello.
+        AwaitHello,
+        /// Awaiting states of the given step (`None`: the first, any step).
+        AwaitStates(Option<u64>),
+        /// States of the step received; its forces are due.
+        OweForces(u64),
+        /// Over.
+        Ended,
+    }
+
+    impl Phase for ServiceState {
+        type Role = ServiceRole;
+        const START: Self = ServiceState::AwaitHello;
+        const ENDED: Self = ServiceState::Ended;
+    }
+
+    /// Where the DEM adapter is in the exchange.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub enum AdapterState {
+        /// Its hello not sent yet.
+        Announce,
+        /// May send states of the given step (`None`: the first, any step).
+        SendStates(Option<u64>),
+        /// States of the step sent; awaiting its forces.
+        AwaitForces(u64),
+        /// Over.
+        Ended,
+    }
+
+    impl Phase for AdapterState {
+        type Role = AdapterRole;
+        const START: Self = AdapterState::Announce;
+        const ENDED: Self = AdapterState::Ended;
+    }
 }
 
-/// The LBM service's driver of the exchange.
-pub struct ServiceSide<T: Transport<Role = ServiceRole>> {
+use states::{AdapterState, Phase, ServiceState};
+
+/// One side's driver of the exchange over transport end `T`, in the side's states `S`;
+/// used as [`ServiceSide`] (the LBM service) or [`AdapterSide`] (the DEM adapter). What
+/// both sides do alike (the stop, the timeouts, the buffer check, access to the transport)
+/// is written once here, each side's turns in its own `impl`.
+pub struct Driver<T: Transport<Role = S::Role>, S: Phase> {
     transport: T,
     timeouts: Timeouts,
-    state: ServiceState,
+    state: S,
     particle_count: usize,
-    /// The backend the accepted adapter announced.
+    /// (Service side) the backend the accepted adapter announced; the adapter's stays
+    /// `None`.
     backend: Option<String>,
 }
 
-impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
+/// The LBM service's driver of the exchange.
+pub type ServiceSide<T> = Driver<T, ServiceState>;
+
+/// The DEM adapter's driver of the exchange.
+pub type AdapterSide<T> = Driver<T, AdapterState>;
+
+impl<T: Transport<Role = S::Role>, S: Phase> Driver<T, S> {
     /// A driver over an opened transport end.
     pub fn new(transport: T, timeouts: Timeouts) -> Self {
-        ServiceSide {
+        Driver {
             transport,
             timeouts,
-            state: ServiceState::AwaitHello,
+            state: S::START,
             particle_count: 0,
             backend: None,
         }
     }
 
+    /// A caller's buffer of `len` elements must hold the run's particle count.
+    fn check_len(&self, len: usize) -> Result<(), StepError> {
+        if len != self.particle_count {
+            return Err(StepError::BufferLength {
+                len,
+                particle_count: self.particle_count,
+            });
+        }
+        Ok(())
+    }
+
+    /// Sends a stop (`error` for a failure) with `reason` to the peer; the exchange is
+    /// over. Use it at the end of the run, after a local failure, and after
+    /// [`TransportError::TerminationRequested`].
+    pub fn stop(
+        &mut self,
+        step: u64,
+        time: f64,
+        error: bool,
+        reason: &str,
+    ) -> Result<(), TransportError> {
+        self.state = S::ENDED;
+        self.transport
+            .send_step(&StepHeader::stop(step, time, error, reason), &[])
+    }
+
+    /// Changes the timeouts, e.g. for a step known to take longer.
+    pub fn set_timeouts(&mut self, timeouts: Timeouts) {
+        self.timeouts = timeouts;
+    }
+
+    /// The timeouts in force.
+    pub fn timeouts(&self) -> Timeouts {
+        self.timeouts
+    }
+
+    /// Whether SIGINT/SIGTERM was received (see [`Transport::termination_requested`]).
+    pub fn termination_requested(&self) -> bool {
+        self.transport.termination_requested()
+    }
+
+    /// The transport, e.g. to inspect it in tests.
+    pub fn transport(&self) -> &T {
+        &self.transport
+    }
+
+    /// Gives the transport back.
+    pub fn into_transport(self) -> T {
+        self.transport
+    }
+}
+
+impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
     /// A transport error as a [`StepError`]: once the adapter is known, a failure of the
     /// adapter names it by its backend ([`StepError::Adapter`]).
     fn step_error(&self, e: TransportError) -> StepError {
@@ -489,12 +600,7 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
                 _ => "no accepted handshake, or stopped",
             }));
         };
-        if states.len() != self.particle_count {
-            return Err(StepError::BufferLength {
-                len: states.len(),
-                particle_count: self.particle_count,
-            });
-        }
+        self.check_len(states.len())?;
         let h = self
             .transport
             .recv_step(states, self.timeouts.step)
@@ -556,12 +662,7 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
                 received: step,
             });
         }
-        if forces.len() != self.particle_count {
-            return Err(StepError::BufferLength {
-                len: forces.len(),
-                particle_count: self.particle_count,
-            });
-        }
+        self.check_len(forces.len())?;
         let mut header = StepHeader::step(step, time, forces.len());
         if checkpoint {
             header.flags |= StepHeader::CHECKPOINT;
@@ -572,64 +673,6 @@ impl<T: Transport<Role = ServiceRole>> ServiceSide<T> {
         self.state = ServiceState::AwaitStates(Some(n + 1));
         Ok(())
     }
-
-    /// Sends a stop (`error` for a failure) with `reason` to the adapter; the exchange is
-    /// over. Use it at the end of the run, after a local failure, and after
-    /// [`TransportError::TerminationRequested`].
-    pub fn stop(
-        &mut self,
-        step: u64,
-        time: f64,
-        error: bool,
-        reason: &str,
-    ) -> Result<(), TransportError> {
-        self.state = ServiceState::Ended;
-        self.transport
-            .send_step(&StepHeader::stop(step, time, error, reason), &[])
-    }
-
-    /// Changes the timeouts, e.g. for a step known to take longer.
-    pub fn set_timeouts(&mut self, timeouts: Timeouts) {
-        self.timeouts = timeouts;
-    }
-
-    /// The timeouts in force.
-    pub fn timeouts(&self) -> Timeouts {
-        self.timeouts
-    }
-
-    /// Whether SIGINT/SIGTERM was received (see [`Transport::termination_requested`]).
-    pub fn termination_requested(&self) -> bool {
-        self.transport.termination_requested()
-    }
-
-    /// The transport, e.g. to inspect it in tests.
-    pub fn transport(&self) -> &T {
-        &self.transport
-    }
-
-    /// Gives the transport back.
-    pub fn into_transport(self) -> T {
-        self.transport
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum AdapterState {
-    Announce,
-    /// May send states of the given step (`None`: the first, any step).
-    SendStates(Option<u64>),
-    /// States of the step sent; awaiting its forces.
-    AwaitForces(u64),
-    Ended,
-}
-
-/// The DEM adapter's driver of the exchange.
-pub struct AdapterSide<T: Transport<Role = AdapterRole>> {
-    transport: T,
-    timeouts: Timeouts,
-    state: AdapterState,
-    particle_count: usize,
 }
 
 /// What the service said when it accepted.
@@ -640,16 +683,6 @@ pub struct ServiceInfo {
 }
 
 impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
-    /// A driver over an opened transport end.
-    pub fn new(transport: T, timeouts: Timeouts) -> Self {
-        AdapterSide {
-            transport,
-            timeouts,
-            state: AdapterState::Announce,
-            particle_count: 0,
-        }
-    }
-
     /// Waits for the service (up to [`Timeouts::handshake`]), sends `hello` and waits for
     /// the answer.
     pub fn announce(&mut self, hello: &Hello) -> Result<ServiceInfo, HandshakeError> {
@@ -698,12 +731,7 @@ impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
                 });
             }
         }
-        if states.len() != self.particle_count {
-            return Err(StepError::BufferLength {
-                len: states.len(),
-                particle_count: self.particle_count,
-            });
-        }
+        self.check_len(states.len())?;
         self.transport
             .send_step(&StepHeader::step(step, time, states.len()), states)?;
         self.state = AdapterState::AwaitForces(step);
@@ -715,12 +743,7 @@ impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
         let AdapterState::AwaitForces(n) = self.state else {
             return Err(StepError::NotRunning("no states sent to be answered"));
         };
-        if forces.len() != self.particle_count {
-            return Err(StepError::BufferLength {
-                len: forces.len(),
-                particle_count: self.particle_count,
-            });
-        }
+        self.check_len(forces.len())?;
         let h = self.transport.recv_step(forces, self.timeouts.step)?;
         if h.is_stop() {
             self.state = AdapterState::Ended;
@@ -736,45 +759,6 @@ impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
         }
         self.state = AdapterState::SendStates(Some(n + 1));
         Ok(Incoming::Step(StepInfo::of(&h)))
-    }
-
-    /// Sends a stop (`error` for a failure) with `reason` to the service; the exchange is
-    /// over.
-    pub fn stop(
-        &mut self,
-        step: u64,
-        time: f64,
-        error: bool,
-        reason: &str,
-    ) -> Result<(), TransportError> {
-        self.state = AdapterState::Ended;
-        self.transport
-            .send_step(&StepHeader::stop(step, time, error, reason), &[])
-    }
-
-    /// Changes the timeouts, e.g. for a step known to take longer.
-    pub fn set_timeouts(&mut self, timeouts: Timeouts) {
-        self.timeouts = timeouts;
-    }
-
-    /// The timeouts in force.
-    pub fn timeouts(&self) -> Timeouts {
-        self.timeouts
-    }
-
-    /// Whether SIGINT/SIGTERM was received (see [`Transport::termination_requested`]).
-    pub fn termination_requested(&self) -> bool {
-        self.transport.termination_requested()
-    }
-
-    /// The transport, e.g. to inspect it in tests.
-    pub fn transport(&self) -> &T {
-        &self.transport
-    }
-
-    /// Gives the transport back.
-    pub fn into_transport(self) -> T {
-        self.transport
     }
 }
 
