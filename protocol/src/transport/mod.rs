@@ -166,7 +166,7 @@ pub enum TransportError {
         /// How long this end waited.
         waited: Duration,
     },
-    /// The peer's process, which this end started ([`ipc::IpcConfig::peer_process`]),
+    /// The peer's process, which this end started ([`ipc::Ipc::watch_peer_process`]),
     /// exited before it connected.
     PeerExitedEarly {
         /// The side awaited.
@@ -364,6 +364,26 @@ impl std::str::FromStr for RunId {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         RunId::new(s)
     }
+}
+
+/// Checks a step message about to be sent by `side`: its header's count must equal the
+/// payload's length. Shared by the implementations so that they refuse the same messages.
+pub(crate) fn check_send_count<T>(
+    side: Side,
+    header: &StepHeader,
+    payload: &[T],
+) -> Result<(), TransportError> {
+    if header.count != payload.len() as u64 {
+        return Err(TransportError::Malformed {
+            peer: side,
+            detail: format!(
+                "sending header count {} with {} elements",
+                header.count,
+                payload.len()
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Checks a received step message against the receiver's buffer and copies it in; shared
