@@ -5,12 +5,16 @@
 use protocol::scene::fluid::Precision;
 use protocol::scene::Scene;
 
-/// Peak resident bytes per lattice node of a run in f64: the populations and the step's
-/// buffers, the geometry and the output fields, from the peak RSS of fluid-only cavity
+/// Peak resident bytes per lattice node of a run in f64: the populations, the geometry
+/// and the output fields, from the peak RSS of fluid-only cavity
 /// runs (docs/benchmarks.md, "Memory per lattice node"), rounded up so that the estimate errs high.
 const BYTES_PER_NODE_F64: f64 = 170.0;
 /// The same in f32 storage.
 const BYTES_PER_NODE_F32: f64 = 130.0;
+/// Bytes per lattice node a coupled run adds while it writes a checkpoint: the copy of
+/// the populations as f64 in the checkpoint's order (`Fluid::stored_values`). The S10
+/// coupled benchmark peaked at 257 MB (docs/benchmarks.md, "Memory per lattice node").
+const CHECKPOINT_BYTES_PER_NODE: f64 = 72.0;
 /// Resident bytes independent of the lattice (program, threads, buffers), rounded up.
 const BASE_BYTES: f64 = 16e6;
 /// Bytes per line-probe point: its sample (position and state, 40 B) and its CSV row.
@@ -22,6 +26,10 @@ pub fn estimate_bytes(scene: &Scene) -> f64 {
         let per_node = match f.precision {
             Precision::F64 => BYTES_PER_NODE_F64,
             Precision::F32 => BYTES_PER_NODE_F32,
+        } + if scene.coupling.is_some() {
+            CHECKPOINT_BYTES_PER_NODE
+        } else {
+            0.0
         };
         f.nodes_x as f64 * f.nodes_y as f64 * per_node
     });
