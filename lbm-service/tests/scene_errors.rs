@@ -253,3 +253,26 @@ fn a_container_wider_than_the_lattice_is_refused() {
         );
     }
 }
+
+/// Regression (scene fuzz test): a probe of 129 000 000 points (a typo of 129) was accepted
+/// and the run spent minutes sampling it and writing gigabytes of CSV after its last step.
+/// Now at most 16 points per node of `nodes_x + nodes_y` (the most cells a line crosses).
+#[test]
+fn a_probe_with_more_points_than_the_lattice_resolves_is_refused() {
+    let probe = |points: usize| {
+        format!(
+            "{VALID}\n[[probe]]\nname = \"p\"\nfrom_m = [0.0, 0.0]\nto_m = [0.16, 0.16]\n\
+             points = {points}\n"
+        )
+    };
+    refused(
+        &probe(129_000_000),
+        &[
+            "probe[0].points",
+            "at most 16 points per node",
+            "set `probe[0].points` to at most 512",
+        ],
+    );
+    let (ok, msg) = check(&probe(512));
+    assert!(ok, "{msg}");
+}

@@ -27,6 +27,12 @@ pub const MAX_TAU: f64 = 10.0;
 /// more means a time step or duration given in the wrong units.
 pub const MAX_STEPS: u64 = 10_000_000_000;
 
+/// Most points a line probe may have per node of `nodes_x + nodes_y` (the most lattice
+/// cells a line crosses): the probe interpolates bilinearly, so more points add no
+/// information, while the run samples and writes every one (a typo of 10⁸ points ran for
+/// minutes and wrote gigabytes).
+pub const MAX_PROBE_POINTS_PER_NODE: usize = 16;
+
 /// Collision operator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -758,6 +764,20 @@ impl FluidSection {
                     p.points,
                     "a line probe needs at least 2 points",
                     "set `points` to 2 or more",
+                ));
+            }
+            let most =
+                MAX_PROBE_POINTS_PER_NODE.saturating_mul(self.nodes_x.saturating_add(self.nodes_y));
+            if p.points > most {
+                return Err(SceneError::invalid(
+                    format!("{key}.points"),
+                    p.points,
+                    format!(
+                        "a line probe may have at most {MAX_PROBE_POINTS_PER_NODE} points per \
+                         node of `fluid.nodes_x` + `fluid.nodes_y`, {most} here: more only \
+                         interpolate between the same nodes"
+                    ),
+                    format!("set `{key}.points` to at most {most}"),
                 ));
             }
             for (end, q) in [("from_m", p.from_m), ("to_m", p.to_m)] {
