@@ -12,8 +12,8 @@ const BYTES_PER_NODE_F64: f64 = 170.0;
 /// The same in f32 storage.
 const BYTES_PER_NODE_F32: f64 = 130.0;
 /// Bytes per lattice node a coupled run adds while it writes a checkpoint: the copy of
-/// the populations as f64 in the checkpoint's order (`Fluid::stored_values`). The S10
-/// coupled benchmark peaked at 257 MB (docs/benchmarks.md, "Memory per lattice node").
+/// the populations as f64 in the checkpoint's order (`Fluid::stored_values`; measured in
+/// docs/benchmarks.md, "Memory per lattice node").
 const CHECKPOINT_BYTES_PER_NODE: f64 = 72.0;
 /// Resident bytes independent of the lattice (program, threads, buffers), rounded up.
 const BASE_BYTES: f64 = 16e6;

@@ -43,9 +43,9 @@ top = {{ kind = "periodic" }}
     )
 }
 
-/// The flows' amplitude, lattice units: at Ma = 0.0017 the equilibrium's O(Ma²) error in
-/// the viscous stress (about −4e-5 of ν at amplitude 0.01, the floor it put under the
-/// N = 128 grid) lies far below the spatial error of every grid.
+/// The flows' amplitude, lattice units: small enough (Ma = 0.0017) that the equilibrium's
+/// O(Ma²) error in the viscous stress lies far below the spatial error of every grid
+/// (docs/validation.md gives the floor a larger amplitude leaves).
 const AMPLITUDE: f64 = 0.001;
 
 /// Kinetic energy `Σ ρ |u|² / 2` of the lattice, lattice units.

@@ -8,6 +8,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::error::{finite, positive};
+pub use super::initial::InitialFlow;
+pub use super::obstacle::{ForceCoefficients, Obstacle};
 use super::run::RunSection;
 use super::SceneError;
 use crate::units::LatticeUnits;
@@ -176,89 +178,6 @@ pub struct FluidSection {
     /// Divergence guards.
     #[serde(default)]
     pub guards: Guards,
-}
-
-/// `[fluid.force_coefficients]`: each obstacle's force per unit depth `(F_x, F_y)` as the
-/// drag and lift coefficients `c_D = 2 F_x / (ρ U² L)`, `c_L = 2 F_y / (ρ U² L)`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ForceCoefficients {
-    /// Reference velocity `U` (e.g. the mean inflow velocity).
-    pub velocity_m_s: f64,
-    /// Reference length `L` (e.g. a cylinder's diameter).
-    pub length_m: f64,
-}
-
-/// `[fluid.initial]`: an analytic initial flow on a lattice periodic on all sides, one
-/// period across the domain (`k_x = 2π/L_x`, `k_y = 2π/L_y`, node centres at
-/// `(i + ½) h`), whose exact decay under the Navier–Stokes equations measures the
-/// viscosity the lattice realises (docs/validation.md, "Viscosity from decaying flows").
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum InitialFlow {
-    /// The Taylor–Green vortex (Taylor & Green 1937, Proc. R. Soc. A 158, 499):
-    /// `u_x = −U √(k_y/k_x) cos(k_x x) sin(k_y y)`, `u_y = U √(k_x/k_y) sin(k_x x) cos(k_y y)`,
-    /// `p = −ρ U²/4 [(k_y/k_x) cos(2 k_x x) + (k_x/k_y) cos(2 k_y y)]`; the velocity decays as
-    /// `exp(−ν (k_x² + k_y²) t)`.
-    TaylorGreen {
-        /// Amplitude `U`.
-        amplitude_m_s: f64,
-    },
-    /// A shear wave: `u_x = U sin(k_y y)`, `u_y = 0`, uniform pressure; decays as
-    /// `exp(−ν k_y² t)`.
-    ShearWave {
-        /// Amplitude `U`.
-        amplitude_m_s: f64,
-    },
-}
-
-impl InitialFlow {
-    /// Velocity `(u_x, u_y)` and pressure deviation `p − p_0` at `(x, y)` of a domain of
-    /// size `l` (SI units, fluid density `rho`).
-    pub fn at(&self, x: f64, y: f64, l: [f64; 2], rho: f64) -> ([f64; 2], f64) {
-        let tau = std::f64::consts::TAU;
-        let (kx, ky) = (tau / l[0], tau / l[1]);
-        match *self {
-            InitialFlow::TaylorGreen { amplitude_m_s: u } => {
-                let (ax, ay) = ((ky / kx).sqrt(), (kx / ky).sqrt());
-                let vel = [
-                    -u * ax * (kx * x).cos() * (ky * y).sin(),
-                    u * ay * (kx * x).sin() * (ky * y).cos(),
-                ];
-                let p = -rho * u * u / 4.0
-                    * ((ky / kx) * (2.0 * kx * x).cos() + (kx / ky) * (2.0 * ky * y).cos());
-                (vel, p)
-            }
-            InitialFlow::ShearWave { amplitude_m_s: u } => ([u * (ky * y).sin(), 0.0], 0.0),
-        }
-    }
-
-    /// The velocity's exponential decay rate `ν k²` for viscosity `nu` (1/s).
-    pub fn decay_rate(&self, nu: f64, l: [f64; 2]) -> f64 {
-        let tau = std::f64::consts::TAU;
-        let (kx, ky) = (tau / l[0], tau / l[1]);
-        match self {
-            InitialFlow::TaylorGreen { .. } => nu * (kx * kx + ky * ky),
-            InitialFlow::ShearWave { .. } => nu * ky * ky,
-        }
-    }
-
-    /// The peak speed of the initial field.
-    pub fn peak_speed(&self, l: [f64; 2]) -> f64 {
-        match *self {
-            InitialFlow::TaylorGreen { amplitude_m_s: u } => {
-                u.abs() * (l[0] / l[1]).max(l[1] / l[0]).sqrt()
-            }
-            InitialFlow::ShearWave { amplitude_m_s: u } => u.abs(),
-        }
-    }
-
-    fn amplitude(&self) -> f64 {
-        match *self {
-            InitialFlow::TaylorGreen { amplitude_m_s }
-            | InitialFlow::ShearWave { amplitude_m_s } => amplitude_m_s,
-        }
-    }
 }
 
 /// `[fluid.guards]`: when a run is declared diverged.
@@ -438,29 +357,6 @@ pub struct Patch {
     pub condition: Condition,
 }
 
-/// A static solid obstacle; nodes whose centre lies inside are solid.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
-pub enum Obstacle {
-    /// A disk.
-    Circle {
-        /// Centre.
-        #[serde(deserialize_with = "crate::scene::pair::exact")]
-        center_m: [f64; 2],
-        /// Radius.
-        radius_m: f64,
-    },
-    /// An axis-aligned rectangle.
-    Rectangle {
-        /// Lower-left corner.
-        #[serde(deserialize_with = "crate::scene::pair::exact")]
-        min_m: [f64; 2],
-        /// Upper-right corner.
-        #[serde(deserialize_with = "crate::scene::pair::exact")]
-        max_m: [f64; 2],
-    },
-}
-
 /// Where a fluidization scene's aperture is and how its velocity is imposed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Aperture {
@@ -481,31 +377,6 @@ pub enum ApertureSource {
     Inlet(usize),
     /// A bottom `[[fluid.boundaries.patch]]` with a Zou–He velocity condition.
     BottomPatch,
-}
-
-impl Obstacle {
-    /// The point torques are taken about: the disk's centre, the rectangle's.
-    pub fn centre(&self) -> [f64; 2] {
-        match *self {
-            Obstacle::Circle { center_m, .. } => center_m,
-            Obstacle::Rectangle { min_m, max_m } => {
-                [0.5 * (min_m[0] + max_m[0]), 0.5 * (min_m[1] + max_m[1])]
-            }
-        }
-    }
-
-    /// Whether the point `p` (m) lies inside (boundary included); a node is solid when its
-    /// centre does.
-    pub fn contains(&self, p: [f64; 2]) -> bool {
-        match *self {
-            Obstacle::Circle { center_m, radius_m } => {
-                (p[0] - center_m[0]).hypot(p[1] - center_m[1]) <= radius_m
-            }
-            Obstacle::Rectangle { min_m, max_m } => {
-                (0..2).all(|c| p[c] >= min_m[c] && p[c] <= max_m[c])
-            }
-        }
-    }
 }
 
 /// `[[probe]]`: velocity and density sampled along a line at the end of the run, written
@@ -673,7 +544,7 @@ impl FluidSection {
             &units,
         )?;
         if let Some(flow) = &self.initial {
-            self.validate_initial(flow, &units)?;
+            flow.validate(self, &units)?;
         }
         if let Some(c) = &self.force_coefficients {
             positive("fluid.force_coefficients.velocity_m_s", c.velocity_m_s)?;
@@ -707,39 +578,7 @@ impl FluidSection {
         self.validate_probes(probes)
     }
 
-    fn validate_initial(&self, flow: &InitialFlow, units: &LatticeUnits) -> Result<(), SceneError> {
-        let key = "fluid.initial.amplitude_m_s";
-        finite(key, flow.amplitude())?;
-        let b = &self.boundaries;
-        if Side::ALL
-            .iter()
-            .any(|&s| !matches!(b.side(s), Condition::Periodic))
-            || !b.patch.is_empty()
-            || !self.obstacle.is_empty()
-            || !self.inlet.is_empty()
-        {
-            return Err(SceneError::invalid(
-                "fluid.initial",
-                "present",
-                "an analytic initial flow is one period of a lattice periodic on all sides, \
-                 with no obstacle, inlet or patch",
-                "make all four `fluid.boundaries` periodic and remove obstacles, inlets and \
-                 patches, or remove `[fluid.initial]`",
-            ));
-        }
-        if self.initial_velocity_m_s != [0.0, 0.0] {
-            return Err(SceneError::invalid(
-                "fluid.initial_velocity_m_s",
-                format!("{:?}", self.initial_velocity_m_s),
-                "cannot be combined with `[fluid.initial]`",
-                "remove one of them",
-            ));
-        }
-        let peak = flow.peak_speed(self.size_m());
-        self.validate_velocity(key, [peak, 0.0], units)
-    }
-
-    fn validate_velocity(
+    pub(crate) fn validate_velocity(
         &self,
         key: &str,
         v: [f64; 2],
