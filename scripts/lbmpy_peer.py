@@ -23,7 +23,7 @@ the lattice weights and gives other rows, e.g. 3|c|²−2 for the energy: that i
 choice the API forces to be made explicit), with `compressible=True` (equilibrium moments in ρu, as the
 project's; lbmpy's default is the incompressible form) and the equilibrium truncated at
 second order. Rates as the bench case (`lbm-service/src/bench.rs`: τ = 0.6, MRT with the
-defaults of `MrtRates::resolve` in `protocol/src/scene/fluid.rs`): s_ν = 1/τ on
+defaults of `MrtRates::resolve` in `scene/src/fluid.rs`): s_ν = 1/τ on
 c_x²−c_y² and c_x c_y, s_e = 1.64 on the energy (bulk), s_q = max(8(2−s_ν)/(8−s_ν), 0.8)
 = 0.8 on the energy flux, s_ε = 1.54 on the energy square; lbmpy takes them as
 `relaxation_rates=[s_ν, s_e, s_q, s_ε]` (shear, bulk, then one per remaining group in

@@ -11,8 +11,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use protocol::scene::dem::DemBackend;
-use protocol::scene::Scene;
+use scene::dem::DemBackend;
+use scene::Scene;
 
 use dem::model::Disk;
 use dem::packing::Packing;

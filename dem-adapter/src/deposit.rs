@@ -23,7 +23,7 @@
 //!   the kinetic energy keeps a floor that grows with the normal forces (the bed depth):
 //!   no kinetic-energy threshold fits every sample.
 
-use protocol::scene::dem::DepositSection;
+use scene::dem::DepositSection;
 
 use crate::model::{BlowUp, Dem, Disk};
 use crate::packing::{measure, BedMeasure};

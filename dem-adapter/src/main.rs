@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
-use protocol::scene::dem::DemBackend;
-use protocol::scene::Scene;
+use scene::dem::DemBackend;
+use scene::Scene;
 
 use dem::deposit::{self, measure_dem};
 use dem::output::picture::{self, Colouring};

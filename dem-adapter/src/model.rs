@@ -25,7 +25,7 @@
 //! Forces are summed in the canonical candidate order, so the result is independent of the
 //! detector. Particle ids are array indices and never change.
 
-use protocol::scene::dem::DemBackend;
+use scene::dem::DemBackend;
 
 use crate::contact::{effective_mass, ContactLaw, DiskKinematics, PairForce};
 use crate::detect::{detector, Candidates, ContactDetector};

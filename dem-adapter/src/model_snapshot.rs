@@ -139,7 +139,7 @@ mod tests {
     use crate::contact::{ContactLaw, LinearSpringDashpot, RegularizedCoulomb};
     use crate::model::DemParams;
     use crate::Disk;
-    use protocol::scene::dem::DemBackend;
+    use scene::dem::DemBackend;
 
     fn model() -> Dem {
         let disks: Vec<Disk> = (0..12)

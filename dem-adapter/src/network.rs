@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use protocol::scene::Scene;
+use scene::Scene;
 
 use dem::model::Disk;
 use dem::setup;

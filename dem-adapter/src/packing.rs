@@ -1,7 +1,7 @@
 //! Packing files and the measurement of a deposited bed.
 //!
 //! The file format is shared with the LBM service and lives with the scene schema
-//! ([`protocol::scene::packing`], re-exported here): `#` header lines, then
+//! ([`scene::packing`], re-exported here): `#` header lines, then
 //! `id x_m y_m radius_m` per disk.
 //!
 //! Measurement (documented in docs/dem.md):
@@ -11,7 +11,7 @@
 //! - solid fraction `Φ_0`: the area of the disks below `y = H_0` (disks cut by the line
 //!   count with their circular segment) over `L·H_0`.
 
-pub use protocol::scene::packing::{Packing, PackingError};
+pub use scene::packing::{Packing, PackingError};
 
 /// Bed height and solid fraction of a packing (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]

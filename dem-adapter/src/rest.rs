@@ -17,7 +17,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use protocol::scene::Scene;
+use scene::Scene;
 
 use dem::deposit::kinetic_energy_ratio;
 use dem::setup;
@@ -79,7 +79,7 @@ pub fn run(a: &RestArgs) -> Result<(), Box<dyn std::error::Error>> {
     let backend = match &a.backend {
         None => None,
         Some(n) => Some(
-            protocol::scene::dem::DemBackend::from_name(n)
+            scene::dem::DemBackend::from_name(n)
                 .ok_or_else(|| format!("--backend {n}: expected `cell_list` or `rapier`"))?,
         ),
     };

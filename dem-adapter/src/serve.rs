@@ -17,9 +17,9 @@ use std::path::Path;
 
 use protocol::coupling::{AdapterSide, HandshakeError, Incoming, PeerStop, StepError};
 use protocol::messages::{particles_hash, Hello, HydroForce, ParticleState};
-use protocol::scene::dem::DemBackend;
-use protocol::scene::Scene;
 use protocol::transport::{AdapterRole, Transport, TransportError};
+use scene::dem::DemBackend;
+use scene::Scene;
 
 use crate::checkpoint::{self, CheckpointError};
 use crate::model::{BlowUp, ExternalError};

@@ -4,9 +4,9 @@
 
 use std::path::Path;
 
-use protocol::scene::dem::{DemBackend, DemSection};
-use protocol::scene::fluid::MAX_STEPS;
-use protocol::scene::{Scene, SceneError};
+use scene::dem::{DemBackend, DemSection};
+use scene::fluid::MAX_STEPS;
+use scene::{Scene, SceneError};
 
 use crate::contact::{ContactLaw, LinearSpringDashpot, RegularizedCoulomb};
 use crate::deposit;

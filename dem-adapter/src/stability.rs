@@ -8,7 +8,7 @@
 
 use std::path::PathBuf;
 
-use protocol::scene::Scene;
+use scene::Scene;
 
 use dem::setup;
 use dem::Dem;

@@ -12,8 +12,8 @@ use dem::setup;
 use dem::walls::container;
 use dem::Dem;
 use proptest::prelude::*;
-use protocol::scene::dem::DemBackend;
-use protocol::scene::Scene;
+use scene::dem::DemBackend;
+use scene::Scene;
 
 /// Exact contacts by brute force through the shared geometry: (wall, i, j, overlap, n).
 fn brute(

@@ -9,7 +9,7 @@
 use dem::contact::{ContactLaw, LinearSpringDashpot, RegularizedCoulomb};
 use dem::walls::container;
 use dem::{Dem, DemParams, Disk};
-use protocol::scene::dem::DemBackend;
+use scene::dem::DemBackend;
 
 #[test]
 fn loaded_contact_at_rest_does_not_chatter() {

@@ -9,7 +9,7 @@ use std::path::Path;
 use dem::model::BlowUpKind;
 use dem::setup::{self, SetupError};
 use dem::{Dem, Disk};
-use protocol::scene::Scene;
+use scene::Scene;
 
 fn scene(extra: &str) -> Scene {
     let text = format!(

@@ -14,7 +14,7 @@ use dem::deposit;
 use dem::packing::{measure, Packing};
 use dem::setup;
 use dem::Dem;
-use protocol::scene::Scene;
+use scene::Scene;
 
 /// Table I of the paper: (N, H_0 in mm, Φ_0).
 const TABLE_I: [(usize, f64, f64); 10] = [

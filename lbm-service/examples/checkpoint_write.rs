@@ -12,11 +12,11 @@
 use std::time::Instant;
 
 use lbm::checkpoint::{write_fluid, ServiceState};
+use lbm::coverage::SolidFraction;
 use lbm::geometry::Geometry;
 use lbm::lattice::Q;
 use lbm::psm::{Disk, ParticleMap};
 use protocol::checkpoint::file::{self, Kind};
-use protocol::scene::coupling::SolidFraction;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (nx, ny, particles) = (1385, 801, 5000);

@@ -24,7 +24,7 @@ use std::time::Instant;
 use lbm::bench::median;
 use lbm::fluid::Fluid;
 use lbm::psm::{Disk, ParticleMap};
-use protocol::scene::Scene;
+use scene::Scene;
 
 /// Steps per block of coupled or fluid-only steps.
 const BLOCK: usize = 10;
@@ -75,14 +75,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         })
         .collect();
     let mut fluid = Fluid::from_scene(fl);
+    let method = lbm::coupled::solid_fraction(coupling.solid_fraction);
     let mut map = ParticleMap::default();
-    map.update(&geo, &disks, coupling.solid_fraction, tolerance);
+    map.update(&geo, &disks, method, tolerance);
     for (k, d) in disks.iter_mut().enumerate() {
         let stagger = (k as f64 * golden * 7.0).fract() * 30.0;
         d.x += moves[k][0] * stagger;
         d.y += moves[k][1] * stagger;
     }
-    map.update(&geo, &disks, coupling.solid_fraction, tolerance);
+    map.update(&geo, &disks, method, tolerance);
     let mut forces = vec![[0.0; 3]; disks.len()];
     let mut parts: [Vec<f64>; 4] = Default::default();
     let (mut remapped, mut relisted) = (0, 0);
@@ -92,7 +93,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             d.y += m[1];
         }
         let t = Instant::now();
-        map.update(&geo, &disks, coupling.solid_fraction, tolerance);
+        map.update(&geo, &disks, method, tolerance);
         parts[0].push(t.elapsed().as_secs_f64());
         remapped += map.remapped;
         relisted += map.relisted;

@@ -14,14 +14,15 @@ use std::time::{Duration, Instant};
 
 use protocol::coupling::{Expected, Incoming, ServiceSide, StepError, Timeouts};
 use protocol::messages::{HydroForce, ParticleState};
-use protocol::scene::coupling::CouplingSection;
-use protocol::scene::Scene;
 use protocol::transport::{ServiceRole, Transport, TransportError};
-use protocol::units::LatticeUnits;
+use scene::coupling::CouplingSection;
+use scene::units::LatticeUnits;
+use scene::Scene;
 use serde::Serialize;
 
 use crate::checkpoint::{Restart, Schedule, ServiceState, WallTimes};
 pub use crate::coupled_error::CoupledError;
+use crate::coverage::SolidFraction;
 use crate::fluid::Fluid;
 use crate::fluidization::control::{FluidizationSummary, Injection};
 use crate::guard;
@@ -96,6 +97,14 @@ pub struct CoupledSummary {
     /// The newest checkpoint written, relative to the run directory.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub last_checkpoint: Option<String>,
+}
+
+/// The kernel's solid-fraction method for the scene's `[coupling] solid_fraction`.
+pub fn solid_fraction(method: scene::coupling::SolidFraction) -> SolidFraction {
+    match method {
+        scene::coupling::SolidFraction::Exact => SolidFraction::Exact,
+        scene::coupling::SolidFraction::CellCentre => SolidFraction::CellCentre,
+    }
 }
 
 /// Delay between the frames of `animation.gif`.
@@ -378,7 +387,11 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                 expected: fluid.geo.nx * fluid.geo.ny * crate::lattice::Q,
             });
         }
-        map = ParticleMap::new(&fluid.geo, &r.footprints, coupling.solid_fraction);
+        map = ParticleMap::new(
+            &fluid.geo,
+            &r.footprints,
+            solid_fraction(coupling.solid_fraction),
+        );
         if let (Some(inj), Some(state)) = (injection.as_mut(), &r.state.injection) {
             inj.restore(state, out)?;
         }
@@ -583,7 +596,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         map.update(
             &fluid.geo,
             &disks,
-            coupling.solid_fraction,
+            solid_fraction(coupling.solid_fraction),
             coupling.remap_tolerance_cells,
         );
         samples.remapped.push(map.remapped);

@@ -14,10 +14,10 @@ use lbm::coupled_error::CoupledError;
 use lbm::run::RunOptions;
 use protocol::coupling::{HandshakeError, Refusal, ServiceSide, Timeouts};
 use protocol::messages::{particles_hash, scene_hash};
-use protocol::scene::packing::Packing;
-use protocol::scene::Scene;
 use protocol::transport::ipc::{IpcConfig, IpcService};
 use protocol::transport::RunId;
+use scene::packing::Packing;
+use scene::Scene;
 
 /// How long the service's receive of the states polls before it sleeps
 /// ([`IpcConfig::spin`]).
@@ -93,7 +93,7 @@ fn scene_particles(scene: &Scene, scene_path: &Path) -> Result<SceneParticles, S
         let packing = Packing::read(&path).map_err(|e| format!("{e} (dem.packing_file)"))?;
         Ok(SceneParticles {
             count: packing.disks.len(),
-            hash: packing.particles_hash(),
+            hash: particles_hash(packing.disks.iter().copied()),
             source: format!(
                 "packing file {}",
                 std::path::absolute(&path).unwrap_or(path).display()

@@ -13,6 +13,16 @@
 //! compares it with fine sampling), so the only modelling error of the solid fraction is the
 //! partially saturated method's own: a cell is a uniform mixture of fluid and solid.
 
+/// How the solid fraction of a lattice cell is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SolidFraction {
+    /// Exact area of the cell inside the disk ([`cell_fraction`], default).
+    #[default]
+    Exact,
+    /// 1 if the cell centre lies inside the disk, else 0 (a staircase boundary).
+    CellCentre,
+}
+
 /// `∫_0^x √(R² − t²) dt = ½ (x s + R² asin(x/R))` for |x| ≤ R, `s = √(R² − x²)`, with the
 /// arcsine taken as `atan2(x, s)` of the same computed `s`: near |x| = R, where `s` carries
 /// a large relative round-off, the two terms' errors then cancel to first order (the

@@ -1,9 +1,9 @@
 //! The fluid state of one lattice and its construction from a scene.
 
-use protocol::scene::fluid::{
-    self as scene, Collision, Condition, FluidSection, InitialFlow, Profile, Side,
+use scene::fluid::{
+    Collision, Condition, FluidSection, InitialFlow, Precision as ScenePrecision, Profile, Side,
 };
-use protocol::units::LatticeUnits;
+use scene::units::LatticeUnits;
 
 use crate::boundary::inlet::InletNodes;
 use crate::boundary::Edge;
@@ -233,8 +233,8 @@ impl Fluid {
             .map(|u| units.velocity_to_lattice(u));
         let inlets = inlets_from_scene(fluid, &units, &geo);
         let precision = match fluid.precision {
-            scene::Precision::F64 => Precision::F64,
-            scene::Precision::F32 => Precision::F32,
+            ScenePrecision::F64 => Precision::F64,
+            ScenePrecision::F32 => Precision::F32,
         };
         let h = fluid.spacing_m;
         let owner = (0..geo.ny)

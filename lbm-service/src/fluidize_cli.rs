@@ -9,8 +9,8 @@ use lbm::fluidization::detect::{analyze, Analysis, Detector};
 use lbm::fluidization::paper::{self, Request};
 use lbm::fluidization::{figure, record};
 use lbm::output::{atomic, run_dir};
-use protocol::scene::fluidization::Until;
-use protocol::scene::Scene;
+use scene::fluidization::Until;
+use scene::Scene;
 
 use crate::coupled_cli::CoupledArgs;
 

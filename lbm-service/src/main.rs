@@ -4,8 +4,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use protocol::scene::fluid::Side;
-use protocol::scene::Scene;
+use scene::fluid::Side;
+use scene::Scene;
 
 mod bench_cli;
 mod coupled_cli;
@@ -145,7 +145,7 @@ fn check(path: &Path) -> Result<(), String> {
                 "  Re               {:.6}  (peak prescribed speed × domain width / ν)",
                 u.reynolds(vmax, size[0])
             );
-            let mrt = f.collision == protocol::scene::fluid::Collision::Mrt;
+            let mrt = f.collision == scene::fluid::Collision::Mrt;
             let nu = (u.tau - 0.5) / 3.0;
             if let Some(w) =
                 lbm::stability::cell_reynolds_warning(mrt, u.velocity_to_lattice(vmax), nu)

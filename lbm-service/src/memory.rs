@@ -2,8 +2,8 @@
 //! the refusal of a scene that cannot fit in the machine's available memory (rather than
 //! an abort on allocation half-way into the run).
 
-use protocol::scene::fluid::Precision;
-use protocol::scene::Scene;
+use scene::fluid::Precision;
+use scene::Scene;
 
 /// Peak resident bytes per lattice node of a run in f64: the populations, the geometry
 /// and the output fields, from the peak RSS of fluid-only cavity

@@ -4,7 +4,7 @@
 //! the scene gives `[fluid.force_coefficients]`, the drag and lift coefficients
 //! `c_D = 2 F_x / (ρ U² L)`, `c_L = 2 F_y / (ρ U² L)`.
 
-use protocol::scene::fluid::FluidSection;
+use scene::fluid::FluidSection;
 use serde::Serialize;
 
 use crate::fluid::Fluid;

@@ -16,7 +16,7 @@
 use std::f64::consts::PI;
 use std::time::Instant;
 
-use protocol::scene::coupling::SolidFraction;
+use crate::coverage::SolidFraction;
 
 use crate::boundary::Edge;
 use crate::fluid::Fluid;

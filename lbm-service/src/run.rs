@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use protocol::scene::fluid::{Condition, FluidSection};
-use protocol::scene::Scene;
-use protocol::units::LatticeUnits;
+use scene::fluid::{Condition, FluidSection};
+use scene::units::LatticeUnits;
+use scene::Scene;
 use serde::Serialize;
 
 use crate::fluid::Fluid;

@@ -69,9 +69,9 @@ pub fn operator(mrt: bool, tau: f64) -> Operator {
     let s = 1.0 / tau;
     if mrt {
         Operator::Mrt(Mrt::new(
-            protocol::scene::fluid::DEFAULT_S_E,
-            protocol::scene::fluid::DEFAULT_S_EPS,
-            protocol::scene::fluid::default_s_q(s),
+            scene::fluid::DEFAULT_S_E,
+            scene::fluid::DEFAULT_S_EPS,
+            scene::fluid::default_s_q(s),
             s,
         ))
     } else {

@@ -2,8 +2,8 @@
 //! fixed disk in a periodic array, with the wall time of each run.
 
 use clap::Args;
+use lbm::coverage::SolidFraction;
 use lbm::periodic_array::run;
-use protocol::scene::coupling::SolidFraction;
 
 /// Options of `lbm-service work-precision`.
 #[derive(Args)]

@@ -129,11 +129,7 @@ fn stub_adapter_receives_the_forces_the_fluid_computed() {
     let mut fluid = Fluid::from_scene(fl);
     let mut disks = Vec::new();
     disks_of(&[state], &units, &scene.coupling_or_default(), &mut disks);
-    let map = ParticleMap::new(
-        &fluid.geo,
-        &disks,
-        protocol::scene::coupling::SolidFraction::Exact,
-    );
+    let map = ParticleMap::new(&fluid.geo, &disks, lbm::coverage::SolidFraction::Exact);
     let mut out_l = [[0.0; 3]];
     for (n, got) in received.iter().enumerate() {
         fluid.step_with_particles(&map, &disks, &mut out_l);

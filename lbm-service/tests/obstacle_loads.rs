@@ -113,7 +113,7 @@ fn coefficients_follow_the_loads() {
 #[ignore]
 fn cylinder_in_a_channel_at_re_20_against_schafer_turek() {
     let root = common::workspace();
-    let scene = protocol::scene::Scene::load(&root.join("scenarios/channel/cylinder_re20.toml"))
+    let scene = scene::Scene::load(&root.join("scenarios/channel/cylinder_re20.toml"))
         .unwrap_or_else(|e| panic!("{e}"));
     let section = scene.fluid.as_ref().expect("[fluid]");
     let mut fluid = Fluid::from_scene(section);

@@ -5,13 +5,13 @@ mod common;
 
 use common::max_or_nan;
 use lbm::boundary::Edge;
+use lbm::coverage::SolidFraction;
 use lbm::fluid::Fluid;
 use lbm::geometry::Geometry;
 use lbm::momentum_balance::body_force_input;
 use lbm::psm::{Disk, ParticleMap};
 use lbm::stability::operator;
 use lbm::storage::Precision;
-use protocol::scene::coupling::SolidFraction;
 
 fn periodic_box(n: usize, mrt: bool, tau: f64, precision: Precision) -> Fluid {
     let p = Edge::Periodic;

@@ -8,11 +8,11 @@ mod common;
 
 use common::max_or_nan;
 use lbm::boundary::Edge;
+use lbm::coverage::SolidFraction;
 use lbm::fluid::Fluid;
 use lbm::geometry::Geometry;
 use lbm::psm::{Disk, ParticleMap};
 use lbm::stability::operator;
-use protocol::scene::coupling::SolidFraction;
 
 /// Force x on a disk (R = 6 h, centred between the walls of an 96 × 41 channel, periodic in
 /// x) dragged at U = (2e-4, 2e-5) c from rest, per step, and the number of footprint

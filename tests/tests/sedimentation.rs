@@ -18,7 +18,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use chimney_tests::{binary, max_or_nan, run_within, workspace, Scratch};
-use protocol::scene::Scene;
+use scene::Scene;
 
 #[allow(dead_code)]
 #[path = "../../lbm-service/src/track.rs"]

@@ -11,7 +11,7 @@ pub mod rapier;
 pub use cell_list::CellList;
 pub use rapier::RapierDetector;
 
-use protocol::scene::dem::DemBackend;
+use scene::dem::DemBackend;
 
 use crate::walls::Wall;
 

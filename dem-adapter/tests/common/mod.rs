@@ -4,7 +4,7 @@
 use dem::contact::{ContactLaw, LinearSpringDashpot, RegularizedCoulomb};
 use dem::walls::Wall;
 use dem::DemParams;
-use protocol::scene::dem::DemBackend;
+use scene::dem::DemBackend;
 
 /// Parameters of the paper (Sec. III A) per unit depth, no gravity, given walls and step.
 pub fn params(e: f64, mu: f64, k_t: f64, clip: bool, dt: f64, walls: Vec<Wall>) -> DemParams {

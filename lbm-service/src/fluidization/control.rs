@@ -10,9 +10,9 @@ use std::ops::Range;
 use std::path::Path;
 
 use protocol::messages::ParticleState;
-use protocol::scene::fluid::ApertureSource;
-use protocol::scene::fluidization::{FluidizationSection, Until};
-use protocol::scene::Scene;
+use scene::fluid::ApertureSource;
+use scene::fluidization::{FluidizationSection, Until};
+use scene::Scene;
 use serde::{Deserialize, Serialize};
 
 use super::detect::{analyze, is_steady, Analysis, Detector, Regime};

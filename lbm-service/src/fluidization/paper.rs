@@ -204,7 +204,7 @@ pub struct Request {
     /// Aperture width in lattice spacings.
     pub di_cells: usize,
     /// `until` of the `[fluidization]` table.
-    pub until: protocol::scene::fluidization::Until,
+    pub until: scene::fluidization::Until,
     /// How the domain is closed.
     pub closure: Closure,
 }
@@ -372,9 +372,9 @@ frame_every_steps = 6250
 #[cfg(test)]
 mod tests {
     use super::*;
-    use protocol::scene::fluid::ApertureSource;
-    use protocol::scene::fluidization::Until;
-    use protocol::scene::Scene;
+    use scene::fluid::ApertureSource;
+    use scene::fluidization::Until;
+    use scene::Scene;
 
     fn request() -> Request {
         Request {

@@ -49,9 +49,9 @@ impl Roi {
 mod tests {
     use super::*;
     use crate::boundary::Edge;
+    use crate::coverage::SolidFraction;
     use crate::geometry::Geometry;
     use crate::psm::Disk;
-    use protocol::scene::coupling::SolidFraction;
 
     #[test]
     fn profile_matches_the_solid_fraction_field() {

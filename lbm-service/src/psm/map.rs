@@ -33,7 +33,7 @@
 
 use std::cell::RefCell;
 
-use protocol::scene::coupling::SolidFraction;
+use crate::coverage::SolidFraction;
 use rayon::prelude::*;
 
 use super::{prefetch, prefetch_all, Disk};

@@ -249,11 +249,11 @@ fn collide_run<S: Stored, C: Collide>(
 mod tests {
     use crate::boundary::Edge;
     use crate::collision::Mrt;
+    use crate::coverage::SolidFraction;
     use crate::geometry::Geometry;
     use crate::lattice::{equilibrium, Q};
     use crate::psm::{collide_cell, Cover, Disk, ParticleMap};
     use crate::stream_collide::{gather, step, step_with, InPlace, Layout, Particles, Pull};
-    use protocol::scene::coupling::SolidFraction;
 
     /// Every span cell of a step equals the general path's collision of the same cell
     /// (gather, then `collide_cell` with the span's single cover), and the span forces sum

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, Ordering};
 
-use protocol::scene::Scene;
+use scene::Scene;
 
 /// The repository root (the workspace).
 pub fn workspace() -> PathBuf {

@@ -16,13 +16,13 @@ use super::SceneError;
 #[serde(deny_unknown_fields)]
 pub struct Inlet {
     /// Lower-left corner, m.
-    #[serde(deserialize_with = "crate::scene::pair::exact")]
+    #[serde(deserialize_with = "crate::pair::exact")]
     pub min_m: [f64; 2],
     /// Upper-right corner, m.
-    #[serde(deserialize_with = "crate::scene::pair::exact")]
+    #[serde(deserialize_with = "crate::pair::exact")]
     pub max_m: [f64; 2],
     /// The injection velocity `[0, U]`, m/s (vertical: upwards, or 0).
-    #[serde(deserialize_with = "crate::scene::pair::exact")]
+    #[serde(deserialize_with = "crate::pair::exact")]
     pub velocity_m_s: [f64; 2],
 }
 

@@ -82,7 +82,7 @@ pub struct DemSection {
     pub fluid_density_kg_m3: Option<f64>,
     /// Gravitational acceleration `g`.
     #[serde(default = "default_gravity")]
-    #[serde(deserialize_with = "crate::scene::pair::exact")]
+    #[serde(deserialize_with = "crate::pair::exact")]
     pub gravity_m_s2: [f64; 2],
     /// The DEM time step `Δt_D`. Absent: `λ Δt_cr`. Present: refused if above `λ Δt_cr`.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -155,11 +155,11 @@ pub struct FluidSection {
     pub precision: Precision,
     /// Body force density (N/m³), e.g. a pressure gradient driving a periodic channel.
     #[serde(default)]
-    #[serde(deserialize_with = "crate::scene::pair::exact")]
+    #[serde(deserialize_with = "crate::pair::exact")]
     pub body_force_n_m3: [f64; 2],
     /// Initial uniform velocity of the fluid.
     #[serde(default)]
-    #[serde(deserialize_with = "crate::scene::pair::exact")]
+    #[serde(deserialize_with = "crate::pair::exact")]
     pub initial_velocity_m_s: [f64; 2],
     /// An analytic initial flow in place of the uniform one (`[fluid.initial]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -290,13 +290,13 @@ pub enum Condition {
     /// (Ladd 1994): the cavity lid.
     MovingWall {
         /// Wall velocity (only the tangential component is meaningful).
-        #[serde(deserialize_with = "crate::scene::pair::exact")]
+        #[serde(deserialize_with = "crate::pair::exact")]
         velocity_m_s: [f64; 2],
     },
     /// Zou–He (1997) velocity boundary on the boundary nodes.
     Velocity {
         /// Velocity (the mean velocity for a parabolic profile).
-        #[serde(deserialize_with = "crate::scene::pair::exact")]
+        #[serde(deserialize_with = "crate::pair::exact")]
         velocity_m_s: [f64; 2],
         /// Profile across the side or patch.
         #[serde(default)]
@@ -388,10 +388,10 @@ pub struct Probe {
     /// File name stem; letters, digits, `_` and `-`.
     pub name: String,
     /// First end point.
-    #[serde(deserialize_with = "crate::scene::pair::exact")]
+    #[serde(deserialize_with = "crate::pair::exact")]
     pub from_m: [f64; 2],
     /// Second end point.
-    #[serde(deserialize_with = "crate::scene::pair::exact")]
+    #[serde(deserialize_with = "crate::pair::exact")]
     pub to_m: [f64; 2],
     /// Number of equally spaced points including both ends (at least 2).
     pub points: usize,

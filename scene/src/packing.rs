@@ -1,6 +1,7 @@
 //! Packing files: the initial disks of a scene (`dem.packing_file`), read by both the DEM
 //! adapter (to build its model) and the LBM service (to know the particle count and the
-//! particle data the handshake compares, [`crate::messages::particles_hash`]).
+//! particle data the handshake compares, `protocol::messages::particles_hash` of
+//! [`Packing::disks`]).
 //!
 //! A packing file is plain text: `#` header lines `# key: value` (what the packing is,
 //! how it was made, and its measured bed height and solid fraction), then one line per
@@ -49,12 +50,6 @@ impl Packing {
             .iter()
             .find(|(k, _)| k == key)
             .map(|(_, v)| v.as_str())
-    }
-
-    /// [`crate::messages::particles_hash`] of the disks as read: what a side that loaded
-    /// this packing announces or expects in the handshake.
-    pub fn particles_hash(&self) -> u64 {
-        crate::messages::particles_hash(self.disks.iter().copied())
     }
 
     /// The file's text.

@@ -10,7 +10,7 @@ pub enum Obstacle {
     /// A disk.
     Circle {
         /// Centre.
-        #[serde(deserialize_with = "crate::scene::pair::exact")]
+        #[serde(deserialize_with = "crate::pair::exact")]
         center_m: [f64; 2],
         /// Radius.
         radius_m: f64,
@@ -18,10 +18,10 @@ pub enum Obstacle {
     /// An axis-aligned rectangle.
     Rectangle {
         /// Lower-left corner.
-        #[serde(deserialize_with = "crate::scene::pair::exact")]
+        #[serde(deserialize_with = "crate::pair::exact")]
         min_m: [f64; 2],
         /// Upper-right corner.
-        #[serde(deserialize_with = "crate::scene::pair::exact")]
+        #[serde(deserialize_with = "crate::pair::exact")]
         max_m: [f64; 2],
     },
 }

@@ -1,4 +1,6 @@
-//! Scene files: TOML, SI units, typed with serde and `deny_unknown_fields`.
+//! Scene files of the chimney co-simulation: TOML, SI units, typed with serde and
+//! `deny_unknown_fields`; their packing files (`packing`); the conversion between SI and
+//! lattice units that their derived quantities use (`units`).
 //!
 //! Which stages a run needs follows from what the scene contains: a scene with a `[fluid]`
 //! table has a lattice, a scene with a `[dem]` table has particles. A scene is loaded with
@@ -17,6 +19,7 @@ pub mod output;
 pub mod packing;
 pub mod pair;
 pub mod run;
+pub mod units;
 
 use std::path::{Path, PathBuf};
 
