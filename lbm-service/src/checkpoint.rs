@@ -62,6 +62,10 @@ pub struct WallTimes {
     pub analysis_s: f64,
     /// The frames and the animation.
     pub pictures_s: f64,
+    /// Writing the fluid half of the checkpoints (absent from records written before it
+    /// was kept: zero).
+    #[serde(default)]
+    pub checkpoints_s: f64,
 }
 
 impl ServiceState {

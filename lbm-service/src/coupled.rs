@@ -84,6 +84,9 @@ pub struct CoupledSummary {
     pub analysis_wall_s: f64,
     /// Wall time of the frames and the animation, s.
     pub pictures_wall_s: f64,
+    /// Wall time of writing the checkpoints' fluid half (populations, particle map, record;
+    /// the adapter writes its half, the particle states, before it sends them), s.
+    pub checkpoints_wall_s: f64,
     /// Scenes with `[fluidization]`: the regime, `H_0`, `t_0`, `V_0`, the final fluidized
     /// height and why the run stopped.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
@@ -126,6 +129,8 @@ struct Samples {
     analysis: f64,
     /// Total time drawing frames.
     pictures: f64,
+    /// Total time writing the fluid half of the checkpoints.
+    checkpoints: f64,
 }
 
 impl Samples {
@@ -539,6 +544,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         if let Some(sch) = schedule.as_mut().filter(|s| s.pending == Some(done)) {
             // Both halves after `done` steps: the adapter's is on disk (it sent the
             // states after writing it), the fluid has not moved since.
+            let writing = Instant::now();
             series.sync()?;
             if let Some(tr) = tracks.as_mut() {
                 tr.sync()?;
@@ -563,9 +569,13 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                     run_s: before.run_s + t0.elapsed().as_secs_f64(),
                     analysis_s: before.analysis_s + samples.analysis,
                     pictures_s: before.pictures_s + samples.pictures,
+                    // Up to this record's own writing, which only this part's summary counts.
+                    checkpoints_s: before.checkpoints_s + samples.checkpoints,
                 },
             };
-            match sch.complete(&state, &fluid.stored_values(), &map, run_scene_hash) {
+            let written = sch.complete(&state, &fluid.stored_values(), &map, run_scene_hash);
+            samples.checkpoints += writing.elapsed().as_secs_f64();
+            match written {
                 Ok(dir) => {
                     last_checkpoint = dir.strip_prefix(out).ok().map(|p| p.display().to_string());
                 }
@@ -751,6 +761,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     }
     let analysis_wall_s = before.analysis_s + samples.analysis;
     let pictures_wall_s = before.pictures_s + samples.pictures;
+    let checkpoints_wall_s = before.checkpoints_s + samples.checkpoints;
     if failure.is_none() {
         let phi = map.solid_fraction(fl.nodes_x, n_nodes);
         write_fields(&fluid, &units, Some(&phi), &out.join("fluid_final.vti"))?;
@@ -787,6 +798,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         step_breakdown: samples.breakdown(fl.nodes_y, n_nodes, particle_count, fluid_only),
         analysis_wall_s,
         pictures_wall_s,
+        checkpoints_wall_s,
         fluidization,
         resumed_from_steps: resumed_from,
         last_checkpoint,
