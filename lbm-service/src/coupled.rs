@@ -347,6 +347,10 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
             }
         })?;
 
+    let initial = match restart {
+        None => crate::run::initial_states(fl)?,
+        Some(_) => None,
+    };
     if let Some(&id) = scene
         .output
         .track_particles
@@ -379,6 +383,9 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         );
     }
     let mut fluid = Fluid::from_scene(fl);
+    if let Some(states) = &initial {
+        fluid.set_initial_states(states);
+    }
     let n_nodes = fl.nodes_x * fl.nodes_y;
     let mut injection = Injection::of_scene(scene);
     let mut map = ParticleMap::default();

@@ -11,6 +11,9 @@ use crate::output::atomic::WriteError;
 /// Why a coupled run failed.
 #[derive(Debug, thiserror::Error)]
 pub enum CoupledError {
+    /// `[fluid.initial_field]` cannot be used.
+    #[error(transparent)]
+    InitialField(#[from] crate::initial_field::InitialFieldError),
     /// The handshake failed or was refused.
     #[error("handshake with the DEM adapter failed: {0}")]
     Handshake(#[from] HandshakeError),

@@ -10,6 +10,7 @@ use crate::boundary::Edge;
 use crate::collision::Collide;
 use crate::collision::{Bgk, Mrt};
 use crate::geometry::Geometry;
+use crate::initial_field::NodeStates;
 use crate::lattice::{equilibrium, CX, CY, Q};
 use crate::momentum_balance;
 use crate::psm::{self, Disk, ParticleMap};
@@ -239,11 +240,7 @@ impl Fluid {
         let h = fluid.spacing_m;
         let owner = (0..geo.ny)
             .flat_map(|y| (0..geo.nx).map(move |x| (x, y)))
-            .map(|(x, y)| {
-                let centre = [(x as f64 + 0.5) * h, (y as f64 + 0.5) * h];
-                let k = fluid.obstacle.iter().position(|o| o.contains(centre));
-                k.map_or(u32::MAX, |k| k as u32)
-            })
+            .map(|(x, y)| fluid.obstacle_at(x, y).map_or(u32::MAX, |k| k as u32))
             .collect();
         let centres = fluid
             .obstacle
@@ -270,21 +267,32 @@ impl Fluid {
         units: &LatticeUnits,
     ) {
         let (h, size, rho_f) = (section.spacing_m, section.size_m(), section.density_kg_m3);
-        let state = |x: usize, y: usize| {
+        self.set_equilibrium(|x, y| {
             let (u, p) = flow.at((x as f64 + 0.5) * h, (y as f64 + 0.5) * h, size, rho_f);
             let rho = 1.0 + 3.0 * p / (rho_f * units.c * units.c);
-            equilibrium(
-                rho,
-                units.velocity_to_lattice(u[0]),
-                units.velocity_to_lattice(u[1]),
-            )
+            (rho, u.map(|c| units.velocity_to_lattice(c)))
+        });
+    }
+
+    /// Sets every node to the equilibrium of its density and velocity in `states`
+    /// (lattice units; `[fluid.initial_field]`, `crate::initial_field`).
+    pub fn set_initial_states(&mut self, states: &NodeStates) {
+        let nx = self.geo.nx;
+        self.set_equilibrium(|x, y| (states.rho[y * nx + x], states.u[y * nx + x]));
+    }
+
+    /// Sets node `(x, y)` to the equilibrium of `state(x, y) = (ρ, u)`, lattice units.
+    fn set_equilibrium(&mut self, state: impl Fn(usize, usize) -> (f64, [f64; 2])) {
+        let f = |x: usize, y: usize| {
+            let (rho, [ux, uy]) = state(x, y);
+            equilibrium(rho, ux, uy)
         };
         let geo = &self.geo;
         self.lattice = match self.lattice {
-            Lattice::F64(_) => Lattice::F64(InPlace::new(geo, |x, y, i| state(x, y)[i])),
-            Lattice::F32(_) => Lattice::F32(InPlace::new(geo, |x, y, i| {
-                Stored::store(state(x, y)[i], i)
-            })),
+            Lattice::F64(_) => Lattice::F64(InPlace::new(geo, |x, y, i| f(x, y)[i])),
+            Lattice::F32(_) => {
+                Lattice::F32(InPlace::new(geo, |x, y, i| Stored::store(f(x, y)[i], i)))
+            }
         };
     }
 
@@ -510,13 +518,9 @@ pub fn geometry_from_scene(fluid: &FluidSection, units: &LatticeUnits) -> Geomet
             })
             .collect()
     };
-    let mut solid = vec![false; nx * ny];
-    for y in 0..ny {
-        for x in 0..nx {
-            let (px, py) = (centre(x), centre(y));
-            solid[y * nx + x] = fluid.obstacle.iter().any(|o| o.contains([px, py]));
-        }
-    }
+    let solid = (0..ny)
+        .flat_map(|y| (0..nx).map(move |x| fluid.obstacle_at(x, y).is_some()))
+        .collect();
     Geometry::new(
         nx,
         ny,

@@ -13,6 +13,7 @@ pub mod fluid;
 pub mod fluidization;
 pub mod geometry;
 pub mod guard;
+pub mod initial_field;
 pub mod interrupt;
 pub mod lattice;
 pub mod memory;

@@ -77,7 +77,13 @@ enum Command {
 /// Reads and validates a scene, and refuses one whose run cannot fit in the available
 /// memory.
 fn load(path: &Path) -> Result<Scene, String> {
-    let scene = Scene::load(path).map_err(|e| e.to_string())?;
+    let mut scene = Scene::load(path).map_err(|e| e.to_string())?;
+    // The run reads the initial field, and keeps the scene in its directory, with the
+    // field's path made absolute against the scene file's directory.
+    if let Some(field) = scene.fluid.as_mut().and_then(|f| f.initial_field.as_mut()) {
+        let joined = Scene::resolve(path.parent().unwrap_or(Path::new(".")), &field.path);
+        field.path = std::path::absolute(&joined).unwrap_or(joined);
+    }
     lbm::memory::check_fits(&scene, lbm::memory::available_bytes())
         .map_err(|e| format!("scene file {}: {e}", path.display()))?;
     Ok(scene)
@@ -152,6 +158,20 @@ fn check(path: &Path) -> Result<(), String> {
             {
                 println!("warning: {w}");
             }
+        }
+        if let Some(field) = &f.initial_field {
+            let states = lbm::initial_field::read(field, f, Path::new("."))
+                .map_err(|e| format!("scene file {}: {e}", path.display()))?;
+            let peak = states
+                .u
+                .iter()
+                .map(|v| v[0].hypot(v[1]))
+                .fold(0.0, f64::max);
+            println!(
+                "  initial field    {} ({} nodes), peak lattice speed {peak:.6}",
+                field.path.display(),
+                states.rho.len()
+            );
         }
         if f.body_force_n_m3 != [0.0, 0.0] {
             let g = f.body_force_n_m3.map(|g| u.force_density_to_lattice(g));

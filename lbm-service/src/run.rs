@@ -33,6 +33,9 @@ pub enum RunError {
     /// The scene has no fluid to run.
     #[error("the scene has no [fluid] table; a fluid run needs one")]
     NoFluid,
+    /// `[fluid.initial_field]` cannot be used.
+    #[error(transparent)]
+    InitialField(#[from] crate::initial_field::InitialFieldError),
 }
 
 /// What ended the run.
@@ -323,14 +326,30 @@ pub fn start_output(scene: &Scene, out: &Path) -> Result<(), WriteError> {
     atomic::write(&path, |w| std::io::Write::write_all(w, resolved.as_bytes()))
 }
 
+/// The node states of `[fluid.initial_field]`, if the scene has one, its path relative to
+/// the working directory (`lbm-service` makes it absolute against the scene file's
+/// directory when it loads the scene).
+pub fn initial_states(
+    fl: &scene::fluid::FluidSection,
+) -> Result<Option<crate::initial_field::NodeStates>, crate::initial_field::InitialFieldError> {
+    fl.initial_field
+        .as_ref()
+        .map(|f| crate::initial_field::read(f, fl, Path::new(".")))
+        .transpose()
+}
+
 /// Runs the fluid of `scene` and writes its outputs into `opts.out`.
 pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> {
     let fl = scene.fluid.as_ref().ok_or(RunError::NoFluid)?;
     let units = fl.units();
     let out = &opts.out;
+    let initial = initial_states(fl)?;
     start_output(scene, out)?;
 
     let mut fluid = Fluid::from_scene(fl);
+    if let Some(states) = &initial {
+        fluid.set_initial_states(states);
+    }
     let total = scene.run.total_steps(units.dt);
     let out_cfg = &scene.output;
     let mut series = Appender::create(

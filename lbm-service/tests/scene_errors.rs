@@ -325,3 +325,46 @@ fn a_probe_with_more_points_than_the_lattice_resolves_is_refused() {
     let (ok, msg) = check(&probe(512));
     assert!(ok, "{msg}");
 }
+
+#[test]
+fn an_initial_field_is_checked_by_name_format_and_content() {
+    let with = |path: &str| {
+        VALID.replace(
+            "[fluid.boundaries]",
+            &format!("initial_field = {{ path = {path:?} }}\n[fluid.boundaries]"),
+        )
+    };
+    refused(&with("field.txt"), &["fluid.initial_field.path", "`.vti`"]);
+    refused(
+        &with("missing.csv"),
+        &["fluid.initial_field.path", "existing file"],
+    );
+    let both = with("missing.csv").replace(
+        "viscosity_m2_s = 1e-3",
+        "viscosity_m2_s = 1e-3\ninitial_velocity_m_s = [0.1, 0.0]",
+    );
+    let dir = scratch("scene-field");
+    let csv = dir.join("field.csv");
+    let mut rows = String::from("i,j,ux,uy,rho\n");
+    for j in 0..16 {
+        for i in 0..16 {
+            rows += &format!("{i},{j},0.01,0,1000\n");
+        }
+    }
+    std::fs::write(&csv, &rows).unwrap();
+    let (ok, msg) = check(&with(&csv.display().to_string()));
+    assert!(
+        ok && msg.contains("initial field") && msg.contains("256 nodes"),
+        "{msg}"
+    );
+    refused(
+        &both.replace("missing.csv", &csv.display().to_string()),
+        &["fluid.initial_field", "cannot be combined"],
+    );
+    std::fs::write(&csv, rows.replace("15,15,0.01,0,1000\n", "")).unwrap();
+    refused(
+        &with(&csv.display().to_string()),
+        &["fluid.initial_field", "node (15, 15) has no row"],
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}

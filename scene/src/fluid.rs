@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::error::{finite, positive};
-pub use super::initial::InitialFlow;
+pub use super::initial::{FieldFormat, InitialField, InitialFlow};
 pub use super::obstacle::{ForceCoefficients, Obstacle};
 use super::run::RunSection;
 use super::SceneError;
@@ -164,6 +164,9 @@ pub struct FluidSection {
     /// An analytic initial flow in place of the uniform one (`[fluid.initial]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial: Option<InitialFlow>,
+    /// The initial density and velocity of every node from a file (`[fluid.initial_field]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_field: Option<InitialField>,
     /// Boundary condition on each side of the domain.
     pub boundaries: Boundaries,
     /// Static solid obstacles.
@@ -443,6 +446,14 @@ impl FluidSection {
         })
     }
 
+    /// The `[[fluid.obstacle]]` (its index) whose interior holds the centre of node
+    /// `(x, y)`, `((x + ½) h, (y + ½) h)`: such a node is solid.
+    pub fn obstacle_at(&self, x: usize, y: usize) -> Option<usize> {
+        let h = self.spacing_m;
+        let centre = [(x as f64 + 0.5) * h, (y as f64 + 0.5) * h];
+        self.obstacle.iter().position(|o| o.contains(centre))
+    }
+
     /// Width and height of the domain.
     pub fn size_m(&self) -> [f64; 2] {
         [
@@ -578,7 +589,9 @@ impl FluidSection {
         self.validate_probes(probes)
     }
 
-    pub(crate) fn validate_velocity(
+    /// Refuses a velocity `v` (SI) of key `key` that is not finite or whose lattice Mach
+    /// number exceeds the limit of prescribed speeds.
+    pub fn validate_velocity(
         &self,
         key: &str,
         v: [f64; 2],

@@ -1,4 +1,7 @@
-//! `[fluid.initial]`: analytic initial flows whose exact decay measures the viscosity.
+//! `[fluid.initial]`: analytic initial flows whose exact decay measures the viscosity;
+//! `[fluid.initial_field]`: the initial density and velocity of every node from a file.
+
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -115,5 +118,76 @@ impl InitialFlow {
         }
         let peak = self.peak_speed(fluid.size_m());
         fluid.validate_velocity(key, [peak, 0.0], units)
+    }
+}
+
+/// `[fluid.initial_field]`: every node starts at the equilibrium of the density and velocity
+/// a file gives it, on the scene's own lattice. The file is
+/// - a `.vti` written by this program (`fluid_final.vti`, a frame `fluid_<step>.vti`): its
+///   `density` (kg/m³) and `velocity` (m/s) arrays, its extent `nodes_x × nodes_y` and its
+///   spacing `spacing_m`; so a run can continue from where another one's fields ended;
+/// - or a `.csv` with the header `i,j,ux,uy,rho` and one row per node: column and row
+///   index (0-based, node `(i, j)` at `((i + ½) h, (j + ½) h)`), velocity (m/s) and
+///   density (kg/m³), every node exactly once.
+///
+/// The density carries the pressure (`p − p_0 = (ρ − ρ_f) c²/3`, paper Eq. 9); solid
+/// nodes of the scene's obstacles keep no fluid and ignore their rows. The file's content
+/// is checked when it is read (`lbm-service check` reads it too).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialField {
+    /// The file, relative to the scene file's directory or absolute.
+    pub path: PathBuf,
+}
+
+/// The formats of an [`InitialField`] file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldFormat {
+    /// VTK image data as this program writes it.
+    Vti,
+    /// `i,j,ux,uy,rho` rows.
+    Csv,
+}
+
+impl InitialField {
+    /// The file's format, from its extension.
+    pub fn format(&self) -> Option<FieldFormat> {
+        match self.path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("vti") => Some(FieldFormat::Vti),
+            Some(e) if e.eq_ignore_ascii_case("csv") => Some(FieldFormat::Csv),
+            _ => None,
+        }
+    }
+
+    /// Refuses an unknown format, a file that does not exist (resolved against
+    /// `base_dir`), and the combination with another initial state.
+    pub(crate) fn validate(&self, fluid: &FluidSection, base_dir: &Path) -> Result<(), SceneError> {
+        let key = "fluid.initial_field.path";
+        if self.format().is_none() {
+            return Err(SceneError::invalid(
+                key,
+                self.path.display(),
+                "must end in `.vti` (a field this program wrote) or `.csv` (rows `i,j,ux,uy,rho`)",
+                "name a `fluid_*.vti` of an earlier run, or a CSV on the scene's lattice",
+            ));
+        }
+        let path = crate::Scene::resolve(base_dir, &self.path);
+        if !path.is_file() {
+            return Err(SceneError::invalid(
+                key,
+                path.display(),
+                "must name an existing file (relative to the scene file)",
+                "give the path of the field file",
+            ));
+        }
+        if fluid.initial.is_some() || fluid.initial_velocity_m_s != [0.0, 0.0] {
+            return Err(SceneError::invalid(
+                "fluid.initial_field",
+                "present",
+                "cannot be combined with `[fluid.initial]` or `fluid.initial_velocity_m_s`",
+                "keep one initial state",
+            ));
+        }
+        Ok(())
     }
 }

@@ -95,6 +95,9 @@ impl Scene {
         }
         if let Some(fluid) = &self.fluid {
             fluid.validate(&self.run, &self.probe)?;
+            if let Some(field) = &fluid.initial_field {
+                field.validate(fluid, base_dir)?;
+            }
         } else if !self.probe.is_empty() {
             return Err(SceneError::invalid(
                 "probe",

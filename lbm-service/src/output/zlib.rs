@@ -305,7 +305,13 @@ impl VtkFile {
         }
         let (count, block, last) = (word(0)?, word(1)?, word(2)?);
         let mut at = offset + 8 * (3 + count);
-        let mut out = Vec::with_capacity(count * block);
+        // The header's sizes come from the file: reserve no more than zlib can inflate the
+        // stored bytes to (about 1032:1), and read no block past its stated size.
+        let mut out = Vec::with_capacity(
+            count
+                .saturating_mul(block)
+                .min(self.appended.len().saturating_mul(1032)),
+        );
         for b in 0..count {
             let size = word(3 + b)?;
             let data = self
@@ -319,6 +325,7 @@ impl VtkFile {
             };
             let before = out.len();
             ZlibDecoder::new(data)
+                .take(expect as u64 + 1)
                 .read_to_end(&mut out)
                 .map_err(|e| format(format!("array {name}: block {b}: {e}")))?;
             if out.len() - before != expect {
