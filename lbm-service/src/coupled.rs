@@ -27,6 +27,7 @@ use crate::fluid::Fluid;
 use crate::fluidization::control::{FluidizationSummary, Injection};
 use crate::guard;
 use crate::momentum_balance::body_force_input;
+use crate::obstacle_loads;
 use crate::output::atomic::{self, Appender, WriteError};
 use crate::output::pvd;
 use crate::output::vtp::{self, DiskRecord};
@@ -108,6 +109,24 @@ pub fn solid_fraction(method: scene::coupling::SolidFraction) -> SolidFraction {
         scene::coupling::SolidFraction::Exact => SolidFraction::Exact,
         scene::coupling::SolidFraction::CellCentre => SolidFraction::CellCentre,
     }
+}
+
+/// `[run] steady`'s measure in a coupled run: the largest change of a node's or a
+/// particle's velocity since the last check over the largest speed of either (lattice
+/// units, `crate::run::velocity_change`); updates `prev_fluid` and `prev_particles`.
+fn residual(
+    fluid: &Fluid,
+    prev_fluid: &mut [(f64, f64)],
+    disks: &[Disk],
+    prev_particles: &mut [[f64; 2]],
+) -> f64 {
+    let (mut change, mut speed) = crate::run::velocity_change(fluid, prev_fluid);
+    for (d, p) in disks.iter().zip(prev_particles.iter_mut()) {
+        change = change.max((d.vx - p[0]).hypot(d.vy - p[1]));
+        speed = speed.max(d.vx.hypot(d.vy));
+        *p = [d.vx, d.vy];
+    }
+    crate::run::relative_change(change, speed)
 }
 
 /// Delay between the frames of `animation.gif`.
@@ -417,10 +436,18 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     let output_len = |name: &str| restart.as_ref().and_then(|r| r.state.output_len(name));
     // Without `[fluidization]` the run lasts `run`'s steps; with it, the controller decides.
     let total = scene.run.total_steps(units.dt);
-    let is_last = |done: u64, injection: &Option<Injection>| match injection {
-        Some(inj) => inj.stop_reason().is_some(),
-        None => done == total,
+    // ... or until `[run] steady` finds fluid and particles at rest (`steady`).
+    let is_last = |done: u64, injection: &Option<Injection>, steady: bool| {
+        steady
+            || match injection {
+                Some(inj) => inj.stop_reason().is_some(),
+                None => done == total,
+            }
     };
+    let mut steady = false;
+    let mut last_residual = None;
+    let mut prev_fluid = vec![(0.0, 0.0); fl.nodes_x * fl.nodes_y];
+    let mut prev_particles = vec![[0.0; 2]; particle_count];
     let mut states = vec![ParticleState::default(); particle_count];
     let mut forces = vec![HydroForce::default(); particle_count];
     let mut lattice_forces = vec![[0.0; 3]; particle_count];
@@ -431,9 +458,12 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     };
     let mut series = open(
         "series.csv",
-        "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,hydro_force_x_n_m,hydro_force_y_n_m,\
-         momentum_x_kg_m_s_per_m,momentum_y_kg_m_s_per_m,body_force_x_n_m,body_force_y_n_m,\
-         wall_force_x_n_m,wall_force_y_n_m",
+        &format!(
+            "step,time_s,mass_kg_per_m,max_velocity_m_s,max_mach,hydro_force_x_n_m,\
+             hydro_force_y_n_m,momentum_x_kg_m_s_per_m,momentum_y_kg_m_s_per_m,body_force_x_n_m,\
+             body_force_y_n_m,wall_force_x_n_m,wall_force_y_n_m{}",
+            obstacle_loads::header(fl)
+        ),
     )?;
     let mut tracks = if scene.output.track_particles.is_empty() {
         None
@@ -523,7 +553,9 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                 series.line(&format!("{row},{:e},{:e},{pending_balance}", p[0], p[1]))?;
             }
             if let Some(tr) = tracks.as_mut() {
-                if done.is_multiple_of(scene.output.track_every()) || is_last(done, &injection) {
+                if done.is_multiple_of(scene.output.track_every())
+                    || is_last(done, &injection, steady)
+                {
                     // Particles after `done` DEM coupling steps, moved by `forces`.
                     for &id in &scene.output.track_particles {
                         let (s, f) = (&states[id], &forces[id]);
@@ -571,7 +603,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                 injection: injection.as_ref().map(Injection::state),
                 outputs,
                 resumed_from: resumed_from.clone(),
-                finished: is_last(done, &injection),
+                finished: is_last(done, &injection, steady),
                 wall: WallTimes {
                     run_s: before.run_s + t0.elapsed().as_secs_f64(),
                     analysis_s: before.analysis_s + samples.analysis,
@@ -604,8 +636,12 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
             }
         }
         step_start = Instant::now();
-        if done > start && is_last(done, &injection) {
-            svc.stop(info.step, info.time, false, "end of run")?;
+        if done > start && is_last(done, &injection, steady) {
+            let why = if steady { "steady" } else { "end of run" };
+            svc.stop(info.step, info.time, false, why)?;
+            if steady {
+                status = Status::Converged;
+            }
             break;
         }
         disks_of(&states, &units, &coupling, &mut disks);
@@ -631,8 +667,18 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
             inj.observe(done, &map, &states, out)?;
             samples.analysis += t.elapsed().as_secs_f64();
         }
-        let is_series =
-            done.is_multiple_of(scene.output.series_every_steps) || is_last(done, &injection);
+        if let Some(st) = scene
+            .run
+            .steady
+            .filter(|st| done.is_multiple_of(st.check_every_steps))
+        {
+            let r = residual(&fluid, &mut prev_fluid, &disks, &mut prev_particles);
+            last_residual = Some(r);
+            // The first check compares with rest; the second is the first that can pass.
+            steady = r < st.tolerance && done >= start + 2 * st.check_every_steps;
+        }
+        let is_series = done.is_multiple_of(scene.output.series_every_steps)
+            || is_last(done, &injection, steady);
         let is_check = is_series || done.is_multiple_of(fl.guards.check_every_steps);
         let is_vtk =
             scene.output.vtk_every_steps > 0 && done.is_multiple_of(scene.output.vtk_every_steps);
@@ -668,7 +714,10 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                     let g = body_force_input(&fluid.geo, fluid.force, &map, fluid.tau());
                     let w = fluid.wall_force();
                     let [gx, gy, wx, wy] = [g[0], g[1], w[0], w[1]].map(|v| units.force_to_si(v));
-                    pending_balance = format!("{gx:.9e},{gy:.9e},{wx:.9e},{wy:.9e}");
+                    pending_balance = format!(
+                        "{gx:.9e},{gy:.9e},{wx:.9e},{wy:.9e}{}",
+                        obstacle_loads::row(&obstacle_loads::loads(&fluid, fl))
+                    );
                 }
                 Ok(_) => {}
                 Err(d) => {
@@ -720,7 +769,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         let mut checkpoint = false;
         if let Some(sch) = schedule.as_mut() {
             interrupting |= svc.termination_requested() || crate::interrupt::requested();
-            if interrupting || is_last(done, &injection) || sch.due(done) {
+            if interrupting || is_last(done, &injection, steady) || sch.due(done) {
                 if let Err(e) = sch.begin(done) {
                     let _ = svc.stop(info.step, info.time, true, &e.to_string());
                     failure = Some(e.into());
@@ -797,6 +846,8 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
             error: failure.as_ref().map(|e| e.to_string()),
             // Throughput over this part's steps and wall time.
             mlups: (n_nodes as f64) * (done - start) as f64 / wall.max(1e-12) / 1e6,
+            final_residual: last_residual,
+            obstacles: obstacle_loads::loads(&fluid, fl),
             ..Summary::of_run(scene, status, done, before.run_s + wall)
                 .ok_or(CoupledError::NotCoupled)?
         },

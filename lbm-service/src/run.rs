@@ -159,6 +159,22 @@ fn cavity(fluid: &FluidSection) -> Option<(f64, f64)> {
 
 /// Relative change `max|u − u_prev| / max|u|` since the last check; updates `prev`.
 fn residual(fluid: &Fluid, prev: &mut [(f64, f64)]) -> f64 {
+    let (change, speed) = velocity_change(fluid, prev);
+    relative_change(change, speed)
+}
+
+/// `change / speed`, or `change` when nothing moves.
+pub(crate) fn relative_change(change: f64, speed: f64) -> f64 {
+    if speed > 0.0 {
+        change / speed
+    } else {
+        change
+    }
+}
+
+/// `(max|u − u_prev|, max|u|)` over the nodes since the last check, lattice units; updates
+/// `prev`.
+pub(crate) fn velocity_change(fluid: &Fluid, prev: &mut [(f64, f64)]) -> (f64, f64) {
     let nx = fluid.geo.nx;
     let (mut dmax, mut umax) = (0.0f64, 0.0f64);
     for (k, p) in prev.iter_mut().enumerate() {
@@ -167,11 +183,7 @@ fn residual(fluid: &Fluid, prev: &mut [(f64, f64)]) -> f64 {
         umax = umax.max(s.ux.hypot(s.uy));
         *p = (s.ux, s.uy);
     }
-    if umax > 0.0 {
-        dmax / umax
-    } else {
-        dmax
-    }
+    (dmax, umax)
 }
 
 /// Writes density and velocity (SI: kg/m³ and m/s), the static solid mask and, in coupled

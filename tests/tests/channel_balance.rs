@@ -77,3 +77,79 @@ fn fixed_disk_in_channel_balances_body_force_across_processes() {
     assert!(e.abs() < 5e-3, "imbalance {e}");
     assert!(ey.abs() < 5e-3, "imbalance across the channel {ey}");
 }
+
+/// The same channel with a fixed obstacle upstream of the disk and `[run] steady`: the
+/// coupled run stops once fluid and disk are at rest to the tolerance (status `converged`,
+/// before its 40 000 steps), `series.csv` and `summary.json` carry the obstacle's load, and
+/// at the end the body force equals the disk's drag plus the wall force, of which the
+/// obstacle takes its share by momentum exchange (its drag along the flow, below the walls'
+/// total, which includes it).
+#[test]
+fn a_coupled_run_stops_when_steady_and_reports_its_obstacles() {
+    let dir = Scratch::new("channel-steady");
+    let base = workspace().join("scenarios/channel");
+    let text = std::fs::read_to_string(base.join("fixed_disk_2proc.toml"))
+        .unwrap()
+        .replace("steps = 20000", "steps = 40000\nsteady = { tolerance = 1e-6, check_every_steps = 500 }")
+        .replace(
+            "packing_file = \"fixed_disk.txt\"",
+            &format!("packing_file = {:?}", base.join("fixed_disk.txt").display().to_string()),
+        )
+        .replace(
+            "[fluid.boundaries]",
+            "[[fluid.obstacle]]\nshape = \"circle\"\ncenter_m = [0.015, 0.02]\nradius_m = 0.004\n\n[fluid.boundaries]",
+        );
+    let scene = dir.join("steady.toml");
+    std::fs::write(&scene, text).unwrap();
+    let out = dir.join("out");
+    let id = unique("steady");
+    let mut cmd = Command::new(binary("lbm-service"));
+    cmd.arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out)
+        .args(["--quiet", "--run-id", &id]);
+    let (status, text) = chimney_tests::run_within(&mut cmd, Duration::from_secs(300));
+    assert!(status.success(), "{text}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let steps = summary["steps"].as_u64().unwrap();
+    let residual = summary["final_residual"].as_f64().unwrap();
+    println!(
+        "steady after {steps} steps, residual {residual:e}: {}",
+        summary["obstacles"]
+    );
+    assert_eq!(summary["status"], "converged", "{summary}");
+    assert!(steps < 40_000 && steps.is_multiple_of(500), "{steps}");
+    assert!(residual < 1e-6, "{residual}");
+    let series = out.join("series.csv");
+    let col = |name: &str| column(&series, name);
+    let (input, drag, wall, obstacle) = (
+        col("body_force_x_n_m"),
+        col("hydro_force_x_n_m"),
+        col("wall_force_x_n_m"),
+        col("obstacle0_fx_n_m"),
+    );
+    let last = input.len() - 1;
+    assert_eq!(
+        col("step")[last],
+        steps as f64,
+        "the last row is the last step"
+    );
+    let e = (input[last] - drag[last] - wall[last]) / input[last];
+    println!(
+        "body force {:.6e}, disk {:.6e}, walls {:.6e} of which the obstacle {:.6e} N/m, imbalance {e:.2e}",
+        input[last], drag[last], wall[last], obstacle[last]
+    );
+    assert!(e.abs() < 5e-3, "imbalance {e}");
+    assert!(
+        obstacle[last] > 0.05 * input[last] && obstacle[last] < wall[last],
+        "{}",
+        obstacle[last]
+    );
+    let reported = summary["obstacles"][0]["fx_n_m"].as_f64().unwrap();
+    assert!(
+        (reported - obstacle[last]).abs() <= 1e-8 * reported.abs(),
+        "{reported}"
+    );
+}
