@@ -1,7 +1,8 @@
 //! The fluid state of one lattice and its construction from a scene.
 
 use scene::fluid::{
-    Collision, Condition, FluidSection, InitialFlow, Precision as ScenePrecision, Profile, Side,
+    Collision, Condition, FluidSection, InitialFlow, ObstacleBoundary, Precision as ScenePrecision,
+    Profile, Side,
 };
 use scene::units::LatticeUnits;
 
@@ -488,7 +489,8 @@ fn inlets_from_scene(
         .collect()
 }
 
-/// Builds the solid mask and the per-node side conditions of a scene.
+/// Builds the solid mask, the per-node side conditions and, with `obstacle_boundary =
+/// "bouzidi"`, the obstacles' exact wall distances of a scene.
 pub fn geometry_from_scene(fluid: &FluidSection, units: &LatticeUnits) -> Geometry {
     let (nx, ny, h) = (fluid.nodes_x, fluid.nodes_y, fluid.spacing_m);
     let centre = |k: usize| (k as f64 + 0.5) * h;
@@ -517,7 +519,7 @@ pub fn geometry_from_scene(fluid: &FluidSection, units: &LatticeUnits) -> Geomet
             solid[y * nx + x] = fluid.obstacle.iter().any(|o| o.contains([px, py]));
         }
     }
-    Geometry::new(
+    let geo = Geometry::new(
         nx,
         ny,
         solid,
@@ -525,5 +527,17 @@ pub fn geometry_from_scene(fluid: &FluidSection, units: &LatticeUnits) -> Geomet
         side_edges(Side::Right, ny, size[1]),
         side_edges(Side::Bottom, nx, size[0]),
         side_edges(Side::Top, nx, size[0]),
-    )
+    );
+    match fluid.obstacle_boundary {
+        ObstacleBoundary::Staircase => geo,
+        // The first wall the link meets, of whichever obstacle (they may overlap).
+        ObstacleBoundary::Bouzidi => geo.with_walls(|a, b| {
+            let (a, b) = (a.map(|v| v * h), b.map(|v| v * h));
+            fluid
+                .obstacle
+                .iter()
+                .filter_map(|o| o.entry(a, b))
+                .min_by(f64::total_cmp)
+        }),
+    }
 }

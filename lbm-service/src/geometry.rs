@@ -1,6 +1,7 @@
 //! The lattice's static description: its size, solid nodes and side conditions, and where
 //! the population arriving at a node along each direction comes from.
 
+use crate::boundary::bouzidi::WallLinks;
 use crate::boundary::Edge;
 use crate::lattice::{CX, CY, Q};
 
@@ -23,6 +24,10 @@ pub struct Geometry {
     pub bottom: Vec<Edge>,
     /// Condition across the top side, per column.
     pub top: Vec<Edge>,
+    /// The links into solid nodes that take the interpolated bounce-back
+    /// (`boundary::bouzidi`), with their wall distances; empty for half-way bounce-back on
+    /// every solid node.
+    pub walls: WallLinks,
 }
 
 impl Geometry {
@@ -55,7 +60,36 @@ impl Geometry {
             right,
             bottom,
             top,
+            walls: WallLinks::default(),
         }
+    }
+
+    /// This geometry with interpolated bounce-back on the links into solid nodes where
+    /// `entry(a, b)` gives the wall's fraction `q ∈ (0, 1]` of the segment from the fluid
+    /// node's centre `a` to the solid node's `b` (lattice coordinates, node `(x, y)` at
+    /// `(x + ½, y + ½)`; across a periodic side `a` is the fluid node's image next to the
+    /// solid node). Links where it gives `None` keep half-way bounce-back.
+    pub fn with_walls(mut self, entry: impl Fn([f64; 2], [f64; 2]) -> Option<f64>) -> Self {
+        let mut nodes = Vec::new();
+        for y in 0..self.ny {
+            for x in 0..self.nx {
+                if self.solid[y * self.nx + x] {
+                    continue;
+                }
+                let q: [Option<f64>; Q] = std::array::from_fn(|i| {
+                    if self.link(x, y, i) != Link::Solid {
+                        return None;
+                    }
+                    let (sx, sy) = self.source(x, y, i);
+                    let b = [sx as f64 + 0.5, sy as f64 + 0.5];
+                    let a = [b[0] + CX[i] as f64, b[1] + CY[i] as f64];
+                    entry(a, b).map(|q| q.clamp(f64::MIN_POSITIVE, 1.0))
+                });
+                nodes.push(((x, y), q));
+            }
+        }
+        self.walls = WallLinks::new(self.ny, nodes);
+        self
     }
 
     /// A lattice of `nx × ny` nodes without solid nodes, whose left and right sides take
@@ -73,14 +107,7 @@ impl Geometry {
     #[inline]
     pub fn link(&self, x: usize, y: usize, i: usize) -> Link {
         let (nx, ny) = (self.nx as isize, self.ny as isize);
-        let mut sx = x as isize - CX[i] as isize;
-        let mut sy = y as isize - CY[i] as isize;
-        if self.periodic_x() {
-            sx = sx.rem_euclid(nx);
-        }
-        if self.periodic_y() {
-            sy = sy.rem_euclid(ny);
-        }
+        let (sx, sy) = self.source(x, y, i);
         if sy < 0 {
             Link::Side(self.bottom[x])
         } else if sy >= ny {
@@ -94,6 +121,21 @@ impl Geometry {
         } else {
             Link::Node(sx as usize, sy as usize)
         }
+    }
+
+    /// The lattice coordinates of `x − c_i`, wrapped across periodic sides (outside the
+    /// lattice across the others).
+    #[inline]
+    fn source(&self, x: usize, y: usize, i: usize) -> (isize, isize) {
+        let mut sx = x as isize - CX[i] as isize;
+        let mut sy = y as isize - CY[i] as isize;
+        if self.periodic_x() {
+            sx = sx.rem_euclid(self.nx as isize);
+        }
+        if self.periodic_y() {
+            sy = sy.rem_euclid(self.ny as isize);
+        }
+        (sx, sy)
     }
 
     /// Whether x wraps around.

@@ -4,7 +4,7 @@
 //! no open boundaries, body-force input = Σ hydrodynamic forces on the particles + wall
 //! force.
 
-use crate::boundary::{bounce_back, Edge};
+use crate::boundary::{bounce_back, bouzidi, Edge};
 use crate::geometry::{Geometry, Link};
 use crate::lattice::{CX, CY, OPP};
 use crate::psm::{weight, ParticleMap};
@@ -26,8 +26,9 @@ pub fn body_force_input(geo: &Geometry, g: [f64; 2], map: &ParticleMap, tau: f64
 ///
 /// Every population `f*_o` that leaves a fluid node through a `Wall` or `Moving` side, or
 /// towards a static solid node, comes back as `f_i = f*_o + 6 w_i ρ_w (c_i·u_w)`
-/// (`i = −o`, `u_w = 0` for static walls and solid nodes, half-way bounce-back), so the
-/// wall receives `c_o (f*_o + f_i) = 2 c_o f*_o − 6 w_o c_o (c_o·u_w)`. Links whose
+/// (`i = −o`, `u_w = 0` for static walls and solid nodes, half-way bounce-back), or, on the
+/// interpolated links of `geo.walls`, as `boundary::bouzidi` returns it; either way the
+/// wall receives `c_o (f*_o + f_i)` (`2 c_o f*_o − 6 w_o c_o (c_o·u_w)` half-way). Links whose
 /// returning population a Zou–He side replaces, and periodic links, carry nothing to a
 /// wall. A link crossing two sides takes the rule of the top or bottom side, as in
 /// `stream_collide::gather`.
@@ -45,7 +46,10 @@ pub fn wall_force<S: Stored>(geo: &Geometry, f: &InPlace<S>) -> [f64; 2] {
         }
         let o = OPP[i];
         let leaving = f.post(geo, x, y, o);
-        let back = bounce_back::moving_wall(i, leaving, ux, uy);
+        let back = match link {
+            Link::Solid => solid_return(geo, f, x, y, i).0,
+            _ => bounce_back::moving_wall(i, leaving, ux, uy),
+        };
         force[0] += CX[o] as f64 * (leaving + back);
         force[1] += CY[o] as f64 * (leaving + back);
     }
@@ -56,8 +60,13 @@ pub fn wall_force<S: Stored>(geo: &Geometry, f: &InPlace<S>) -> [f64; 2] {
 /// and its moment `M = Σ p × F` about the lattice origin (node `(x, y)` centred at
 /// `(x + ½, y + ½)`), lattice units: `owner` gives each solid node's obstacle (`u32::MAX`
 /// for none) of `n` obstacles. Momentum exchange (Ladd 1994, J. Fluid Mech. 271, 285): a
-/// population `f*_o` that leaves fluid node `x` towards a solid node comes back as
-/// `f*_o`, so the solid takes `2 c_o f*_o`, applied at the link's midpoint `x + c_o/2`.
+/// population `f*_o` that leaves fluid node `x` towards a solid node comes back as `f_i`
+/// (`i = −o`), so the solid takes `c_o (f*_o + f_i)`, applied where the link meets the
+/// wall, `x + q c_o`. Half-way bounce-back returns `f_i = f*_o` at `q = ½` (the solid takes
+/// `2 c_o f*_o` at the link's midpoint); on the interpolated links of `geo.walls`,
+/// `boundary::bouzidi` gives `f_i` and `q` is the link's exact wall distance. The wall is
+/// at rest, so the exchange needs no Galilean correction (Wen et al. 2014, J. Comput.
+/// Phys. 266, 161, add one for moving walls).
 pub fn obstacle_forces<S: Stored>(
     geo: &Geometry,
     f: &InPlace<S>,
@@ -76,15 +85,42 @@ pub fn obstacle_forces<S: Stored>(
         let Some(load) = out.get_mut(owner[sy * geo.nx + sx] as usize) else {
             continue;
         };
-        let push = 2.0 * f.post(geo, x, y, o);
+        let (back, q) = solid_return(geo, f, x, y, i);
+        let push = f.post(geo, x, y, o) + back;
         let (fx, fy) = (CX[o] as f64 * push, CY[o] as f64 * push);
-        let px = x as f64 + 0.5 + 0.5 * CX[o] as f64;
-        let py = y as f64 + 0.5 + 0.5 * CY[o] as f64;
+        let px = x as f64 + 0.5 + q * CX[o] as f64;
+        let py = y as f64 + 0.5 + q * CY[o] as f64;
         load[0] += fx;
         load[1] += fy;
         load[2] += px * fy - py * fx;
     }
     out
+}
+
+/// The population a solid node returns along link `i` (`Link::Solid`) of fluid node
+/// `(x, y)` in the next streaming step, computed from the post-collision populations `f`
+/// as `stream_collide::gather` will, and the fraction `q` of the link where the wall lies:
+/// `(f*_o(x), ½)` for half-way bounce-back, `boundary::bouzidi`'s value on the links of
+/// `geo.walls`.
+fn solid_return<S: Stored>(
+    geo: &Geometry,
+    f: &InPlace<S>,
+    x: usize,
+    y: usize,
+    i: usize,
+) -> (f64, f64) {
+    let o = OPP[i];
+    let toward = f.post(geo, x, y, o);
+    let q = geo.walls.find(x, y).and_then(|k| geo.walls.q(k)[i]);
+    let Some(q) = q else {
+        return (toward, 0.5);
+    };
+    let behind = match geo.link(x, y, o) {
+        Link::Node(sx, sy) => Some(f.post(geo, sx, sy, o)),
+        _ => None,
+    };
+    let away = f.post(geo, x, y, i);
+    (bouzidi::returning(q, toward, behind, away), q)
 }
 
 /// Every link `i` of the fluid nodes that may end outside the fluid, with its

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::error::{finite, positive};
 pub use super::initial::InitialFlow;
-pub use super::obstacle::{ForceCoefficients, Obstacle};
+pub use super::obstacle::{ForceCoefficients, Obstacle, ObstacleBoundary};
 use super::run::RunSection;
 use super::SceneError;
 use crate::units::LatticeUnits;
@@ -169,6 +169,9 @@ pub struct FluidSection {
     /// Static solid obstacles.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub obstacle: Vec<Obstacle>,
+    /// The rule of the obstacles' walls, `"staircase"` (default) or `"bouzidi"`.
+    #[serde(default, skip_serializing_if = "ObstacleBoundary::is_staircase")]
+    pub obstacle_boundary: ObstacleBoundary,
     /// The reference velocity and length of the obstacles' drag and lift coefficients.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub force_coefficients: Option<ForceCoefficients>,

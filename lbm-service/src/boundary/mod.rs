@@ -2,6 +2,7 @@
 //! populations it pulls from outside the domain or from a solid node.
 
 pub mod bounce_back;
+pub mod bouzidi;
 pub mod inlet;
 pub mod zou_he;
 

@@ -20,6 +20,16 @@
 //! the same step: that is what lets one array hold the lattice, every row be updated in
 //! any order or concurrently, and the stores hit lines the loads of the same node brought
 //! into the cache. Static solid nodes keep their slots untouched.
+//!
+//! Interpolated bounce-back (`boundary::bouzidi`) at a node `x` next to a curved wall reads,
+//! besides its nine arriving populations, its own `f*_i(x)` of the previous step along the
+//! links `i` whose wall lies at `q ≥ ½`. That population streamed towards `x + c_i`, so in
+//! either layout it lies in a slot of `x + c_i`, which that node reads and overwrites in
+//! the same step, in any order with `x`: it cannot be read from the array. Before each
+//! step the nine `f*(x)` of every node with interpolated links are therefore copied into a
+//! side buffer (a few values per wall node, [`InPlace::shared`]), and
+//! [`Source::wall_node_post`] reads them there. The other populations of the rule, `f*_o(x)`
+//! and `f*_o(x + c_i)` (`o = −i`), are the ones `x` pulls along `i` and `o`.
 
 use std::marker::PhantomData;
 
@@ -79,6 +89,9 @@ pub trait Source {
     /// For a link that ends in a fluid node (`Link::Node`), that node's `f*_i`; for any
     /// other link, the node's own `f*_{−i}`, which the boundary rule turns back.
     fn arriving(&self, x: usize, y: usize, i: usize, link: Link) -> f64;
+
+    /// `f*_i` of the previous step at node `k` of `geo.walls` (module doc).
+    fn wall_node_post(&self, k: usize, i: usize) -> f64;
 }
 
 /// The populations of a lattice in the single array of the AA pattern, with their layout.
@@ -86,6 +99,9 @@ pub trait Source {
 pub struct InPlace<S = f64> {
     f: Populations<S>,
     layout: Layout,
+    /// The post-collision populations of `geo.walls`' nodes before the step, refilled by
+    /// [`InPlace::shared`] (module doc).
+    walls: Vec<[f64; Q]>,
 }
 
 impl<S: Copy> Clone for InPlace<S> {
@@ -93,6 +109,7 @@ impl<S: Copy> Clone for InPlace<S> {
         InPlace {
             f: self.f.clone(),
             layout: self.layout,
+            walls: self.walls.clone(),
         }
     }
 }
@@ -103,6 +120,7 @@ impl<S: Stored> InPlace<S> {
         let mut lattice = InPlace {
             f: Populations::filled(S::default(), geo.nx * geo.ny * Q),
             layout: Layout::Streamed,
+            walls: Vec::new(),
         };
         for y in 0..geo.ny {
             for x in 0..geo.nx {
@@ -159,18 +177,27 @@ impl<S: Stored> InPlace<S> {
         self.f.is_empty()
     }
 
-    /// The array for one step, shared by the threads that update its rows; the layout
-    /// moves on to the next once the step is done ([`InPlace::advance`]).
+    /// The array for one step, shared by the threads that update its rows, with the
+    /// populations of `geo.walls`' nodes copied aside (module doc); the layout moves on to
+    /// the next once the step is done ([`InPlace::advance`]).
     pub(super) fn shared<'a>(&'a mut self, geo: &'a Geometry) -> Shared<'a, S> {
         assert_eq!(
             self.f.len(),
             geo.nx * geo.ny * Q,
             "the populations do not fit the geometry"
         );
+        let mut walls = std::mem::take(&mut self.walls);
+        walls.clear();
+        walls.extend((0..geo.walls.len()).map(|k| {
+            let (x, y) = geo.walls.node(k);
+            std::array::from_fn(|i| self.post(geo, x, y, i))
+        }));
+        self.walls = walls;
         Shared {
             ptr: self.f.as_mut_ptr(),
             geo,
             layout: self.layout,
+            walls: &self.walls,
             _array: PhantomData,
         }
     }
@@ -187,6 +214,7 @@ pub struct Shared<'a, S> {
     ptr: *mut S,
     geo: &'a Geometry,
     layout: Layout,
+    walls: &'a [[f64; Q]],
     _array: PhantomData<&'a mut [S]>,
 }
 
@@ -257,6 +285,11 @@ impl<S: Stored> Source for Shared<'_, S> {
         // SAFETY: `k` is one of node (x, y)'s own slots this step (module doc).
         unsafe { self.ptr.add(k).read() }.load(i)
     }
+
+    #[inline]
+    fn wall_node_post(&self, k: usize, i: usize) -> f64 {
+        self.walls[k][i]
+    }
 }
 
 /// Post-collision populations in the layout of [`Geometry::idx`], as a two-lattice scheme
@@ -275,6 +308,12 @@ impl<S: Stored> Source for Pull<'_, S> {
             Link::Node(sx, sy) => self.f[self.geo.idx(sx, sy, i)].load(i),
             _ => self.f[self.geo.idx(x, y, OPP[i])].load(OPP[i]),
         }
+    }
+
+    #[inline]
+    fn wall_node_post(&self, k: usize, i: usize) -> f64 {
+        let (x, y) = self.geo.walls.node(k);
+        self.f[self.geo.idx(x, y, i)].load(i)
     }
 }
 

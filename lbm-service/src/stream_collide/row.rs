@@ -15,10 +15,10 @@ use std::cell::RefCell;
 
 use super::aa::{Shared, Source};
 use super::RowParticles;
-use crate::boundary::{bounce_back, zou_he, Edge};
+use crate::boundary::{bounce_back, bouzidi, zou_he, Edge};
 use crate::collision::Collide;
 use crate::geometry::{Geometry, Link};
-use crate::lattice::Q;
+use crate::lattice::{OPP, Q};
 use crate::psm::{self, Disk, ParticleMap};
 use crate::storage::Stored;
 
@@ -252,16 +252,19 @@ fn lanes<S: Stored, C: Collide>(
 }
 
 /// Gathers the nine incoming populations of node `(x, y)` from `src`, applying the
-/// boundary rules to links that leave the domain or end in a solid node. Returns `None`
-/// for solid nodes.
+/// boundary rules to links that leave the domain or end in a solid node (half-way
+/// bounce-back, or the interpolated rule on the links of `geo.walls`). Returns `None` for
+/// solid nodes.
 #[inline]
 pub fn gather(geo: &Geometry, src: &impl Source, x: usize, y: usize) -> Option<[f64; Q]> {
     if geo.solid[y * geo.nx + x] {
         return None;
     }
     let mut f = [0.0; Q];
+    let mut solid = false;
     for (i, fi) in f.iter_mut().enumerate() {
         let link = geo.link(x, y, i);
+        solid |= link == Link::Solid;
         // A streamed population, or the node's own f*_{−i} where the link ends in no node.
         let arriving = src.arriving(x, y, i, link);
         *fi = match link {
@@ -269,6 +272,16 @@ pub fn gather(geo: &Geometry, src: &impl Source, x: usize, y: usize) -> Option<[
             // Zou–He unknowns get a bounce-back value first and are replaced below.
             _ => arriving,
         };
+    }
+    if let Some(k) = solid.then(|| geo.walls.find(x, y)).flatten() {
+        let arrived = f;
+        for (i, q) in geo.walls.q(k).iter().enumerate() {
+            let Some(q) = *q else { continue };
+            let o = OPP[i];
+            // f*_o(x) came back along i; f*_o(x + c_i) arrived along o.
+            let behind = matches!(geo.link(x, y, o), Link::Node(..)).then_some(arrived[o]);
+            f[i] = bouzidi::returning(q, arrived[i], behind, src.wall_node_post(k, i));
+        }
     }
     let (last_x, last_y) = (geo.nx - 1, geo.ny - 1);
     for (on_side, edge, nxn, nyn) in [

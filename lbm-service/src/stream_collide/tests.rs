@@ -189,3 +189,48 @@ fn parallel_bands_match_the_two_lattice_reference() {
     );
     matches_reference(&geo, Mrt::new(1.64, 1.54, 1.2, 1.0 / 0.7), [1e-5, -1e-5], 2);
 }
+
+/// Wall distances in `(0, 1]` that vary from link to link, both branches of the
+/// interpolated rule among them.
+fn scattered_q(a: [f64; 2], b: [f64; 2]) -> Option<f64> {
+    let s = (a[0] * 12.9898 + a[1] * 78.233 + b[0] * 3.17 + b[1] * 0.731).sin();
+    Some(0.02 + 0.98 * (s * 43_758.545).rem_euclid(1.0))
+}
+
+/// Interpolated bounce-back (`boundary::bouzidi`) on every link into a solid node: a disk,
+/// a one-node gap between two blocks (whose `q < ½` links have no fluid node behind and
+/// fall back to half-way bounce-back), and solid nodes across a periodic side. The far
+/// branch reads the node's own populations of the previous step, which the in-place
+/// array has handed to the neighbour (the side buffer of `aa`): bit for bit against the
+/// two-lattice reference over odd and even step counts, i.e. from both layouts.
+#[test]
+fn interpolated_walls_match_the_two_lattice_reference() {
+    let (nx, ny) = (40, 21);
+    let mut solid = vec![false; nx * ny];
+    for y in 0..ny {
+        for x in 0..nx {
+            let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+            let disk = (px - 14.3).hypot(py - 10.6) <= 4.2;
+            let blocks = (7..13).contains(&y) && (x == 29 || x == 31);
+            let across = (3..6).contains(&y) && (x == 0 || x == nx - 1);
+            solid[y * nx + x] = disk || blocks || across;
+        }
+    }
+    let (w, p) = (Edge::Wall, Edge::Periodic);
+    let geo = Geometry::new(
+        nx,
+        ny,
+        solid,
+        vec![p; ny],
+        vec![p; ny],
+        vec![w; nx],
+        vec![Edge::Moving { ux: 0.03, uy: 0.0 }; nx],
+    )
+    .with_walls(scattered_q);
+    assert!(geo.walls.len() > 40);
+    let op = Mrt::new(1.64, 1.54, 1.2, 1.0 / 0.6);
+    for steps in [4, 5] {
+        matches_reference(&geo, op, [2e-6, -1e-6], steps);
+    }
+    matches_reference(&geo, Bgk::new(0.7), [0.0, 0.0], 3);
+}
