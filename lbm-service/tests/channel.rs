@@ -299,3 +299,100 @@ top = {{ kind = "moving_wall", velocity_m_s = [{u_wall}, 0.0] }}"#
     }
     assert!(worst < 1e-3, "max deviation {worst} U");
 }
+
+/// A force-driven channel between two `[[fluid.obstacle]]` rectangles placed off the
+/// lattice: `n` fluid rows, the walls `q` of a link beyond the first and last (at
+/// y = 1.5 − q and n + ½ + q, lattice units, H = n + 1 − 2q), on a lattice periodic on
+/// all sides (`n + 2` rows, the solid rows 0 and n + 1 adjacent across the wrap). Returns
+/// the relative L2 error of the profile against `u = G (y − y₀)(y₁ − y) / (2 ρ ν)` and the
+/// relative change of the fluid's mass over the run.
+fn off_lattice_channel(n: usize, q: f64, boundary: &str) -> (f64, f64) {
+    let (tau, u_max) = (0.8, 0.02);
+    let nu = (tau - 0.5) / 3.0;
+    let (y0, y1) = (1.5 - q, n as f64 + 0.5 + q);
+    let g = 8.0 * nu * u_max / (y1 - y0).powi(2);
+    let text = format!(
+        r#"
+[run]
+steps = 1
+[fluid]
+nodes_x = 3
+nodes_y = {ny}
+spacing_m = 1.0
+lattice_speed_m_s = 1.0
+density_kg_m3 = 1.0
+viscosity_m2_s = {nu:e}
+body_force_n_m3 = [{g:e}, 0.0]
+obstacle_boundary = "{boundary}"
+[fluid.boundaries]
+left = {{ kind = "periodic" }}
+right = {{ kind = "periodic" }}
+bottom = {{ kind = "periodic" }}
+top = {{ kind = "periodic" }}
+[[fluid.obstacle]]
+shape = "rectangle"
+min_m = [-1.0, -1.0]
+max_m = [4.0, {y0:e}]
+[[fluid.obstacle]]
+shape = "rectangle"
+min_m = [-1.0, {y1:e}]
+max_m = [4.0, {top:e}]
+"#,
+        ny = n + 2,
+        top = n as f64 + 3.0,
+    );
+    let scene = scene_from(&text);
+    let mut fluid = Fluid::from_scene(scene.fluid.as_ref().expect("fluid"));
+    let mass = |f: &Fluid| (1..=n).map(|j| f.node(1, j).rho).sum::<f64>();
+    let m0 = mass(&fluid);
+    settle_to(&mut fluid, 1, nu, 1e-12);
+    let (mut num, mut den) = (0.0, 0.0);
+    for j in 1..=n {
+        let y = j as f64 + 0.5;
+        let exact = g * (y - y0) * (y1 - y) / (2.0 * nu);
+        num += (fluid.node(1, j).ux - exact).powi(2);
+        den += exact * exact;
+    }
+    ((num / den).sqrt(), mass(&fluid) / m0 - 1.0)
+}
+
+/// Walls off the lattice (q = 0.3 of a link beyond the outer fluid rows, MRT, τ = 0.8):
+/// the staircase puts them half-way, 0.2 of a link too far out, an error ∝ 1/N (first
+/// order); interpolated bounce-back (`obstacle_boundary = "bouzidi"`) places them where
+/// they are and leaves the second-order error of its linear interpolation. Over N = 8, 16,
+/// 32 the observed orders must lie within 0.3 of 1 and of 2, the Bouzidi error at N = 32
+/// below its measured figure (docs/validation.md) plus a half. About a second.
+#[test]
+fn off_lattice_walls_converge_at_second_order_with_bouzidi() {
+    let ns = [8, 16, 32];
+    let run = |boundary: &str| -> (Vec<f64>, Vec<f64>) {
+        ns.iter()
+            .map(|&n| off_lattice_channel(n, 0.3, boundary))
+            .unzip()
+    };
+    let (stair, _) = run("staircase");
+    let (bouzidi, drift) = run("bouzidi");
+    let (ps, pb) = (order(&stair), order(&bouzidi));
+    println!(
+        "off-lattice channel, q = 0.3: staircase {} (orders {ps:.3?}), bouzidi {} (orders \
+         {pb:.3?}), bouzidi mass drift {}",
+        sci(&stair),
+        sci(&bouzidi),
+        sci(&drift)
+    );
+    assert!(
+        ps.iter().all(|&p| (p - 1.0).abs() < 0.3),
+        "staircase {ps:?}"
+    );
+    assert!(pb.iter().all(|&p| (p - 2.0).abs() < 0.3), "bouzidi {pb:?}");
+    // Measured at N = 32: staircase 3.51e-2, bouzidi 1.55e-3.
+    assert!(
+        bouzidi[2] < 2.3e-3,
+        "bouzidi error at N = 32: {}",
+        bouzidi[2]
+    );
+    assert!(stair[2] > 0.02, "staircase error at N = 32: {}", stair[2]);
+    // Mass: the interpolated links return what they took only in the steady state;
+    // measured 9.0e-9 relative at N = 32.
+    assert!(drift.iter().all(|d| d.abs() < 1e-5), "mass drift {drift:?}");
+}

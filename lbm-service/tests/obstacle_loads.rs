@@ -35,13 +35,27 @@ min_m = [40.0, 5.0]
 max_m = [46.0, 12.0]
 "#;
 
-#[test]
-fn obstacles_take_the_body_force_at_steady_state() {
-    let scene = scene_from(SCENE);
+/// [`SCENE`] with `obstacle_boundary = boundary`, stepped to steady state: the obstacles'
+/// force against the wall force every 1000 steps, then against the body force. Returns
+/// the relative change of the fluid's mass over the run.
+fn obstacles_take_the_body_force(boundary: &str) -> f64 {
+    let text = SCENE.replace(
+        "viscosity_m2_s = 0.1",
+        &format!("viscosity_m2_s = 0.1\nobstacle_boundary = \"{boundary}\""),
+    );
+    let scene = scene_from(&text);
     let section = scene.fluid.as_ref().expect("[fluid]");
     let mut fluid = Fluid::from_scene(section);
     let n_fluid = fluid.geo.solid.iter().filter(|&&s| !s).count() as f64;
     let input = 1e-6 * n_fluid;
+    let mass = |f: &Fluid| -> f64 {
+        let (nx, ny) = (f.geo.nx, f.geo.ny);
+        (0..nx * ny)
+            .filter(|&k| !f.geo.solid[k])
+            .map(|k| f.node(k % nx, k / nx).rho)
+            .sum()
+    };
+    let m0 = mass(&fluid);
     let mut last = f64::NAN;
     for step in 1..=40_000 {
         fluid.step();
@@ -73,6 +87,22 @@ fn obstacles_take_the_body_force_at_steady_state() {
     // 20), but the rectangle below it breaks the symmetry: both take drag, and each takes
     // a share of it.
     assert!(loads[0][0] > 0.0 && loads[1][0] > 0.0, "{loads:?}");
+    mass(&fluid) / m0 - 1.0
+}
+
+#[test]
+fn obstacles_take_the_body_force_at_steady_state() {
+    let drift = obstacles_take_the_body_force("staircase");
+    assert!(drift.abs() < 1e-13, "mass drift {drift:e}");
+}
+
+/// The same balance with interpolated bounce-back: the momentum exchange counts what the
+/// rule returns, so the balance closes as tightly, although the rule does not conserve
+/// mass link by link (the drift over the run is printed, docs/validation.md records it).
+#[test]
+fn obstacles_take_the_body_force_with_bouzidi_walls() {
+    let drift = obstacles_take_the_body_force("bouzidi");
+    println!("bouzidi walls: relative mass change over the run {drift:.3e}");
 }
 
 /// The drag and lift coefficients and the torque come from the same loads, in SI units:
@@ -103,28 +133,66 @@ fn coefficients_follow_the_loads() {
     }
 }
 
-/// Schäfer & Turek's benchmark 2D-1 (`scenarios/channel/cylinder_re20.toml`, D/h = 20,
-/// staircase cylinder) against the reference intervals of
-/// `reference/schafer_turek1996_cylinder_2d1.csv`: the drag within 5 % of the interval and
-/// the lift within 15 %, the size of the error a staircase boundary leaves at 20 nodes
-/// per diameter (its effective diameter is off by a fraction of a node, first order in h).
-/// About 3 minutes: `cargo test --release -p lbm-service --test obstacle_loads -- --ignored`.
-#[test]
-#[ignore]
-fn cylinder_in_a_channel_at_re_20_against_schafer_turek() {
+/// Schäfer & Turek's benchmark 2D-1 (`scenarios/channel/cylinder_re20.toml`, D/h = 20)
+/// with `obstacle_boundary = boundary`, refined `refine` times (nodes × refine, spacing /
+/// refine, lattice speed kept, so τ and the steps grow with it; 60 000 steps × refine, 60
+/// s of flow). Returns `(c_D, c_L, Δp)` and the reference intervals `[lower, upper]` of
+/// `reference/schafer_turek1996_cylinder_2d1.csv` in the same order.
+///
+/// `Δp = p(0.15, 0.2) − p(0.25, 0.2)`, the pressures at the cylinder's front and back: each
+/// extrapolated linearly along x to the surface point from the two nearest fluid columns
+/// (the solid nodes carry no pressure), averaged over the two rows either side of y = 0.2
+/// (the point lies half-way between them), an error of second order in h.
+fn cylinder(boundary: &str, refine: usize) -> ([f64; 3], [[f64; 2]; 3]) {
     let root = common::workspace();
-    let scene = scene::Scene::load(&root.join("scenarios/channel/cylinder_re20.toml"))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let section = scene.fluid.as_ref().expect("[fluid]");
+    let mut scene = common::scenario("channel/cylinder_re20.toml");
+    let section = scene.fluid.as_mut().expect("[fluid]");
+    section.obstacle_boundary = match boundary {
+        "staircase" => scene::fluid::ObstacleBoundary::Staircase,
+        _ => scene::fluid::ObstacleBoundary::Bouzidi,
+    };
+    section.nodes_x *= refine;
+    section.nodes_y *= refine;
+    section.spacing_m /= refine as f64;
+    let section = &*section;
     let mut fluid = Fluid::from_scene(section);
-    for _ in 0..60_000 {
+    for _ in 0..60_000 * refine {
         fluid.step();
     }
     let load = lbm::obstacle_loads::loads(&fluid, section)[0];
     let (cd, cl) = (load.cd.expect("c_D"), load.cl.expect("c_L"));
+    let units = section.units();
+    let h = section.spacing_m;
+    // The pressure at (x, 0.2) on the surface, from the fluid columns on the side `dir`.
+    let surface = |x: f64, dir: isize| -> f64 {
+        let xl = x / h;
+        let j0 = if dir < 0 {
+            (xl - 0.5).floor() as isize
+        } else {
+            (xl - 0.5).ceil() as isize
+        };
+        let y = (0.2 / h - 0.5).floor() as usize;
+        let p = |j: isize| -> f64 {
+            (y..y + 2)
+                .map(|r| {
+                    let x = j as usize;
+                    assert!(
+                        !fluid.geo.solid[r * fluid.geo.nx + x],
+                        "({x}, {r}) is solid"
+                    );
+                    units.density_to_pressure(fluid.node(x, r).rho)
+                })
+                .sum::<f64>()
+                / 2.0
+        };
+        let (p0, p1) = (p(j0), p(j0 + dir));
+        let gap = (xl - (j0 as f64 + 0.5)).abs();
+        p0 + gap * (p0 - p1)
+    };
+    let dp = surface(0.15, -1) - surface(0.25, 1);
     let table = std::fs::read_to_string(root.join("reference/schafer_turek1996_cylinder_2d1.csv"))
         .expect("the reference table");
-    let bounds = |name: &str| -> (f64, f64) {
+    let bounds = |name: &str| -> [f64; 2] {
         let line = table
             .lines()
             .find(|l| l.starts_with(name))
@@ -134,11 +202,62 @@ fn cylinder_in_a_channel_at_re_20_against_schafer_turek() {
             .skip(1)
             .map(|t| t.parse().expect("a number"))
             .collect();
-        (v[0], v[1])
+        [v[0], v[1]]
     };
-    let (d0, d1) = bounds("c_d,");
-    let (l0, l1) = bounds("c_l,");
-    println!("c_D = {cd:.4} (reference {d0}–{d1}), c_L = {cl:.5} (reference {l0}–{l1})");
-    assert!(cd > 0.95 * d0 && cd < 1.05 * d1, "c_D = {cd}");
-    assert!(cl > 0.85 * l0 && cl < 1.15 * l1, "c_L = {cl}");
+    let reference = [bounds("c_d,"), bounds("c_l,"), bounds("delta_p_pa,")];
+    let rel = |v: f64, [lo, hi]: [f64; 2]| {
+        if v < lo {
+            v / lo - 1.0
+        } else if v > hi {
+            v / hi - 1.0
+        } else {
+            0.0
+        }
+    };
+    println!(
+        "{boundary}, D/h = {}: c_D = {cd:.4} ({:+.2} %), c_L = {cl:.5} ({:+.2} %), Δp = {dp:.4} \
+         Pa ({:+.2} %) against the intervals {reference:?}",
+        20 * refine,
+        100.0 * rel(cd, reference[0]),
+        100.0 * rel(cl, reference[1]),
+        100.0 * rel(dp, reference[2]),
+    );
+    ([cd, cl, dp], reference)
+}
+
+/// The staircase cylinder at D/h = 20: the drag within 5 % of the interval and the lift
+/// within 15 %, the size of the error a staircase boundary leaves at 20 nodes per diameter
+/// (its effective diameter is off by a fraction of a node, first order in h). About 3
+/// minutes: `cargo test --release -p lbm-service --test obstacle_loads -- --ignored
+/// --nocapture staircase`.
+#[test]
+#[ignore]
+fn cylinder_in_a_channel_at_re_20_against_schafer_turek() {
+    let ([cd, cl, _], [d, l, _]) = cylinder("staircase", 1);
+    assert!(cd > 0.95 * d[0] && cd < 1.05 * d[1], "c_D = {cd}");
+    assert!(cl > 0.85 * l[0] && cl < 1.15 * l[1], "c_L = {cl}");
+}
+
+/// The same with interpolated bounce-back (`obstacle_boundary = "bouzidi"`), D/h = 20.
+/// Measured (docs/validation.md): c_D +1.70 %, c_L −1.68 %, Δp +1.92 % outside the
+/// intervals; bounds 2.5 %, 5 % and 3 %. About 5 minutes on the loaded host: `cargo test
+/// --release -p lbm-service --test obstacle_loads -- --ignored --nocapture bouzidi_walls_at_20`.
+#[test]
+#[ignore]
+fn cylinder_with_bouzidi_walls_at_20_nodes_per_diameter() {
+    let ([cd, cl, dp], [d, l, p]) = cylinder("bouzidi", 1);
+    assert!(cd > 0.975 * d[0] && cd < 1.025 * d[1], "c_D = {cd}");
+    assert!(cl > 0.95 * l[0] && cl < 1.05 * l[1], "c_L = {cl}");
+    assert!(dp > 0.97 * p[0] && dp < 1.03 * p[1], "Δp = {dp}");
+}
+
+/// The same at D/h = 40 (8 times the work of D/h = 20). `cargo test --release -p
+/// lbm-service --test obstacle_loads -- --ignored --nocapture bouzidi_at_40`.
+#[test]
+#[ignore]
+fn cylinder_with_bouzidi_walls_at_40_nodes_per_diameter() {
+    let ([cd, cl, dp], [d, l, p]) = cylinder("bouzidi", 2);
+    assert!(cd > 0.99 * d[0] && cd < 1.01 * d[1], "c_D = {cd}");
+    assert!(cl > 0.9 * l[0] && cl < 1.1 * l[1], "c_L = {cl}");
+    assert!(dp > 0.97 * p[0] && dp < 1.03 * p[1], "Δp = {dp}");
 }

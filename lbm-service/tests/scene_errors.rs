@@ -118,6 +118,14 @@ fn unknown_keys_are_refused() {
         &VALID.replace("kind = \"wall\" }", "kind = \"wal\" }"),
         &["wal"],
     );
+    // The variants of `obstacle_boundary` are named, as the fix.
+    refused(
+        &VALID.replace(
+            "viscosity_m2_s = 1e-3",
+            "viscosity_m2_s = 1e-3\nobstacle_boundary = \"interpolated\"",
+        ),
+        &["obstacle_boundary", "interpolated", "staircase", "bouzidi"],
+    );
     // The parser's list of the keys the table accepts is kept whole, to its last key.
     refused(
         &format!("{VALID}[output]\nseries_every_s = 1\n"),
