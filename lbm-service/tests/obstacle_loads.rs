@@ -229,7 +229,7 @@ fn cylinder(boundary: &str, refine: usize) -> ([f64; 3], [[f64; 2]; 3]) {
 /// within 15 %, the size of the error a staircase boundary leaves at 20 nodes per diameter
 /// (its effective diameter is off by a fraction of a node, first order in h). About 3
 /// minutes: `cargo test --release -p lbm-service --test obstacle_loads -- --ignored
-/// --nocapture staircase`.
+/// --nocapture against_schafer_turek`.
 #[test]
 #[ignore]
 fn cylinder_in_a_channel_at_re_20_against_schafer_turek() {
