@@ -126,6 +126,127 @@ impl Drop for Proc {
     }
 }
 
+/// Whether processes can run here in a private user and mount namespace (`unshare -rm`),
+/// where a test mounts file systems of its own (tmpfs on `/dev/shm` to see a run's
+/// shared-memory files alone, a small one to fill up). Where they cannot (unprivileged
+/// user namespaces disabled, no `unshare`), prints that `test` is skipped and why, and
+/// returns false.
+pub fn private_mounts_or_skip(test: &str) -> bool {
+    let probe = Command::new("unshare").args(["-rm", "true"]).output();
+    let why = match probe {
+        Ok(o) if o.status.success() => return true,
+        Ok(o) => format!(
+            "`unshare -rm true` failed ({}): {}",
+            o.status,
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => format!("cannot run `unshare`: {e}"),
+    };
+    println!(
+        "SKIPPED {test}: it needs unprivileged user namespaces with private mounts, and {why}"
+    );
+    false
+}
+
+/// The start of a shell script run by `unshare -rm sh -c`: fresh tmpfs mounts on
+/// `/dev/shm` and `/tmp/iceoryx2`, so that every shared-memory file there belongs to the
+/// script's run and no other run of the machine is seen or touched (exit 90 or 91 where a
+/// mount fails).
+#[macro_export]
+macro_rules! private_shm {
+    () => {
+        r#"
+set -u
+mount -t tmpfs tmpfs /dev/shm || exit 90
+mkdir -p /tmp/iceoryx2 && mount -t tmpfs tmpfs /tmp/iceoryx2 || exit 91
+"#
+    };
+}
+
+/// Sends `sig` (e.g. `-KILL`) to `pid`, and checks that it was delivered.
+pub fn signal(pid: u32, sig: &str) {
+    let st = Command::new("kill")
+        .args([sig, &pid.to_string()])
+        .status()
+        .expect("run kill");
+    assert!(st.success(), "kill {sig} {pid} failed");
+}
+
+/// Pids of the processes whose command line holds the arguments `needle` and `word` (a
+/// test's run id is unique, so these are that test's processes: `word` is `run` for the
+/// service, `serve` for the adapter).
+pub fn pids_with(needle: &str, word: &str) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|n| n.parse::<u32>().ok()) else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|b| *b == 0)
+            .map(|a| String::from_utf8_lossy(a).to_string())
+            .collect();
+        if args.iter().any(|a| a == needle) && args.iter().any(|a| a == word) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// SIGKILLs, on drop, every service (`run`) and adapter (`serve`) process left whose command
+/// line holds the run id: a test that ends however it ends leaves none of its run.
+pub struct EndRun(pub String);
+
+impl Drop for EndRun {
+    fn drop(&mut self) {
+        for word in ["run", "serve"] {
+            for pid in pids_with(&self.0, word) {
+                let _ = Command::new("kill")
+                    .args(["-KILL", &pid.to_string()])
+                    .status();
+            }
+        }
+    }
+}
+
+/// iceoryx2's one machine-wide file, `iox2_<hash>_node.<…>.global_mgmt` (16 bytes, the
+/// counter the node ids are drawn from): every iceoryx2 process shares it, none removes
+/// it, and a run that ends normally leaves it too. It holds nothing of a run.
+pub fn is_machine_wide(file: &str) -> bool {
+    file.ends_with(".global_mgmt")
+}
+
+/// The files of `path`'s listing that belong to a run.
+pub fn run_files(path: &Path) -> Vec<String> {
+    lines(path)
+        .into_iter()
+        .filter(|f| !is_machine_wide(f))
+        .collect()
+}
+
+/// The lines of the file at `path`.
+pub fn lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+/// Waits up to `limit` for `path` to exist.
+pub fn wait_for_file(path: &Path, limit: Duration) -> bool {
+    let t = Instant::now();
+    while !path.exists() {
+        if t.elapsed() > limit {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    true
+}
+
 /// Runs `cmd` to completion within `limit` (killed otherwise); returns status and output.
 pub fn run_within(cmd: &mut Command, limit: Duration) -> (ExitStatus, String) {
     let mut p = Proc::spawn(cmd);

@@ -31,8 +31,8 @@ use crate::output::pvd;
 use crate::output::vtp::{self, DiskRecord};
 use crate::psm::{Disk, ParticleMap};
 use crate::run::{
-    progress_bar, start_output, write_fields, write_picture, write_probes, RunOptions, Status,
-    Summary,
+    keep_first, progress_bar, reserve_summary, start_output, write_fields, write_picture,
+    write_probes, write_summary, RunOptions, Status, Summary,
 };
 
 /// Median time per coupling step of each part, in seconds.
@@ -324,6 +324,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     if restart.is_none() {
         start_output(scene, out)?;
     }
+    let summary_file = reserve_summary(out)?;
     // Checkpoints record the run directory's scene file, which a resume loads.
     let run_scene_hash =
         protocol::messages::scene_file_hash(&out.join("scene.toml")).map_err(|source| {
@@ -445,266 +446,278 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     };
     // SIGINT/SIGTERM with checkpoints: finish the step under way, checkpoint, stop.
     let mut interrupting = false;
-    loop {
-        let received = if interrupting {
-            recv_despite_termination(svc, &mut states, slow.step)
-        } else {
-            svc.recv_states(&mut states)
-        };
-        svc.set_timeouts(timeouts);
-        let info = match received {
-            Ok(Incoming::Step(s)) => s,
-            Ok(Incoming::Stopped(stop)) => {
-                failure = Some(CoupledError::AdapterStopped(stop));
-                break;
-            }
-            Err(StepError::Transport(TransportError::TerminationRequested))
-                if schedule.is_some() && !interrupting =>
-            {
-                interrupting = true;
-                continue;
-            }
-            Err(StepError::Transport(TransportError::TerminationRequested)) => {
-                let _ = svc.stop(
-                    done,
-                    done as f64 * units.dt,
-                    false,
-                    "interrupted (SIGINT/SIGTERM)",
-                );
-                status = Status::Interrupted;
-                break;
-            }
-            Err(e) => {
-                failure = Some(e.into());
-                break;
-            }
-        };
-        if info.step != done {
-            let e = CoupledError::StartStep {
-                expected: done,
-                found: info.step,
+    // The exchange; an error that ends it (an output that cannot be written, a failed
+    // send) still lets the run close its files and write its summary below.
+    let exchanged = (|| -> Result<(), CoupledError> {
+        loop {
+            let received = if interrupting {
+                recv_despite_termination(svc, &mut states, slow.step)
+            } else {
+                svc.recv_states(&mut states)
             };
-            let _ = svc.stop(info.step, info.time, true, &e.to_string());
-            failure = Some(e);
-            break;
-        }
-        // On the first step of a resumed run the rows of step `done` are written already.
-        if done > start {
-            samples.wait.push(wait_start.elapsed().as_secs_f64());
-            samples.step.push(step_start.elapsed().as_secs_f64());
-            if let Some(row) = pending_row.take() {
-                // Fluid after `done` steps and particles after `done` DEM coupling steps.
-                let p = total_momentum(&fluid, &states, &units, particle_density);
-                series.line(&format!("{row},{:e},{:e},{pending_balance}", p[0], p[1]))?;
+            svc.set_timeouts(timeouts);
+            let info = match received {
+                Ok(Incoming::Step(s)) => s,
+                Ok(Incoming::Stopped(stop)) => {
+                    failure = Some(CoupledError::AdapterStopped(stop));
+                    break;
+                }
+                Err(StepError::Transport(TransportError::TerminationRequested))
+                    if schedule.is_some() && !interrupting =>
+                {
+                    interrupting = true;
+                    continue;
+                }
+                Err(StepError::Transport(TransportError::TerminationRequested)) => {
+                    let _ = svc.stop(
+                        done,
+                        done as f64 * units.dt,
+                        false,
+                        "interrupted (SIGINT/SIGTERM)",
+                    );
+                    status = Status::Interrupted;
+                    break;
+                }
+                Err(e) => {
+                    failure = Some(e.into());
+                    break;
+                }
+            };
+            if info.step != done {
+                let e = CoupledError::StartStep {
+                    expected: done,
+                    found: info.step,
+                };
+                let _ = svc.stop(info.step, info.time, true, &e.to_string());
+                failure = Some(e);
+                break;
             }
-            if let Some(tr) = tracks.as_mut() {
-                if done.is_multiple_of(scene.output.track_every()) || is_last(done, &injection) {
-                    // Particles after `done` DEM coupling steps, moved by `forces`.
-                    for &id in &scene.output.track_particles {
-                        let (s, f) = (&states[id], &forces[id]);
-                        tr.line(&format!(
-                            "{done},{:e},{id},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
-                            done as f64 * units.dt,
-                            s.x,
-                            s.y,
-                            s.vx,
-                            s.vy,
-                            s.omega,
-                            f.fx,
-                            f.fy,
-                            f.torque
-                        ))?;
+            // On the first step of a resumed run the rows of step `done` are written already.
+            if done > start {
+                samples.wait.push(wait_start.elapsed().as_secs_f64());
+                samples.step.push(step_start.elapsed().as_secs_f64());
+                if let Some(row) = pending_row.take() {
+                    // Fluid after `done` steps and particles after `done` DEM coupling steps.
+                    let p = total_momentum(&fluid, &states, &units, particle_density);
+                    series.line(&format!("{row},{:e},{:e},{pending_balance}", p[0], p[1]))?;
+                }
+                if let Some(tr) = tracks.as_mut() {
+                    if done.is_multiple_of(scene.output.track_every()) || is_last(done, &injection)
+                    {
+                        // Particles after `done` DEM coupling steps, moved by `forces`.
+                        for &id in &scene.output.track_particles {
+                            let (s, f) = (&states[id], &forces[id]);
+                            tr.line(&format!(
+                                "{done},{:e},{id},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+                                done as f64 * units.dt,
+                                s.x,
+                                s.y,
+                                s.vx,
+                                s.vy,
+                                s.omega,
+                                f.fx,
+                                f.fy,
+                                f.torque
+                            ))?;
+                        }
                     }
                 }
             }
-        }
-        if schedule.is_none() && crate::interrupt::requested() {
-            let _ = svc.stop(done, info.time, false, "interrupted (SIGINT/SIGTERM)");
-            status = Status::Interrupted;
-            break;
-        }
-        if let Some(sch) = schedule.as_mut().filter(|s| s.pending == Some(done)) {
-            // Both halves after `done` steps: the adapter's is on disk (it sent the
-            // states after writing it), the fluid has not moved since.
-            series.sync()?;
-            if let Some(tr) = tracks.as_mut() {
-                tr.sync()?;
-            }
-            if let Some(inj) = injection.as_mut() {
-                inj.sync()?;
-            }
-            let mut outputs = vec![("series.csv".to_string(), series.len())];
-            if let Some(tr) = &tracks {
-                outputs.push(("tracks.csv".to_string(), tr.len()));
-            }
-            let state = ServiceState {
-                version: crate::checkpoint::RECORD_VERSION,
-                step: done,
-                nodes: [fl.nodes_x, fl.nodes_y],
-                particles: particle_count,
-                injection: injection.as_ref().map(Injection::state),
-                outputs,
-                resumed_from: resumed_from.clone(),
-                finished: is_last(done, &injection),
-                wall: WallTimes {
-                    run_s: before.run_s + t0.elapsed().as_secs_f64(),
-                    analysis_s: before.analysis_s + samples.analysis,
-                    pictures_s: before.pictures_s + samples.pictures,
-                },
-            };
-            match sch.complete(&state, &fluid.stored_values(), &map, run_scene_hash) {
-                Ok(dir) => {
-                    last_checkpoint = dir.strip_prefix(out).ok().map(|p| p.display().to_string());
-                }
-                Err(e) => {
-                    let _ = svc.stop(info.step, info.time, true, &e.to_string());
-                    failure = Some(e.into());
-                    break;
-                }
-            }
-            if interrupting {
-                let _ = svc.stop(
-                    done,
-                    info.time,
-                    false,
-                    "interrupted (SIGINT/SIGTERM), checkpoint written",
-                );
+            if schedule.is_none() && crate::interrupt::requested() {
+                let _ = svc.stop(done, info.time, false, "interrupted (SIGINT/SIGTERM)");
                 status = Status::Interrupted;
                 break;
             }
-        }
-        step_start = Instant::now();
-        if done > start && is_last(done, &injection) {
-            svc.stop(info.step, info.time, false, "end of run")?;
-            break;
-        }
-        disks_of(&states, &units, &coupling, &mut disks);
-        let t = Instant::now();
-        map.update(
-            &fluid.geo,
-            &disks,
-            coupling.solid_fraction,
-            coupling.remap_tolerance_cells,
-        );
-        samples.remapped.push(map.remapped);
-        samples.relisted.push(map.relisted);
-        samples.map.push(t.elapsed().as_secs_f64());
-        if let Some(inj) = &injection {
-            inj.apply(done, &mut fluid);
-        }
-        let t = Instant::now();
-        fluid.collide_with_particles(&map, &disks);
-        samples.kernel.push(t.elapsed().as_secs_f64());
-        done += 1;
-        if let Some(inj) = injection.as_mut() {
-            let t = Instant::now();
-            inj.observe(done, &map, &states, out)?;
-            samples.analysis += t.elapsed().as_secs_f64();
-        }
-        let is_series =
-            done.is_multiple_of(scene.output.series_every_steps) || is_last(done, &injection);
-        let is_check = is_series || done.is_multiple_of(fl.guards.check_every_steps);
-        let is_vtk =
-            scene.output.vtk_every_steps > 0 && done.is_multiple_of(scene.output.vtk_every_steps);
-        if !is_check && !is_vtk {
-            // The adapter's wake-up then overlaps the summation and the conversion; on steps
-            // that also scan the lattice or write fields the forces come too late for it.
-            svc.forces_soon()?;
-        }
-        let t = Instant::now();
-        fluid.particle_forces(&map, &mut lattice_forces);
-        samples.sum.push(t.elapsed().as_secs_f64());
-        for (f, l) in forces.iter_mut().zip(&lattice_forces) {
-            *f = HydroForce {
-                fx: units.force_to_si(l[0]),
-                fy: units.force_to_si(l[1]),
-                torque: units.torque_to_si(l[2]),
-            };
-        }
-        if is_check {
-            match guard::scan(&fluid, done, fl.guards.max_mach) {
-                Ok(scan) if is_series => {
-                    let (fx, fy) = forces
-                        .iter()
-                        .fold((0.0, 0.0), |a, f| (a.0 + f.fx, a.1 + f.fy));
-                    pending_row = Some(format!(
-                        "{done},{:.9e},{:.12e},{:.9e},{:.6e},{fx:.9e},{fy:.9e}",
-                        done as f64 * units.dt,
-                        scan.mass * cell_mass,
-                        units.velocity_to_si(scan.max_speed),
-                        scan.max_speed * 3f64.sqrt(),
-                    ));
-                    // Body-force input and wall force of the step (`momentum_balance`), N/m.
-                    let g = body_force_input(&fluid.geo, fluid.force, &map, fluid.tau());
-                    let w = fluid.wall_force();
-                    let [gx, gy, wx, wy] = [g[0], g[1], w[0], w[1]].map(|v| units.force_to_si(v));
-                    pending_balance = format!("{gx:.9e},{gy:.9e},{wx:.9e},{wy:.9e}");
+            if let Some(sch) = schedule.as_mut().filter(|s| s.pending == Some(done)) {
+                // Both halves after `done` steps: the adapter's is on disk (it sent the
+                // states after writing it), the fluid has not moved since.
+                series.sync()?;
+                if let Some(tr) = tracks.as_mut() {
+                    tr.sync()?;
                 }
-                Ok(_) => {}
-                Err(d) => {
-                    let _ = svc.stop(info.step, info.time, true, &d.to_string());
-                    failure = Some(d.into());
+                if let Some(inj) = injection.as_mut() {
+                    inj.sync()?;
+                }
+                let mut outputs = vec![("series.csv".to_string(), series.len())];
+                if let Some(tr) = &tracks {
+                    outputs.push(("tracks.csv".to_string(), tr.len()));
+                }
+                let state = ServiceState {
+                    version: crate::checkpoint::RECORD_VERSION,
+                    step: done,
+                    nodes: [fl.nodes_x, fl.nodes_y],
+                    particles: particle_count,
+                    injection: injection.as_ref().map(Injection::state),
+                    outputs,
+                    resumed_from: resumed_from.clone(),
+                    finished: is_last(done, &injection),
+                    wall: WallTimes {
+                        run_s: before.run_s + t0.elapsed().as_secs_f64(),
+                        analysis_s: before.analysis_s + samples.analysis,
+                        pictures_s: before.pictures_s + samples.pictures,
+                    },
+                };
+                match sch.complete(&state, &fluid.stored_values(), &map, run_scene_hash) {
+                    Ok(dir) => {
+                        last_checkpoint =
+                            dir.strip_prefix(out).ok().map(|p| p.display().to_string());
+                    }
+                    Err(e) => {
+                        let _ = svc.stop(info.step, info.time, true, &e.to_string());
+                        failure = Some(e.into());
+                        break;
+                    }
+                }
+                if interrupting {
+                    let _ = svc.stop(
+                        done,
+                        info.time,
+                        false,
+                        "interrupted (SIGINT/SIGTERM), checkpoint written",
+                    );
+                    status = Status::Interrupted;
                     break;
                 }
             }
-        }
-        // A killed run keeps the rows up to its last guard check, and up to about a second
-        // before its death: a system call per guard check, not per row.
-        if done.is_multiple_of(fl.guards.check_every_steps) {
-            series.flush()?;
-        } else {
-            series.flush_if_due()?;
-        }
-        if let Some(tr) = tracks.as_mut() {
-            tr.flush_if_due()?;
-        }
-        let frame_every = scene.output.frame_every_steps;
-        if frame_every > 0 && done.is_multiple_of(frame_every) {
+            step_start = Instant::now();
+            if done > start && is_last(done, &injection) {
+                svc.stop(info.step, info.time, false, "end of run")?;
+                break;
+            }
+            disks_of(&states, &units, &coupling, &mut disks);
             let t = Instant::now();
-            let dir = out.join("frames");
-            std::fs::create_dir_all(&dir).map_err(|source| WriteError {
-                path: dir.clone(),
-                source,
-            })?;
-            let path = dir.join(format!("frame_{done:09}.png"));
-            let (title, time_s) = picture_clock(&injection, &scene.title, done, units.dt);
-            write_state_picture(&fluid, &units, &states, &title, time_s, &path)?;
-            samples.pictures += t.elapsed().as_secs_f64();
-        }
-        if is_vtk {
-            let phi = map.solid_fraction(fl.nodes_x, n_nodes);
-            write_fields(
-                &fluid,
-                &units,
-                Some(&phi),
-                &out.join(format!("fluid_{done:09}.vti")),
-            )?;
-            vtp::write(
-                &out.join(format!("particles_{done:09}.vtp")),
-                &records(&states, &forces),
-            )?;
-            pvd::write_collection(out, "fluid", "vti", units.dt)?;
-            pvd::write_collection(out, "particles", "vtp", units.dt)?;
-        }
-        // A checkpoint after `done` steps: on SIGINT/SIGTERM, at the end, or when due.
-        let mut checkpoint = false;
-        if let Some(sch) = schedule.as_mut() {
-            interrupting |= svc.termination_requested() || crate::interrupt::requested();
-            if interrupting || is_last(done, &injection) || sch.due(done) {
-                if let Err(e) = sch.begin(done) {
-                    let _ = svc.stop(info.step, info.time, true, &e.to_string());
-                    failure = Some(e.into());
-                    break;
+            map.update(
+                &fluid.geo,
+                &disks,
+                coupling.solid_fraction,
+                coupling.remap_tolerance_cells,
+            );
+            samples.remapped.push(map.remapped);
+            samples.relisted.push(map.relisted);
+            samples.map.push(t.elapsed().as_secs_f64());
+            if let Some(inj) = &injection {
+                inj.apply(done, &mut fluid);
+            }
+            let t = Instant::now();
+            fluid.collide_with_particles(&map, &disks);
+            samples.kernel.push(t.elapsed().as_secs_f64());
+            done += 1;
+            if let Some(inj) = injection.as_mut() {
+                let t = Instant::now();
+                inj.observe(done, &map, &states, out)?;
+                samples.analysis += t.elapsed().as_secs_f64();
+            }
+            let is_series =
+                done.is_multiple_of(scene.output.series_every_steps) || is_last(done, &injection);
+            let is_check = is_series || done.is_multiple_of(fl.guards.check_every_steps);
+            let is_vtk = scene.output.vtk_every_steps > 0
+                && done.is_multiple_of(scene.output.vtk_every_steps);
+            if !is_check && !is_vtk {
+                // The adapter's wake-up then overlaps the summation and the conversion; on steps
+                // that also scan the lattice or write fields the forces come too late for it.
+                svc.forces_soon()?;
+            }
+            let t = Instant::now();
+            fluid.particle_forces(&map, &mut lattice_forces);
+            samples.sum.push(t.elapsed().as_secs_f64());
+            for (f, l) in forces.iter_mut().zip(&lattice_forces) {
+                *f = HydroForce {
+                    fx: units.force_to_si(l[0]),
+                    fy: units.force_to_si(l[1]),
+                    torque: units.torque_to_si(l[2]),
+                };
+            }
+            if is_check {
+                match guard::scan(&fluid, done, fl.guards.max_mach) {
+                    Ok(scan) if is_series => {
+                        let (fx, fy) = forces
+                            .iter()
+                            .fold((0.0, 0.0), |a, f| (a.0 + f.fx, a.1 + f.fy));
+                        pending_row = Some(format!(
+                            "{done},{:.9e},{:.12e},{:.9e},{:.6e},{fx:.9e},{fy:.9e}",
+                            done as f64 * units.dt,
+                            scan.mass * cell_mass,
+                            units.velocity_to_si(scan.max_speed),
+                            scan.max_speed * 3f64.sqrt(),
+                        ));
+                        // Body-force input and wall force of the step (`momentum_balance`), N/m.
+                        let g = body_force_input(&fluid.geo, fluid.force, &map, fluid.tau());
+                        let w = fluid.wall_force();
+                        let [gx, gy, wx, wy] =
+                            [g[0], g[1], w[0], w[1]].map(|v| units.force_to_si(v));
+                        pending_balance = format!("{gx:.9e},{gy:.9e},{wx:.9e},{wy:.9e}");
+                    }
+                    Ok(_) => {}
+                    Err(d) => {
+                        let _ = svc.stop(info.step, info.time, true, &d.to_string());
+                        failure = Some(d.into());
+                        break;
+                    }
                 }
-                checkpoint = true;
-                svc.set_timeouts(slow);
+            }
+            // A killed run keeps the rows up to its last guard check, and up to about a second
+            // before its death: a system call per guard check, not per row.
+            if done.is_multiple_of(fl.guards.check_every_steps) {
+                series.flush()?;
+            } else {
+                series.flush_if_due()?;
+            }
+            if let Some(tr) = tracks.as_mut() {
+                tr.flush_if_due()?;
+            }
+            let frame_every = scene.output.frame_every_steps;
+            if frame_every > 0 && done.is_multiple_of(frame_every) {
+                let t = Instant::now();
+                let dir = out.join("frames");
+                std::fs::create_dir_all(&dir).map_err(|source| WriteError {
+                    path: dir.clone(),
+                    source,
+                })?;
+                let path = dir.join(format!("frame_{done:09}.png"));
+                let (title, time_s) = picture_clock(&injection, &scene.title, done, units.dt);
+                write_state_picture(&fluid, &units, &states, &title, time_s, &path)?;
+                samples.pictures += t.elapsed().as_secs_f64();
+            }
+            if is_vtk {
+                let phi = map.solid_fraction(fl.nodes_x, n_nodes);
+                write_fields(
+                    &fluid,
+                    &units,
+                    Some(&phi),
+                    &out.join(format!("fluid_{done:09}.vti")),
+                )?;
+                vtp::write(
+                    &out.join(format!("particles_{done:09}.vtp")),
+                    &records(&states, &forces),
+                )?;
+                pvd::write_collection(out, "fluid", "vti", units.dt)?;
+                pvd::write_collection(out, "particles", "vtp", units.dt)?;
+            }
+            // A checkpoint after `done` steps: on SIGINT/SIGTERM, at the end, or when due.
+            let mut checkpoint = false;
+            if let Some(sch) = schedule.as_mut() {
+                interrupting |= svc.termination_requested() || crate::interrupt::requested();
+                if interrupting || is_last(done, &injection) || sch.due(done) {
+                    if let Err(e) = sch.begin(done) {
+                        let _ = svc.stop(info.step, info.time, true, &e.to_string());
+                        failure = Some(e.into());
+                        break;
+                    }
+                    checkpoint = true;
+                    svc.set_timeouts(slow);
+                }
+            }
+            wait_start = Instant::now();
+            svc.send_forces_with(info.step, info.time, &forces, checkpoint)?;
+            if let Some(b) = &bar {
+                b.set_position(done);
             }
         }
-        wait_start = Instant::now();
-        svc.send_forces_with(info.step, info.time, &forces, checkpoint)?;
-        if let Some(b) = &bar {
-            b.set_position(done);
-        }
+        Ok(())
+    })();
+    if let Err(e) = exchanged {
+        let _ = svc.stop(done, done as f64 * units.dt, true, &e.to_string());
+        failure = Some(e);
     }
     let wall = t0.elapsed().as_secs_f64();
     let fluid_only = {
@@ -721,9 +734,10 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    series.finish()?;
+    // The first failure is the one reported; what was written before it is kept.
+    keep_first(&mut failure, series.finish());
     if let Some(tr) = tracks {
-        tr.finish()?;
+        keep_first(&mut failure, tr.finish());
     }
     // Every frame of the run, those written before a resume included (names sort by step).
     let mut frames: Vec<std::path::PathBuf> = std::fs::read_dir(out.join("frames"))
@@ -733,32 +747,50 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     frames.sort();
     if !frames.is_empty() {
         let t = Instant::now();
-        figures::animate(&frames, &out.join("animation.gif"), ANIMATION_DELAY_MS)?;
+        let animated = figures::animate(&frames, &out.join("animation.gif"), ANIMATION_DELAY_MS);
+        keep_first(&mut failure, animated);
         samples.pictures += t.elapsed().as_secs_f64();
     }
     let analysis_wall_s = before.analysis_s + samples.analysis;
     let pictures_wall_s = before.pictures_s + samples.pictures;
     if failure.is_none() {
         let phi = map.solid_fraction(fl.nodes_x, n_nodes);
-        write_fields(&fluid, &units, Some(&phi), &out.join("fluid_final.vti"))?;
-        vtp::write(&out.join("particles_final.vtp"), &records(&states, &forces))?;
-        write_particles_csv(&out.join("particles_final.csv"), &states, &forces)?;
-        write_probes(scene, &fluid, &units, &out.join("probes"))?;
-        if scene.output.png {
-            let (title, time_s) = picture_clock(&injection, &scene.title, done, units.dt);
-            let picture = out.join("velocity.png");
-            write_state_picture(&fluid, &units, &states, &title, time_s, &picture)?;
-        }
+        let finals = write_fields(&fluid, &units, Some(&phi), &out.join("fluid_final.vti"))
+            .and_then(|()| vtp::write(&out.join("particles_final.vtp"), &records(&states, &forces)))
+            .and_then(|()| write_particles_csv(&out.join("particles_final.csv"), &states, &forces))
+            .and_then(|()| write_probes(scene, &fluid, &units, &out.join("probes")))
+            .map_err(CoupledError::from)
+            .and_then(|()| {
+                if !scene.output.png {
+                    return Ok(());
+                }
+                let (title, time_s) = picture_clock(&injection, &scene.title, done, units.dt);
+                let picture = out.join("velocity.png");
+                write_state_picture(&fluid, &units, &states, &title, time_s, &picture)
+                    .map_err(CoupledError::from)
+            });
+        keep_first(&mut failure, finals);
     } else if let Some(CoupledError::Diverged(_)) = &failure {
         status = Status::Diverged;
         let phi = map.solid_fraction(fl.nodes_x, n_nodes);
         let path = out.join(crate::run::DIVERGED_FIELDS);
-        write_fields(&fluid, &units, Some(&phi), &path)?;
-    } else {
+        if let Err(e) = write_fields(&fluid, &units, Some(&phi), &path) {
+            eprintln!("warning: {e}");
+        }
+    }
+    if failure
+        .as_ref()
+        .is_some_and(|f| !matches!(f, CoupledError::Diverged(_)))
+    {
         status = Status::Failed;
     }
-    let fluidization = match injection {
-        Some(inj) => Some(inj.finish(done, status, out)?),
+    let fluidization = match injection.map(|inj| inj.finish(done, status, out)) {
+        Some(Ok(f)) => Some(f),
+        Some(Err(e)) => {
+            keep_first(&mut failure, Err(e));
+            status = Status::Failed;
+            None
+        }
         None => None,
     };
     let summary = CoupledSummary {
@@ -778,12 +810,14 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         resumed_from_steps: resumed_from,
         last_checkpoint,
     };
-    let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
-    atomic::write(&out.join("summary.json"), |w| {
-        std::io::Write::write_all(w, json.as_bytes())
-    })?;
+    let written = write_summary(summary_file, &summary);
     match failure {
-        Some(e) => Err(e),
-        None => Ok(summary),
+        Some(e) => {
+            if let Err(w) = written {
+                eprintln!("warning: {w}");
+            }
+            Err(e)
+        }
+        None => written.map(|()| summary).map_err(CoupledError::from),
     }
 }

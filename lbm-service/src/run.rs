@@ -13,7 +13,7 @@ use serde::Serialize;
 use crate::fluid::Fluid;
 use crate::guard::{self, Divergence};
 use crate::obstacle_loads::{self, ObstacleLoad};
-use crate::output::atomic::{self, Appender, WriteError};
+use crate::output::atomic::{self, Appender, Reserved, WriteError};
 use crate::output::pvd;
 use crate::output::vti::{self, Field};
 use crate::probe;
@@ -91,7 +91,8 @@ pub struct Summary {
     /// Stream-function minimum of a cavity scene (m²/s per unit depth).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub vortex_psi_m2_s: Option<f64>,
-    /// The guard's message when the run diverged.
+    /// Why the run did not complete: the guard's message when it diverged, the failure
+    /// (with the file or the peer it names) when it failed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
     /// The loads on the scene's obstacles in the last step, in their order.
@@ -329,6 +330,7 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
     let units = fl.units();
     let out = &opts.out;
     start_output(scene, out)?;
+    let summary_file = reserve_summary(out)?;
 
     let mut fluid = Fluid::from_scene(fl);
     let total = scene.run.total_steps(units.dt);
@@ -347,85 +349,102 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
     let cell_mass = units.rho * units.h * units.h;
     let t0 = Instant::now();
     let mut status = Status::Completed;
-    let mut failure = None;
     let mut step = 0;
-    while step < total {
-        fluid.step();
-        step += 1;
-        let is_series = step % out_cfg.series_every_steps == 0 || step == total;
-        let is_guard = step % fl.guards.check_every_steps == 0;
-        let mut steady_now = false;
-        if let Some(st) = &scene.run.steady {
-            if step % st.check_every_steps == 0 {
-                let r = residual(&fluid, &mut prev);
-                last_residual = Some(r);
-                steady_now = r < st.tolerance && step > st.check_every_steps;
-            }
-        }
-        if is_series || is_guard || steady_now {
-            match guard::scan(&fluid, step, fl.guards.max_mach) {
-                Ok(scan) => {
-                    if is_series || steady_now {
-                        series.line(&format!(
-                            "{step},{:.9e},{:.12e},{:.9e},{:.6e},{}{}",
-                            step as f64 * units.dt,
-                            scan.mass * cell_mass,
-                            units.velocity_to_si(scan.max_speed),
-                            scan.max_speed * 3f64.sqrt(),
-                            last_residual
-                                .map(|r| format!("{r:.6e}"))
-                                .unwrap_or_default(),
-                            obstacle_loads::row(&obstacle_loads::loads(&fluid, fl)),
-                        ))?;
-                    }
-                }
-                Err(d) => {
-                    status = Status::Diverged;
-                    failure = Some(d);
-                    break;
+    // The stepping loop; an error (a guard's stop, an output that cannot be written) ends
+    // it, and the run still closes its files and writes its summary below.
+    let stepped = (|| -> Result<(), RunError> {
+        while step < total {
+            fluid.step();
+            step += 1;
+            let is_series = step % out_cfg.series_every_steps == 0 || step == total;
+            let is_guard = step % fl.guards.check_every_steps == 0;
+            let mut steady_now = false;
+            if let Some(st) = &scene.run.steady {
+                if step % st.check_every_steps == 0 {
+                    let r = residual(&fluid, &mut prev);
+                    last_residual = Some(r);
+                    steady_now = r < st.tolerance && step > st.check_every_steps;
                 }
             }
+            if is_series || is_guard || steady_now {
+                let scan = guard::scan(&fluid, step, fl.guards.max_mach)?;
+                if is_series || steady_now {
+                    series.line(&format!(
+                        "{step},{:.9e},{:.12e},{:.9e},{:.6e},{}{}",
+                        step as f64 * units.dt,
+                        scan.mass * cell_mass,
+                        units.velocity_to_si(scan.max_speed),
+                        scan.max_speed * 3f64.sqrt(),
+                        last_residual
+                            .map(|r| format!("{r:.6e}"))
+                            .unwrap_or_default(),
+                        obstacle_loads::row(&obstacle_loads::loads(&fluid, fl)),
+                    ))?;
+                }
+            }
+            // A killed run keeps the rows up to its last guard check, and up to about a
+            // second before its death: a system call per guard check, not per row.
+            if is_guard {
+                series.flush()?;
+            } else {
+                series.flush_if_due()?;
+            }
+            if out_cfg.vtk_every_steps > 0 && step % out_cfg.vtk_every_steps == 0 {
+                write_fields(
+                    &fluid,
+                    &units,
+                    None,
+                    &out.join(format!("fluid_{step:09}.vti")),
+                )?;
+                pvd::write_collection(out, "fluid", "vti", units.dt)?;
+            }
+            if let Some(b) = &bar {
+                b.set_position(step);
+            }
+            if steady_now {
+                status = Status::Converged;
+                break;
+            }
         }
-        // A killed run keeps the rows up to its last guard check, and up to about a second
-        // before its death: a system call per guard check, not per row.
-        if is_guard {
-            series.flush()?;
-        } else {
-            series.flush_if_due()?;
-        }
-        if out_cfg.vtk_every_steps > 0 && step % out_cfg.vtk_every_steps == 0 {
-            write_fields(
-                &fluid,
-                &units,
-                None,
-                &out.join(format!("fluid_{step:09}.vti")),
-            )?;
-            pvd::write_collection(out, "fluid", "vti", units.dt)?;
-        }
-        if let Some(b) = &bar {
-            b.set_position(step);
-        }
-        if steady_now {
-            status = Status::Converged;
-            break;
-        }
-    }
+        Ok(())
+    })();
     let wall = t0.elapsed().as_secs_f64();
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    series.finish()?;
-    if failure.is_some() {
-        // The fields as the guard found them, to locate the blow-up in ParaView.
-        write_fields(&fluid, &units, None, &out.join(DIVERGED_FIELDS))?;
-    } else {
-        write_fields(&fluid, &units, None, &out.join("fluid_final.vti"))?;
-        write_probes(scene, &fluid, &units, &out.join("probes"))?;
-        if out_cfg.png {
-            let time_s = step as f64 * units.dt;
-            let picture = out.join("velocity.png");
-            write_picture(&fluid, &units, &[], None, &scene.title, time_s, &picture)?;
+    // The first failure is the one reported; the rows written before it are kept.
+    let mut failure = stepped.err();
+    keep_first(&mut failure, series.finish());
+    match &failure {
+        None => {
+            let finals = write_fields(&fluid, &units, None, &out.join("fluid_final.vti"))
+                .and_then(|()| write_probes(scene, &fluid, &units, &out.join("probes")))
+                .map_err(RunError::from)
+                .and_then(|()| {
+                    if !out_cfg.png {
+                        return Ok(());
+                    }
+                    let time_s = step as f64 * units.dt;
+                    let picture = out.join("velocity.png");
+                    write_picture(&fluid, &units, &[], None, &scene.title, time_s, &picture)
+                        .map_err(RunError::from)
+                });
+            keep_first(&mut failure, finals);
         }
+        Some(RunError::Diverged(_)) => {
+            status = Status::Diverged;
+            // The fields as the guard found them, to locate the blow-up in ParaView.
+            if let Err(e) = write_fields(&fluid, &units, None, &out.join(DIVERGED_FIELDS)) {
+                eprintln!("warning: {e}");
+            }
+        }
+        Some(_) => {}
+    }
+    if failure
+        .as_ref()
+        .is_some_and(|f| !matches!(f, RunError::Diverged(_)))
+    {
+        status = Status::Failed;
     }
     let cav = cavity(fl);
     let vortex =
@@ -440,14 +459,40 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
         obstacles: obstacle_loads::loads(&fluid, fl),
         ..Summary::of_run(scene, status, step, wall).ok_or(RunError::NoFluid)?
     };
-    let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
-    atomic::write(&out.join("summary.json"), |w| {
-        std::io::Write::write_all(w, json.as_bytes())
-    })?;
+    let written = write_summary(summary_file, &summary);
     match failure {
-        Some(d) => Err(RunError::Diverged(d)),
-        None => Ok(summary),
+        Some(e) => {
+            if let Err(w) = written {
+                eprintln!("warning: {w}");
+            }
+            Err(e)
+        }
+        None => written.map(|()| summary).map_err(RunError::from),
     }
+}
+
+/// Records the error of `result` in `first` unless an earlier failure is there: what a run
+/// reports is what stopped it, not what failed after it.
+pub(crate) fn keep_first<E, F: Into<E>>(first: &mut Option<E>, result: Result<(), F>) {
+    if let Err(e) = result {
+        first.get_or_insert(e.into());
+    }
+}
+
+/// Bytes held for `summary.json` from the start of a run ([`Reserved`]), so that a run
+/// stopped by a full disk still records why: the largest summaries (a coupled
+/// fluidization run) take about 3 KB.
+pub const SUMMARY_RESERVE: usize = 16 * 1024;
+
+/// Holds the space of `out/summary.json` ([`SUMMARY_RESERVE`]).
+pub fn reserve_summary(out: &Path) -> Result<Reserved, WriteError> {
+    Reserved::create(&out.join("summary.json"), SUMMARY_RESERVE)
+}
+
+/// Writes `summary` as JSON into its reserved file.
+pub fn write_summary(file: Reserved, summary: &impl Serialize) -> Result<(), WriteError> {
+    let json = serde_json::to_string_pretty(summary).unwrap_or_default();
+    file.write(json.as_bytes())
 }
 
 pub(crate) fn progress_bar(enabled: bool, total: u64) -> Option<indicatif::ProgressBar> {

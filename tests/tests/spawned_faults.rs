@@ -9,27 +9,29 @@
 //! of the machine's other runs is seen or touched. The script inside lists the files while
 //! the exchange runs (they must be there, or the final check would prove nothing) and
 //! again once no process of the run is left; the one machine-wide file of iceoryx2, which
-//! a normal run leaves as well, is not the run's ([`is_machine_wide`]). Needs unprivileged user namespaces (a test
-//! fails, saying so, where `unshare -rm` is refused).
+//! a normal run leaves as well, is not the run's (`chimney_tests::is_machine_wide`). Needs unprivileged
+//! user namespaces: where `unshare -rm` is refused, each test prints that it is skipped
+//! and why ([`private_mounts_or_skip`]).
 //!
 //! Each run uses its own run id and scratch directory; the test ends every process of its
 //! run (the service, and the adapter it spawned, which outlives a killed service) however
 //! it ends. How long the survivor took is printed, not asserted (docs/validation.md).
 
-use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use chimney_tests::{binary, unique, write_packing, Proc, Scratch};
+use chimney_tests::{
+    binary, lines, pids_with, private_mounts_or_skip, run_files, signal, unique, wait_for_file,
+    write_packing, EndRun, Proc, Scratch,
+};
 
 /// The shell run inside the namespace: mounts, starts the service, lists the shared-memory
 /// files once the exchange runs (`during`), signals `ready`, waits for the service (its
 /// exit code in `rc`) and for every process of the run, and lists the files again
 /// (`after`). Inputs come from the environment, so no argument carries the run id.
-const SCRIPT: &str = r#"
-set -u
-mount -t tmpfs tmpfs /dev/shm || exit 90
-mkdir -p /tmp/iceoryx2 && mount -t tmpfs tmpfs /tmp/iceoryx2 || exit 91
+const SCRIPT: &str = concat!(
+    chimney_tests::private_shm!(),
+    r#"
 "$SVC" run "$SCENE" --out "$OUT" --quiet --run-id "$ID" > "$DIR/log" 2>&1 &
 svc=$!
 echo "$svc" > "$DIR/svc.pid"
@@ -43,7 +45,8 @@ echo $? > "$DIR/rc"
 i=0
 while pgrep -f -- "$ID" > /dev/null && [ $i -lt 3000 ]; do sleep 0.01; i=$((i+1)); done
 find /dev/shm /tmp/iceoryx2 -type f > "$DIR/after"
-"#;
+"#
+);
 
 /// Which process is ended, and how.
 #[derive(Clone, Copy, Debug)]
@@ -59,97 +62,10 @@ enum Fault {
     KillService,
 }
 
-/// Sends `sig` (e.g. `-KILL`) to `pid`.
-fn signal(pid: u32, sig: &str) {
-    let st = Command::new("kill")
-        .args([sig, &pid.to_string()])
-        .status()
-        .expect("run kill");
-    assert!(st.success(), "kill {sig} {pid} failed");
-}
-
-/// Pids of the processes whose command line holds `needle` and `word` (the run id is
-/// unique, so these are this test's processes).
-fn pids_with(needle: &str, word: &str) -> Vec<u32> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
-        let Some(pid) = e.file_name().to_str().and_then(|n| n.parse::<u32>().ok()) else {
-            continue;
-        };
-        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
-            continue;
-        };
-        let args: Vec<String> = cmd
-            .split(|b| *b == 0)
-            .map(|a| String::from_utf8_lossy(a).to_string())
-            .collect();
-        if args.iter().any(|a| a == needle) && args.iter().any(|a| a == word) {
-            out.push(pid);
-        }
-    }
-    out
-}
-
-/// SIGKILLs, on drop, every process left whose command line holds the run id.
-struct EndRun(String);
-
-impl Drop for EndRun {
-    fn drop(&mut self) {
-        for word in ["run", "serve"] {
-            for pid in pids_with(&self.0, word) {
-                let _ = Command::new("kill")
-                    .args(["-KILL", &pid.to_string()])
-                    .status();
-            }
-        }
-    }
-}
-
-/// iceoryx2's one machine-wide file, `iox2_<hash>_node.<…>.global_mgmt` (16 bytes, the
-/// counter the node ids are drawn from): every iceoryx2 process shares it, none removes
-/// it, and a run that ends normally leaves it too. It holds nothing of a run.
-fn is_machine_wide(file: &str) -> bool {
-    file.ends_with(".global_mgmt")
-}
-
-/// The files of `path`'s listing that belong to a run.
-fn run_files(path: &Path) -> Vec<String> {
-    lines(path)
-        .into_iter()
-        .filter(|f| !is_machine_wide(f))
-        .collect()
-}
-
-fn lines(path: &Path) -> Vec<String> {
-    std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-        .lines()
-        .map(str::to_string)
-        .collect()
-}
-
-/// Waits up to `limit` for `path` to exist.
-fn wait_for_file(path: &Path, limit: Duration) -> bool {
-    let t = Instant::now();
-    while !path.exists() {
-        if t.elapsed() > limit {
-            return false;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    true
-}
-
 fn fault(f: Fault) {
-    let probe = Command::new("unshare")
-        .args(["-rm", "true"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    assert!(
-        probe,
-        "`unshare -rm true` failed: this test needs unprivileged user namespaces"
-    );
+    if !private_mounts_or_skip(&format!("{f:?}")) {
+        return;
+    }
     let dir = Scratch::new("spawned-fault");
     write_packing(&dir.join("one.txt"), &[[0.032, 0.032, 0.004]]);
     let scene = dir.join("long.toml");

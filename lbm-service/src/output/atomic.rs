@@ -1,10 +1,12 @@
 //! Whole-file writes that appear atomically: data goes to `NAME.partial`, which is renamed
-//! to `NAME` only once it is completely written and flushed. A file written row by row
-//! ([`Appender`]) can be resumed after a restart from a checkpoint: cut back to the length
-//! it had at the checkpoint, then appended to.
+//! to `NAME` only once it is completely written and flushed, and removed if the write
+//! fails. A file written row by row ([`Appender`]) can be resumed after a restart from a
+//! checkpoint: cut back to the length it had at the checkpoint, then appended to; one whose
+//! write fails (a full disk) is closed at its last complete row. [`Reserved`] holds the
+//! space of a file that must be written even once the disk is full (`summary.json`).
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -15,7 +17,7 @@ pub const FLUSH_INTERVAL: Duration = Duration::from_secs(1);
 
 /// An I/O failure on a named file.
 #[derive(Debug, thiserror::Error)]
-#[error("cannot write {path}: {source}")]
+#[error("cannot write {path}: {source}{}", remedy(source))]
 pub struct WriteError {
     /// The file.
     pub path: PathBuf,
@@ -24,27 +26,93 @@ pub struct WriteError {
     pub source: std::io::Error,
 }
 
+/// What to do about `e`, for the failures a user can mend: a full disk or quota.
+fn remedy(e: &std::io::Error) -> &'static str {
+    match e.kind() {
+        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => {
+            " (the disk is full: free some space on it, or give --out a directory on another \
+             disk; what the run wrote before is kept)"
+        }
+        _ => "",
+    }
+}
+
 fn partial(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
     name.push(".partial");
     path.with_file_name(name)
 }
 
-/// Writes `path` with `fill`, atomically.
+/// Writes `path` with `fill`, atomically; on failure `NAME.partial` is removed and an
+/// earlier `NAME` is left as it was.
 pub fn write(
     path: &Path,
     fill: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> Result<(), WriteError> {
     let tmp = partial(path);
-    let err = |source| WriteError {
-        path: path.to_path_buf(),
-        source,
-    };
-    let file = File::create(&tmp).map_err(err)?;
-    let mut w = BufWriter::new(file);
-    fill(&mut w).and_then(|_| w.flush()).map_err(err)?;
-    drop(w);
-    std::fs::rename(&tmp, path).map_err(err)
+    let result = File::create(&tmp).and_then(|file| {
+        let mut w = BufWriter::new(file);
+        fill(&mut w)?;
+        w.flush()?;
+        drop(w);
+        std::fs::rename(&tmp, path)
+    });
+    result.map_err(|source| {
+        // It may not exist (its creation failed).
+        let _ = std::fs::remove_file(&tmp);
+        WriteError {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
+}
+
+/// The space of a small file that is written at the end of a run, held from its start
+/// (`NAME.partial` filled with zeros) so that the file can still be written once the disk
+/// has filled up: [`Reserved::write`] overwrites the held bytes in place, which needs no
+/// new space, cuts the file to its content and renames it to `NAME`. A run killed before
+/// that leaves `NAME.partial`.
+#[derive(Debug)]
+pub struct Reserved {
+    path: PathBuf,
+    tmp: PathBuf,
+    file: File,
+}
+
+impl Reserved {
+    /// Holds `bytes` bytes for `path`.
+    pub fn create(path: &Path, bytes: usize) -> Result<Self, WriteError> {
+        let tmp = partial(path);
+        let err = |source| WriteError {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut file = File::create(&tmp).map_err(err)?;
+        file.write_all(&vec![0; bytes])
+            .and_then(|()| file.flush())
+            .map_err(|source| {
+                let _ = std::fs::remove_file(&tmp);
+                err(source)
+            })?;
+        Ok(Reserved {
+            path: path.to_path_buf(),
+            tmp,
+            file,
+        })
+    }
+
+    /// Writes `content` and gives the file its final name.
+    pub fn write(mut self, content: &[u8]) -> Result<(), WriteError> {
+        let file = &mut self.file;
+        file.seek(SeekFrom::Start(0))
+            .and_then(|_| file.write_all(content))
+            .and_then(|()| file.set_len(content.len() as u64))
+            .and_then(|()| std::fs::rename(&self.tmp, &self.path))
+            .map_err(|source| WriteError {
+                path: self.path.clone(),
+                source,
+            })
+    }
 }
 
 /// A file written row by row over a run (e.g. `series.csv`): it lives as `NAME.partial`
@@ -60,6 +128,8 @@ pub struct Appender {
     w: BufWriter<File>,
     /// Bytes written so far (buffered ones included).
     len: u64,
+    /// Bytes in the file after the last hand-over that succeeded: whole rows.
+    handed_over: u64,
     /// When the buffer was last handed to the operating system.
     flushed: Instant,
     /// [`FLUSH_INTERVAL`], or another for a test.
@@ -74,13 +144,22 @@ impl Appender {
             path: path.to_path_buf(),
             source,
         };
-        let mut w = BufWriter::new(File::create(&tmp).map_err(err)?);
+        // Readable too: a failed write is cut back to its last row ([`Appender::finish`]).
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(&tmp)
+            .map_err(err)?;
+        let mut w = BufWriter::new(file);
         writeln!(w, "{header}").map_err(err)?;
         Ok(Appender {
             path: path.to_path_buf(),
             tmp,
             w,
             len: header.len() as u64 + 1,
+            handed_over: 0,
             flushed: Instant::now(),
             interval: FLUSH_INTERVAL,
         })
@@ -99,6 +178,7 @@ impl Appender {
             std::fs::rename(path, &tmp).map_err(err)?;
         }
         let file = std::fs::OpenOptions::new()
+            .read(true)
             .write(true)
             .open(&tmp)
             .map_err(err)?;
@@ -120,6 +200,7 @@ impl Appender {
             tmp,
             w,
             len,
+            handed_over: len,
             flushed: Instant::now(),
             interval: FLUSH_INTERVAL,
         })
@@ -189,6 +270,7 @@ impl Appender {
             path: self.path.clone(),
             source,
         })?;
+        self.handed_over = self.len;
         // Writes to a removed file succeed and are lost: say so at once rather than when
         // the run ends and renames it.
         if !self.tmp.exists() {
@@ -204,15 +286,35 @@ impl Appender {
         Ok(())
     }
 
-    /// Flushes and gives the file its final name.
+    /// Flushes and gives the file its final name. If the flush fails (a full disk), the
+    /// file still gets its final name, cut back to its last complete row (the rows not
+    /// handed over are lost), and the flush's error is returned.
     pub fn finish(mut self) -> Result<(), WriteError> {
-        let err = |source| WriteError {
-            path: self.path.clone(),
-            source,
+        let err = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| WriteError { path, source }
         };
-        self.w.flush().map_err(err)?;
-        std::fs::rename(&self.tmp, &self.path).map_err(err)
+        let flushed = self.w.flush();
+        // The file without a further flush: dropping the writer would try again.
+        let (mut file, _) = self.w.into_parts();
+        if let Err(e) = flushed {
+            // Keep what the error spares; the first error is the one to report.
+            let _ = cut_to_last_row(&mut file, self.handed_over)
+                .and_then(|()| std::fs::rename(&self.tmp, &self.path));
+            return Err(err(&self.path)(e));
+        }
+        std::fs::rename(&self.tmp, &self.path).map_err(err(&self.path))
     }
+}
+
+/// Cuts `file` after its last newline, which lies at `from` bytes or beyond (a failed
+/// write may have added whole rows and part of one after `from`).
+fn cut_to_last_row(file: &mut File, from: u64) -> std::io::Result<()> {
+    let mut tail = Vec::new();
+    file.seek(SeekFrom::Start(from))?;
+    file.read_to_end(&mut tail)?;
+    let keep = tail.iter().rposition(|&b| b == b'\n').map_or(0, |k| k + 1);
+    file.set_len(from + keep as u64)
 }
 
 #[cfg(test)]
@@ -289,6 +391,51 @@ mod tests {
         a.flush().expect("flush");
         assert!(on_disk().ends_with("4,1.1\n"));
         drop(a);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A write that fails leaves no `NAME.partial` and an earlier `NAME` as it was.
+    #[test]
+    fn a_failed_write_leaves_no_partial_file() {
+        let dir = std::env::temp_dir().join(format!("chimney-failed-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("a.vti");
+        write(&path, |w| w.write_all(b"old")).expect("write");
+        let e = write(&path, |w| {
+            w.write_all(b"new, cut")?;
+            Err(std::io::Error::from(std::io::ErrorKind::StorageFull))
+        })
+        .expect_err("fails");
+        assert!(e.to_string().contains("free some space"), "{e}");
+        assert!(!partial(&path).exists());
+        assert_eq!(std::fs::read(&path).expect("read"), b"old");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A reserved file is written over its held bytes and cut to its content; a file cut
+    /// back to its last row keeps the rows before a part-written one.
+    #[test]
+    fn reserved_files_and_cut_rows() {
+        let dir = std::env::temp_dir().join(format!("chimney-reserved-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("summary.json");
+        let r = Reserved::create(&path, 4096).expect("reserve");
+        assert_eq!(std::fs::metadata(partial(&path)).expect("held").len(), 4096);
+        r.write(b"{}").expect("write");
+        assert_eq!(std::fs::read(&path).expect("read"), b"{}");
+        assert!(!partial(&path).exists());
+
+        let rows = dir.join("rows");
+        std::fs::write(&rows, "h\n1\n2\n3,pa").expect("write");
+        let mut f = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(&rows)
+            .expect("open");
+        cut_to_last_row(&mut f, 2).expect("cut");
+        assert_eq!(std::fs::read_to_string(&rows).expect("read"), "h\n1\n2\n");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
