@@ -17,7 +17,7 @@ use protocol::messages::{particles_hash, scene_hash};
 use protocol::scene::packing::Packing;
 use protocol::scene::Scene;
 use protocol::transport::ipc::{IpcConfig, IpcService};
-use protocol::transport::RunId;
+use protocol::transport::{RunId, TransportError};
 
 /// How long the service's receive of the states polls before it sleeps
 /// ([`IpcConfig::spin`]).
@@ -126,10 +126,25 @@ fn adapter_program(args: &CoupledArgs) -> Result<PathBuf, String> {
     }
 }
 
-/// Ends the child: waits up to 3 s for it to exit on its own, then kills it.
-fn reap(mut child: Child) -> Option<std::process::ExitStatus> {
+/// How long a spawned adapter is given to exit on its own once the run is over (it exits
+/// on the stop it was sent, or once it sees the service's end closed) before it is killed.
+const CHILD_GRACE: Duration = Duration::from_secs(3);
+
+/// Whether `e` says that the adapter is alive but silent past the peer timeout: hung, so
+/// that it will not exit on its own.
+fn adapter_hung(e: &CoupledError) -> bool {
+    let transport = match e {
+        CoupledError::Exchange(s) => s.transport(),
+        CoupledError::Handshake(HandshakeError::Transport(t)) => Some(t),
+        _ => None,
+    };
+    matches!(transport, Some(TransportError::Timeout { .. }))
+}
+
+/// Ends the child: waits up to `grace` for it to exit on its own, then kills it.
+fn reap(mut child: Child, grace: Duration) -> Option<std::process::ExitStatus> {
     let t = Instant::now();
-    while t.elapsed() < Duration::from_secs(3) {
+    while t.elapsed() < grace {
         if let Ok(Some(status)) = child.try_wait() {
             return Some(status);
         }
@@ -370,7 +385,18 @@ fn run_from(
         restart,
     );
     drop(svc);
-    let child_status = child.and_then(reap);
+    // A hung adapter is killed at once: waiting for it would only delay the report.
+    let grace = match &result {
+        Err(e) if adapter_hung(e) => Duration::ZERO,
+        _ => CHILD_GRACE,
+    };
+    let child_status = child.map(|c| reap(c, grace));
+    // What a child that ended after our end closed left (a killed one: all of its shared
+    // memory, and the run's services it was the last to hold).
+    if child_status.is_some() {
+        protocol::transport::ipc::remove_ended_ends(&run_id);
+    }
+    let child_status = child_status.flatten();
     match result {
         Ok(s) => {
             if let Some(st) = child_status {
@@ -390,6 +416,7 @@ fn run_from(
         // Before the exchange the adapter's own end is the news; after, it follows ours.
         Err(e @ (CoupledError::Handshake(_) | CoupledError::Exchange(_))) => {
             Err(match child_status {
+                Some(_) if grace.is_zero() => format!("{e}; the DEM adapter was killed"),
                 Some(st) if !st.success() => {
                     format!("{e} (DEM adapter {st}; its own messages, if any, are above)")
                 }

@@ -1,7 +1,7 @@
-//! A crashed or killed peer in the mode the README describes, `lbm-service run SCENE`
-//! spawning `dem-adapter serve` itself: the survivor stops, non-zero where it is the
-//! service, with a message that reports the peer's death, and no shared-memory file is
-//! left behind.
+//! A crashed, killed or hung peer in the mode the README describes, `lbm-service run
+//! SCENE` spawning `dem-adapter serve` itself: the survivor stops, non-zero where it is the
+//! service, with a message that reports the peer's death (or silence), and no
+//! shared-memory file is left behind.
 //!
 //! The files are looked at directly, not through iceoryx2's own view: each run executes
 //! in a private user and mount namespace (`unshare -rm`) with fresh tmpfs mounts on
@@ -9,13 +9,14 @@
 //! of the machine's other runs is seen or touched. The script inside lists the files while
 //! the exchange runs (they must be there, or the final check would prove nothing) and
 //! again once no process of the run is left; the one machine-wide file of iceoryx2, which
-//! a normal run leaves as well, is not the run's (`chimney_tests::is_machine_wide`). Needs unprivileged
-//! user namespaces: where `unshare -rm` is refused, each test prints that it is skipped
+//! a normal run leaves as well, is not the run's (`chimney_tests::is_machine_wide`). Needs
+//! unprivileged user namespaces: where `unshare -rm` is refused, each test prints that it is skipped
 //! and why ([`private_mounts_or_skip`]).
 //!
 //! Each run uses its own run id and scratch directory; the test ends every process of its
 //! run (the service, and the adapter it spawned, which outlives a killed service) however
-//! it ends. How long the survivor took is printed, not asserted (docs/validation.md).
+//! it ends. How long the survivor took is printed, and bounded for a hung adapter only (the
+//! peer timeout plus 0.5 s; docs/validation.md).
 
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -60,7 +61,16 @@ enum Fault {
     CrashAdapter,
     /// SIGKILL to the service; its adapter survives it.
     KillService,
+    /// SIGSTOP to the spawned adapter: alive, and silent.
+    HangAdapter,
 }
+
+/// `[coupling] peer_timeout_s` of the scene: how long the service waits for a silent
+/// adapter before calling it hung.
+const PEER_TIMEOUT: Duration = Duration::from_millis(1500);
+
+/// How long after the peer timeout a hung adapter may be reported, killed and cleaned up.
+const HUNG_GRACE: Duration = Duration::from_millis(500);
 
 fn fault(f: Fault) {
     if !private_mounts_or_skip(&format!("{f:?}")) {
@@ -102,7 +112,10 @@ height_m = 0.064
 [output]
 series_every_steps = 1000
 png = false
-"#,
+[coupling]
+peer_timeout_s = PEER_TIMEOUT_S
+"#
+        .replace("PEER_TIMEOUT_S", &PEER_TIMEOUT.as_secs_f64().to_string()),
     )
     .expect("scene");
     let id = unique("spawned");
@@ -138,34 +151,33 @@ png = false
         .collect();
     assert_eq!(adapters.len(), 1, "the spawned adapter: {adapters:?}");
     assert_eq!(services.len(), 1, "the service: {services:?}");
-    let (victim, dead_name, sig) = match f {
-        Fault::KillAdapter => (adapters[0], "the DEM adapter", "-KILL"),
-        Fault::CrashAdapter => (adapters[0], "the DEM adapter", "-ILL"),
-        Fault::KillService => (services[0], "the LBM service", "-KILL"),
+    let (victim, dead_name, what, sig) = match f {
+        Fault::KillAdapter => (adapters[0], "the DEM adapter", "died", "-KILL"),
+        Fault::CrashAdapter => (adapters[0], "the DEM adapter", "died", "-ILL"),
+        Fault::KillService => (services[0], "the LBM service", "died", "-KILL"),
+        Fault::HangAdapter => (adapters[0], "the DEM adapter", "stopped answering", "-STOP"),
     };
     signal(victim, sig);
     let t = Instant::now();
     let (st, text) = sh
         .wait_for(Duration::from_secs(60))
         .expect("the run's processes end after the fault");
-    println!(
-        "{f:?}: all of the run ended {:?} after the signal",
-        t.elapsed()
-    );
+    let took = t.elapsed();
+    println!("{f:?}: all of the run ended {took:?} after the signal");
     assert!(st.success(), "the namespace script failed ({st}): {text}");
     let log = std::fs::read_to_string(dir.join("log")).expect("log");
     println!("{f:?}: {log}");
     let rc: i32 = lines(&dir.join("rc"))[0].trim().parse().expect("exit code");
     match f {
-        Fault::KillAdapter | Fault::CrashAdapter => {
+        Fault::KillAdapter | Fault::CrashAdapter | Fault::HangAdapter => {
             assert_eq!(rc, 1, "the service's exit code: {log}")
         }
         // Killed by the signal: the shell reports 128 + 9.
         Fault::KillService => assert_eq!(rc, 137, "{log}"),
     }
     assert!(
-        log.contains(dead_name) && log.contains("died"),
-        "the survivor does not report {dead_name}'s death: {log}"
+        log.contains(dead_name) && log.contains(what),
+        "the survivor does not report that {dead_name} {what}: {log}"
     );
     assert!(
         pids_with(&id, "serve").is_empty() && pids_with(&id, "run").is_empty(),
@@ -174,8 +186,18 @@ png = false
     let after = run_files(&dir.join("after"));
     assert!(
         after.is_empty(),
-        "shared-memory files left after {f:?}: {after:?}"
+        "{} shared-memory files left after {f:?}: {after:?}",
+        after.len()
     );
+    if let Fault::HangAdapter = f {
+        // The timeout runs from the service's last receive, before the signal; the grace
+        // is for the kill of the child, the cleanup and the namespace script's own polls.
+        assert!(
+            took < PEER_TIMEOUT + HUNG_GRACE,
+            "a hung adapter ended after {took:?}, past the timeout of {PEER_TIMEOUT:?} plus \
+             {HUNG_GRACE:?}"
+        );
+    }
 }
 
 #[test]
@@ -186,6 +208,14 @@ fn spawned_adapter_killed_is_reported_and_leaves_no_files() {
 #[test]
 fn spawned_adapter_crashed_is_reported_and_leaves_no_files() {
     fault(Fault::CrashAdapter);
+}
+
+/// Regression: a hung (SIGSTOPped) adapter was reported only 3 s after the 1.5 s peer
+/// timeout (the service waited for its child to exit on its own), and about 50 files of
+/// its shared memory stayed until some later run removed them.
+#[test]
+fn spawned_adapter_hung_is_reported_killed_and_leaves_no_files() {
+    fault(Fault::HangAdapter);
 }
 
 #[test]

@@ -14,6 +14,15 @@ use super::liveness::process_running;
 use super::names::{node_names, service_names};
 use crate::transport::{RunId, TransportError};
 
+/// Removes what the ended processes of run `run_id` left, as an end does when it closes
+/// (`remove_stale_nodes`), for a process that ended after this one closed its end: a
+/// spawned peer killed once the service's end was closed (it hung) leaves its node, its
+/// ports' segments and, as their last owner, the run's services, which nobody else would
+/// remove. Best effort, like every cleanup here.
+pub fn remove_ended_ends(run_id: &RunId) {
+    remove_stale_nodes(&Config::default(), run_id, None, &[]);
+}
+
 /// Lists the services of `run_id` that still exist, by name: empty once both ends are
 /// closed or their dead nodes cleaned. Used to check that a run left nothing behind.
 pub fn leftover_services(run_id: &RunId) -> Result<Vec<String>, TransportError> {
@@ -243,12 +252,12 @@ pub(super) fn remove_dead_node(config: &Config, node: DeadNodeView<ipc::Service>
 /// * node directories it does not list ([`NodeEntryState::Unlisted`]) whose details name
 ///   the run and whose process has ended: the directory and any monitor token files.
 ///
-/// `own` (this end's node) and nodes of processes still running are never touched; neither
-/// is a directory without readable details, since it cannot be told apart.
+/// `own` (this end's node, if it has one) and nodes of processes still running are never
+/// touched; neither is a directory without readable details, since it cannot be told apart.
 pub(super) fn remove_stale_nodes(
     config: &Config,
     run_id: &RunId,
-    own: &UniqueNodeId,
+    own: Option<&UniqueNodeId>,
     peers: &[UniqueNodeId],
 ) {
     let names = node_names(run_id);
@@ -270,7 +279,7 @@ pub(super) fn remove_stale_nodes(
     }
     let own_pid = std::process::id() as i32;
     for dir in node_dirs(config) {
-        if listed.contains(&dir.id) || dir.id == own.value() {
+        if listed.contains(&dir.id) || own.is_some_and(|o| dir.id == o.value()) {
             continue;
         }
         let (Some(name), Some(pid)) = (&dir.name, dir.pid) else {

@@ -68,7 +68,9 @@
 //! its directory removed, and a node killed before its monitor token exists is not listed
 //! at all. An end therefore makes such files of a dead node complete before cleaning it,
 //! and when it closes it also removes the run's node directories iceoryx2 does not list
-//! whose process has ended. [`leftover_nodes`] lists what is left of a run.
+//! whose process has ended. A peer that ends after that (a hung child killed once the
+//! service closed its end) is cleaned by [`remove_ended_ends`]. [`leftover_nodes`] lists
+//! what is left of a run.
 //!
 //! # Termination
 //!
@@ -102,7 +104,8 @@ mod open;
 mod waiting;
 
 pub use cleanup::{
-    leftover_nodes, leftover_services, node_entry_exists, NodeEntry, NodeEntryState,
+    leftover_nodes, leftover_services, node_entry_exists, remove_ended_ends, NodeEntry,
+    NodeEntryState,
 };
 pub use errors::OpenError;
 pub use liveness::termination_requested;
@@ -235,7 +238,12 @@ impl<R: IpcRole> Drop for Ipc<R> {
     /// once this end is closed.
     fn drop(&mut self) {
         let peers: Vec<_> = self.peer_nodes.iter().map(|(id, _)| *id).collect();
-        remove_stale_nodes(self.node.config(), &self.run_id, self.node.id(), &peers);
+        remove_stale_nodes(
+            self.node.config(),
+            &self.run_id,
+            Some(self.node.id()),
+            &peers,
+        );
     }
 }
 
