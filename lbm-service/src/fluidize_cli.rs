@@ -14,6 +14,11 @@ use scene::Scene;
 
 use crate::coupled_cli::CoupledArgs;
 
+/// Simulated time after the injection starts when none is asked for (s).
+pub const DEFAULT_DURATION_S: f64 = 10.0;
+/// Aperture width in lattice spacings when none is asked for (the paper's 50 h = 8 mm).
+pub const DEFAULT_DI_CELLS: usize = 50;
+
 /// `--until` on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum UntilArg {
@@ -57,10 +62,10 @@ pub struct FluidizeArgs {
     #[arg(long)]
     velocity: f64,
     /// Simulated time after the injection starts (s).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = DEFAULT_DURATION_S)]
     duration: f64,
     /// Aperture width in lattice spacings h = 0.16 mm.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = DEFAULT_DI_CELLS)]
     di_cells: usize,
     /// Stop before the duration: once the chimney reaches the surface, or once steady.
     #[arg(long, value_enum, default_value_t = UntilArg::Duration)]
@@ -104,17 +109,18 @@ fn write_scene(args: &FluidizeArgs) -> Result<PathBuf, String> {
         },
     };
     let made = paper::scene(&req)?;
-    write_run_scene(&args.out, &made.toml, made.packing, args.overwrite)
+    write_run_scene(&args.out, &made.toml, Some(made.packing), args.overwrite)
 }
 
-/// Writes a scene that loads `packing.txt` into `dir` with that packing, the scene
-/// checked against the packing in place and written fully resolved (every default
-/// explicit), exactly as a run writes its scene; returns the scene's path. An earlier
-/// run's results in `dir` are removed first ([`run_dir::prepare`]).
+/// Writes a scene into `dir` as `scene.toml`, with the packing it loads as `packing.txt`
+/// where one is given, the scene checked against its packing in place and written fully
+/// resolved (every default explicit), exactly as a run writes its scene; returns the
+/// scene's path. An earlier run's results in `dir` are removed first
+/// ([`run_dir::prepare`]).
 pub fn write_run_scene(
     dir: &Path,
     toml_text: &str,
-    packing: &str,
+    packing: Option<&str>,
     overwrite: bool,
 ) -> Result<PathBuf, String> {
     run_dir::prepare(dir, &[], overwrite)?;
@@ -125,7 +131,9 @@ pub fn write_run_scene(
         })
         .map_err(|e| e.to_string())
     };
-    put("packing.txt", packing)?;
+    if let Some(packing) = packing {
+        put("packing.txt", packing)?;
+    }
     let path = dir.join("scene.toml");
     let scene = Scene::from_toml_str(toml_text, &path).map_err(|e| e.to_string())?;
     let resolved = toml::to_string_pretty(&scene).map_err(|e| e.to_string())?;

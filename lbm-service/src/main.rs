@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use scene::fluid::Side;
 use scene::Scene;
 
+mod batch;
 mod bench_cli;
 mod coupled_cli;
 mod fluidize_cli;
@@ -57,6 +58,9 @@ enum Command {
     /// Continue a coupled run from its newest checkpoint (`DIR/checkpoints/step_N`) to its
     /// end, appending to its outputs.
     Resume(coupled_cli::ResumeArgs),
+    /// Run a batch of runs locally or on Slurm (`batch SPEC --out DIR`), or see where one
+    /// stands (`batch status DIR`) and gather its results (`batch collect DIR`).
+    Batch(batch::BatchArgs),
     /// Write and run one of the paper's injection scenes (sample S1–S10, parameter set A–K).
     Fluidize(fluidize_cli::FluidizeArgs),
     /// Chimney analysis of a fluidization run directory (finished or interrupted).
@@ -201,7 +205,7 @@ fn run(
         None => {
             let dir = out.unwrap_or_else(|| PathBuf::from("out").join("default"));
             let text = DEFAULT_SCENE.replace("../packings/demo.txt", "packing.txt");
-            let path = fluidize_cli::write_run_scene(&dir, &text, DEFAULT_PACKING, overwrite)?;
+            let path = fluidize_cli::write_run_scene(&dir, &text, Some(DEFAULT_PACKING), overwrite)?;
             eprintln!("{DEFAULT_SCENE_NAME} written to {}", path.display());
             (path, dir)
         }
@@ -346,7 +350,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     if !matches!(
         cli.command,
-        Command::Run { .. } | Command::Resume(_) | Command::Fluidize(_)
+        Command::Run { .. } | Command::Resume(_) | Command::Fluidize(_) | Command::Batch(_)
     ) {
         end_quietly_on_closed_pipe();
     }
@@ -360,6 +364,10 @@ fn main() -> ExitCode {
             coupled,
         } => run(scene, out, threads, quiet, overwrite, coupled),
         Command::Resume(args) => resume(&args),
+        Command::Batch(args) => match batch::main(&args) {
+            Ok(code) => return code,
+            Err(e) => Err(e),
+        },
         Command::Fluidize(args) => fluidize_cli::fluidize(&args),
         Command::Analyze(args) => fluidize_cli::analyze_cmd(&args),
         Command::Check { scene } => check(&scene),

@@ -16,6 +16,7 @@ pub mod initial;
 pub mod inlet;
 pub mod obstacle;
 pub mod output;
+pub mod overrides;
 pub mod packing;
 pub mod pair;
 pub mod run;

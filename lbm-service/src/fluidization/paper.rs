@@ -129,8 +129,9 @@ pub fn parameter_sets() -> Vec<ParameterSet> {
         .collect()
 }
 
-/// How the domain is closed above and below.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// How the domain is closed above and below (`"periodic"`, `"outlet"` in a batch spec).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Closure {
     /// The paper's: top and bottom periodic; the bottom wall is the lattice's top row of
     /// solid nodes (across the periodic seam it lies just below y = 0), its aperture a row
