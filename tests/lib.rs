@@ -2,6 +2,8 @@
 //! The tests live in `tests/tests/`; this library holds what they share: the binaries,
 //! unique run ids and scratch directories, and processes that are always ended.
 
+pub mod slurm;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
