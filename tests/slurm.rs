@@ -16,7 +16,14 @@ use crate::{unique, Scratch};
 
 /// The programs the cluster needs, in the order they are looked for.
 const PROGRAMS: [&str; 9] = [
-    "munged", "mungekey", "runuser", "slurmctld", "slurmd", "sbatch", "squeue", "scontrol",
+    "munged",
+    "mungekey",
+    "runuser",
+    "slurmctld",
+    "slurmd",
+    "sbatch",
+    "squeue",
+    "scontrol",
     "scancel",
 ];
 
@@ -33,7 +40,11 @@ pub fn find(program: &str) -> Option<PathBuf> {
 
 /// Why the cluster cannot be started here, if it cannot: a missing program, or not root.
 pub fn unavailable() -> Option<String> {
-    let missing: Vec<&str> = PROGRAMS.iter().copied().filter(|p| find(p).is_none()).collect();
+    let missing: Vec<&str> = PROGRAMS
+        .iter()
+        .copied()
+        .filter(|p| find(p).is_none())
+        .collect();
     if !missing.is_empty() {
         return Some(format!(
             "{} not found (install them with `apt-get install -y slurm-wlm munge`, as .ci/run does)",
@@ -42,7 +53,9 @@ pub fn unavailable() -> Option<String> {
     }
     let uid = Command::new("id").arg("-u").output().ok();
     if uid.is_none_or(|o| String::from_utf8_lossy(&o.stdout).trim() != "0") {
-        return Some("the daemons run as root (SlurmUser=root) and MUNGE as `munge`: run as root".into());
+        return Some(
+            "the daemons run as root (SlurmUser=root) and MUNGE as `munge`: run as root".into(),
+        );
     }
     None
 }
@@ -100,7 +113,10 @@ impl Cluster {
         run(Command::new(find("mungekey").expect("mungekey"))
             .arg("--create")
             .arg(format!("--keyfile={}", key.display())));
-        run(Command::new("chown").arg("-R").arg("munge:munge").arg(&munge));
+        run(Command::new("chown")
+            .arg("-R")
+            .arg("munge:munge")
+            .arg(&munge));
         run(Command::new(find("runuser").expect("runuser"))
             .args(["-u", "munge", "--"])
             .arg(find("munged").expect("munged"))
@@ -108,7 +124,10 @@ impl Cluster {
             .arg(format!("--key-file={}", key.display()))
             .arg(format!("--pid-file={}", munge.join("munged.pid").display()))
             .arg(format!("--log-file={}", munge.join("munged.log").display()))
-            .arg(format!("--seed-file={}", munge.join("munged.seed").display())));
+            .arg(format!(
+                "--seed-file={}",
+                munge.join("munged.seed").display()
+            )));
         let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
         let conf = format!(
             "ClusterName={name}\n\
@@ -207,7 +226,9 @@ impl Cluster {
 
 /// Runs a start-up command, failing the test with its output if it fails.
 fn run(c: &mut Command) {
-    let o = c.output().unwrap_or_else(|e| panic!("cannot run {c:?}: {e}"));
+    let o = c
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {c:?}: {e}"));
     assert!(
         o.status.success(),
         "{c:?} failed ({}): {}{}",

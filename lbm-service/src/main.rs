@@ -205,7 +205,8 @@ fn run(
         None => {
             let dir = out.unwrap_or_else(|| PathBuf::from("out").join("default"));
             let text = DEFAULT_SCENE.replace("../packings/demo.txt", "packing.txt");
-            let path = fluidize_cli::write_run_scene(&dir, &text, Some(DEFAULT_PACKING), overwrite)?;
+            let path =
+                fluidize_cli::write_run_scene(&dir, &text, Some(DEFAULT_PACKING), overwrite)?;
             eprintln!("{DEFAULT_SCENE_NAME} written to {}", path.display());
             (path, dir)
         }

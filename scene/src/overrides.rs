@@ -87,7 +87,10 @@ mod tests {
     fn a_key_through_a_value_or_with_an_empty_part_is_refused_by_name() {
         let mut t = table("[run]\nsteps = 4000\n");
         let e = apply(&mut t, "run.steps.x", Value::Integer(1)).unwrap_err();
-        assert!(e.to_string().contains("`run.steps` is of type integer"), "{e}");
+        assert!(
+            e.to_string().contains("`run.steps` is of type integer"),
+            "{e}"
+        );
         for bad in ["", "run..steps", ".steps", "run."] {
             assert_eq!(
                 apply(&mut t, bad, Value::Integer(1)),

@@ -145,7 +145,10 @@ fn local_pool_reports_failures_resumes_interrupted_runs_and_retries_failed_ones(
     assert!(!status.success(), "{said}");
     assert_failure_reported(&out, &said);
     let long = state(&out, "long");
-    assert_eq!((long["state"].clone(), long["attempts"].clone()), ("done".into(), 2.into()));
+    assert_eq!(
+        (long["state"].clone(), long["attempts"].clone()),
+        ("done".into(), 2.into())
+    );
     let summary = std::fs::read_to_string(out.join("long/summary.json")).expect("summary");
     assert!(summary.contains("\"resumed_from_steps\""), "{summary}");
     assert_eq!(state(&out, "ok")["state"], "done");
@@ -172,8 +175,14 @@ fn local_pool_reports_failures_resumes_interrupted_runs_and_retries_failed_ones(
     let lines: Vec<&str> = csv.lines().collect();
     assert!(lines[0].starts_with("name,batch_status,"), "{}", lines[0]);
     assert!(lines[0].contains(",status,"), "{}", lines[0]);
-    assert!(lines[1].starts_with("ok,done,") && lines[1].contains(",completed,"), "{csv}");
-    assert!(lines[2].starts_with("fails,failed,") && lines[2].contains(",diverged,"), "{csv}");
+    assert!(
+        lines[1].starts_with("ok,done,") && lines[1].contains(",completed,"),
+        "{csv}"
+    );
+    assert!(
+        lines[2].starts_with("fails,failed,") && lines[2].contains(",diverged,"),
+        "{csv}"
+    );
     assert!(lines[3].starts_with("long,done,"), "{csv}");
 }
 
@@ -253,7 +262,9 @@ fn assert_same_results(local: &Path, slurm: &Path) {
 #[test]
 fn slurm_cluster_runs_requeues_and_reruns_failures_with_the_local_results() {
     if let Some(why) = unavailable() {
-        println!("SKIPPED slurm_cluster_runs_requeues_and_reruns_failures_with_the_local_results: {why}");
+        println!(
+            "SKIPPED slurm_cluster_runs_requeues_and_reruns_failures_with_the_local_results: {why}"
+        );
         return;
     }
     let t = Instant::now();
@@ -284,9 +295,15 @@ fn slurm_cluster_runs_requeues_and_reruns_failures_with_the_local_results() {
     assert_failure_reported(&out, &said);
     let long = state(&out, "long");
     assert_eq!(long["state"], "done", "{long}");
-    assert_eq!(long["attempts"], 2, "the long run was requeued once: {long}");
+    assert_eq!(
+        long["attempts"], 2,
+        "the long run was requeued once: {long}"
+    );
     let log = std::fs::read_to_string(out.join("batch/logs/long.log")).expect("log");
-    assert!(log.contains("Interrupted after") && log.contains("resuming"), "{log}");
+    assert!(
+        log.contains("Interrupted after") && log.contains("resuming"),
+        "{log}"
+    );
     let jobs = cluster.completions();
     assert!(
         jobs.lines()
@@ -307,7 +324,11 @@ fn slurm_cluster_runs_requeues_and_reruns_failures_with_the_local_results() {
     let retry_s = t_retry.elapsed();
     assert!(!status.success(), "{said}");
     assert!(said.contains("(1 runs)"), "{said}");
-    assert_eq!(latest_manifest(&out), "fails\n", "the retry's array holds the failed run alone");
+    assert_eq!(
+        latest_manifest(&out),
+        "fails\n",
+        "the retry's array holds the failed run alone"
+    );
     assert_eq!(state(&out, "fails")["attempts"], 2);
     assert_eq!(state(&out, "ok")["attempts"], 1);
     assert_eq!(modified(&out.join("long/summary.json")), before);
@@ -318,7 +339,10 @@ fn slurm_cluster_runs_requeues_and_reruns_failures_with_the_local_results() {
             .arg(&out),
         Duration::from_secs(10),
     );
-    assert!(table.contains("2 done, 0 running, 1 failed, 0 pending"), "{table}");
+    assert!(
+        table.contains("2 done, 0 running, 1 failed, 0 pending"),
+        "{table}"
+    );
     println!(
         "timings: local batch {:.1} s, cluster start {:.1} s, Slurm batch with requeue {:.1} s, \
          retry {:.1} s",
@@ -341,11 +365,7 @@ fn slurm_time_limit_signal_requeues_a_run_from_its_checkpoint() {
         return;
     }
     let dir = Scratch::new("batch-limit");
-    let spec = spec(
-        &dir,
-        150_000,
-        "[slurm]\nsignal_before_s = 50\n",
-    );
+    let spec = spec(&dir, 150_000, "[slurm]\nsignal_before_s = 50\n");
     let text = std::fs::read_to_string(&spec).expect("spec");
     let text = text.replace("threads = 1", "threads = 1\ntime_minutes = 1");
     std::fs::write(&spec, text).expect("spec");
@@ -363,5 +383,8 @@ fn slurm_time_limit_signal_requeues_a_run_from_its_checkpoint() {
     assert_eq!(long["state"], "done", "{said}");
     assert!(long["attempts"].as_u64() >= Some(2), "{long}");
     assert_same_results(&local, &out);
-    println!("Slurm batch with the time-limit requeue: {:.1} s", t.elapsed().as_secs_f64());
+    println!(
+        "Slurm batch with the time-limit requeue: {:.1} s",
+        t.elapsed().as_secs_f64()
+    );
 }

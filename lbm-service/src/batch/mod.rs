@@ -114,7 +114,11 @@ struct TaskArgs {
     /// The batch directory.
     dir: PathBuf,
     /// The run's name.
-    #[arg(long, required_unless_present = "manifest", conflicts_with = "manifest")]
+    #[arg(
+        long,
+        required_unless_present = "manifest",
+        conflicts_with = "manifest"
+    )]
     run: Option<String>,
     /// A manifest of run names, one per line (a Slurm array's).
     #[arg(long, requires = "index")]
@@ -273,7 +277,13 @@ fn submit(args: &BatchArgs) -> Result<(), String> {
             let res = slurm::TaskResources {
                 cpus: threads,
                 memory_mb: either(&args.memory_mb, &spec.resources.memory_mb).unwrap_or_else(
-                    || scenes.iter().map(slurm::default_memory_mb).max().unwrap_or(100),
+                    || {
+                        scenes
+                            .iter()
+                            .map(slurm::default_memory_mb)
+                            .max()
+                            .unwrap_or(100)
+                    },
                 ),
                 time_minutes: either(&args.time_minutes, &spec.resources.time_minutes)
                     .unwrap_or_else(|| {

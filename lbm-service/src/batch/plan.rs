@@ -139,9 +139,8 @@ fn overridden(
     })?;
     if let Some(origin) = origin {
         let dir = origin.parent().unwrap_or(Path::new("."));
-        if let Some(toml::Value::String(file)) = table
-            .get_mut("dem")
-            .and_then(|d| d.get_mut("packing_file"))
+        if let Some(toml::Value::String(file)) =
+            table.get_mut("dem").and_then(|d| d.get_mut("packing_file"))
         {
             let joined = Scene::resolve(dir, Path::new(file.as_str()));
             *file = std::path::absolute(&joined)

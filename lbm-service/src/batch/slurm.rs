@@ -109,7 +109,9 @@ pub fn default_time_minutes(scene: &Scene, threads: usize) -> u64 {
     let steps = scene.run.total_steps(dt) as f64 + settle;
     let nodes = f.nodes_x as f64 * f.nodes_y as f64;
     let minutes = steps * nodes * STEP_NS_PER_NODE_THREAD * 1e-9 / threads.max(1) as f64 / 60.0;
-    (minutes * TIME_MARGIN + TIME_FLOOR_MIN).min(TIME_CAP_MIN).ceil() as u64
+    (minutes * TIME_MARGIN + TIME_FLOOR_MIN)
+        .min(TIME_CAP_MIN)
+        .ceil() as u64
 }
 
 /// `MaxArraySize` of the cluster, from `scontrol show config`.
@@ -233,7 +235,8 @@ pub fn submit(
     let stamp = super::marker::now_unix_s();
     for (k, chunk) in names.chunks(max_array).enumerate() {
         let stem = folder.join(format!("array-{stamp}-{k}"));
-        let manifest = std::path::absolute(stem.with_extension("runs")).map_err(|e| e.to_string())?;
+        let manifest =
+            std::path::absolute(stem.with_extension("runs")).map_err(|e| e.to_string())?;
         let script_path = stem.with_extension("sh");
         let put = |path: &Path, text: String| {
             atomic::write(path, |w| std::io::Write::write_all(w, text.as_bytes()))
@@ -314,7 +317,12 @@ pub fn queue(dir: &Path) -> Result<Queue, String> {
         let Some((_, names)) = manifests.iter().find(|(j, _)| j == job.trim()) else {
             continue;
         };
-        if let Some(name) = index.trim().parse::<usize>().ok().and_then(|k| names.get(k)) {
+        if let Some(name) = index
+            .trim()
+            .parse::<usize>()
+            .ok()
+            .and_then(|k| names.get(k))
+        {
             q.insert(name.clone(), state.trim().to_string());
         }
     }

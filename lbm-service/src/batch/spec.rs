@@ -108,7 +108,9 @@ pub enum SpecError {
         source: scene::overrides::OverrideError,
     },
     /// A sweep's arguments name no scene of the paper (an unknown sample or set).
-    #[error("run `{run}` of sweep `{sweep}`: {message} (keys fluidize.sample, fluidize.params, …)")]
+    #[error(
+        "run `{run}` of sweep `{sweep}`: {message} (keys fluidize.sample, fluidize.params, …)"
+    )]
     Fluidize {
         /// The sweep's name.
         sweep: String,
@@ -345,14 +347,20 @@ impl Spec {
             }),
             _ => Ok(()),
         };
-        at_least_one("resources.threads", self.resources.threads.map(|t| t as u64))?;
+        at_least_one(
+            "resources.threads",
+            self.resources.threads.map(|t| t as u64),
+        )?;
         at_least_one("resources.memory_mb", self.resources.memory_mb)?;
         at_least_one("resources.time_minutes", self.resources.time_minutes)?;
         at_least_one(
             "local.parallel_runs",
             self.local.parallel_runs.map(|t| t as u64),
         )?;
-        at_least_one("slurm.max_running", self.slurm.max_running.map(|t| t as u64))?;
+        at_least_one(
+            "slurm.max_running",
+            self.slurm.max_running.map(|t| t as u64),
+        )?;
         for (k, line) in self.slurm.sbatch.iter().enumerate() {
             if !line.starts_with('-') || line.contains('\n') {
                 return Err(SpecError::Setting {
@@ -472,7 +480,7 @@ pub fn check_name(name: &str) -> Result<(), SpecError> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// `Spec::load` of `text` written to a file of its own.
@@ -525,8 +533,10 @@ fluidize = { sample = "S10", params = ["A", "I"], velocity = { from = 0.08, to =
         let e = parse("[resources]\nthreads = 0\n[[run]]\nname = \"a\"\nscene = \"x.toml\"\n")
             .unwrap_err();
         assert!(e.to_string().contains("`resources.threads` = 0"), "{e}");
-        let e = parse("[slurm]\nsbatch = [\"constraint=x\"]\n[[run]]\nname = \"a\"\nscene = \"x.toml\"\n")
-            .unwrap_err();
+        let e = parse(
+            "[slurm]\nsbatch = [\"constraint=x\"]\n[[run]]\nname = \"a\"\nscene = \"x.toml\"\n",
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("slurm.sbatch[0]"), "{e}");
     }
 

@@ -27,16 +27,13 @@ const POLL: Duration = Duration::from_millis(50);
 pub fn name_in_manifest(manifest: &Path, index: usize) -> Result<String, String> {
     let text = std::fs::read_to_string(manifest)
         .map_err(|e| format!("cannot read the manifest {}: {e}", manifest.display()))?;
-    text.lines()
-        .nth(index)
-        .map(str::to_string)
-        .ok_or_else(|| {
-            format!(
-                "the manifest {} has {} runs, no index {index}",
-                manifest.display(),
-                text.lines().count()
-            )
-        })
+    text.lines().nth(index).map(str::to_string).ok_or_else(|| {
+        format!(
+            "the manifest {} has {} runs, no index {index}",
+            manifest.display(),
+            text.lines().count()
+        )
+    })
 }
 
 /// Whether the run in `run_dir` has a checkpoint to resume from.
@@ -82,7 +79,10 @@ fn summary_of(run_dir: &Path, since: SystemTime) -> (Option<String>, Option<Stri
         .and_then(|t| serde_json::from_str(&t).ok());
     let field = |k: &str| {
         json.as_ref()
-            .and_then(|j| j.get(k).or_else(|| j.get("fluidization").and_then(|f| f.get(k))))
+            .and_then(|j| {
+                j.get(k)
+                    .or_else(|| j.get("fluidization").and_then(|f| f.get(k)))
+            })
             .and_then(|v| v.as_str())
             .map(str::to_string)
     };
@@ -114,7 +114,8 @@ fn verdict(
     let ok_summary = matches!(summary, Some("completed" | "converged"));
     if status.success() && ok_summary {
         (State::Done, 0, code, signal)
-    } else if summary == Some("interrupted") || (signalled && (summary.is_none() || signal.is_some()))
+    } else if summary == Some("interrupted")
+        || (signalled && (summary.is_none() || signal.is_some()))
     {
         (State::Interrupted, EXIT_INTERRUPTED, code, signal)
     } else {
@@ -233,7 +234,9 @@ pub fn describe_failure(dir: &Path, name: &str, m: &Marker) -> String {
     let run_dir: PathBuf = dir.join(name);
     format!(
         "{name}: {exit}, summary status {}{}, log {} (run directory {})",
-        m.summary_status.as_deref().unwrap_or("none (no summary.json written)"),
+        m.summary_status
+            .as_deref()
+            .unwrap_or("none (no summary.json written)"),
         m.stop_reason
             .as_deref()
             .map_or(String::new(), |s| format!(", stop reason {s}")),
@@ -258,7 +261,10 @@ mod tests {
         assert_eq!(verdict(exited(0), Some("converged"), false).0, State::Done);
         // A guard stopped it: the process exits 0, the summary says diverged.
         assert_eq!(verdict(exited(0), Some("diverged"), false).1, 1);
-        assert_eq!(verdict(exited(1), None, false), (State::Failed, 1, Some(1), None));
+        assert_eq!(
+            verdict(exited(1), None, false),
+            (State::Failed, 1, Some(1), None)
+        );
         // Stopped by a signal the task passed on, after its checkpoint.
         let (s, exit, ..) = verdict(exited(0), Some("interrupted"), true);
         assert_eq!((s, exit), (State::Interrupted, EXIT_INTERRUPTED));
