@@ -351,7 +351,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     if !matches!(
         cli.command,
-        Command::Run { .. } | Command::Resume(_) | Command::Fluidize(_) | Command::Batch(_)
+        Command::Run { .. } | Command::Resume(_) | Command::Fluidize(_)
     ) {
         end_quietly_on_closed_pipe();
     }

@@ -12,12 +12,12 @@ use super::marker;
 use super::progress::Progress;
 use super::task::{self, describe_failure};
 
-/// Worker threads per run when neither the spec nor the command line says: one. On the
-/// 2-core development host two runs of one thread each finished a pair of S10 benchmark
-/// runs sooner than one run of two threads after the other (docs/batches.md, "The local
-/// default"): the coupled step is bound by memory traffic and by its serial parts (the
-/// exchange with the DEM process, the particle map), which a second thread of the same
-/// run does not share out.
+/// Worker threads per run when neither the spec nor the command line says: one, so that
+/// the pool runs as many runs as there are cores. Two runs of one thread each finished a
+/// pair of S10 benchmark runs sooner than one run of two threads after the other on the
+/// 2-core development host (docs/batches.md, "The local default"): the pool overlaps one
+/// run's start and end (packing, adapter start, outputs), which more threads do not
+/// shorten, with another run's steps.
 pub const DEFAULT_THREADS: usize = 1;
 
 /// How often the pool looks at its tasks.

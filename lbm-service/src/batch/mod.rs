@@ -187,40 +187,30 @@ fn submit(args: &BatchArgs) -> Result<(), String> {
         Some("slurm") => slurm::queue(dir)?,
         _ => Queue::new(),
     };
+    // The runs to do, each with whether it resumes from a checkpoint.
     let mut todo = Vec::new();
-    let (mut done, mut skipped_failed, mut busy, mut resuming) = (0, 0, 0, 0);
+    let (mut done, mut skipped_failed, mut busy) = (0, 0, 0);
     for r in &runs {
         match status::standing(dir, &r.name, &queue) {
             Standing::Done => done += 1,
-            Standing::Running => busy += 1,
-            Standing::Pending {
+            Standing::Running
+            | Standing::Pending {
                 queued: Some(_), ..
             } => busy += 1,
             Standing::Failed(_) if !args.retry_failed => skipped_failed += 1,
-            Standing::Pending {
-                resumable: true, ..
-            } => {
-                resuming += 1;
-                todo.push(r);
-            }
-            Standing::Failed(_) | Standing::Pending { .. } => todo.push(r),
+            Standing::Failed(_) => todo.push((r, false)),
+            Standing::Pending { resumable, .. } => todo.push((r, resumable)),
         }
     }
+    let resuming = todo.iter().filter(|(_, resumes)| *resumes).count();
     // Every scene is written (and validated where it lies) before anything runs; a run
     // that resumes keeps the scene its checkpoints were made with.
-    for r in &todo {
-        let resumes = matches!(
-            status::standing(dir, &r.name, &queue),
-            Standing::Pending {
-                resumable: true,
-                ..
-            }
-        );
+    for (r, resumes) in &todo {
         if !resumes {
             plan::write_scene(dir, r)?;
         }
     }
-    let names: Vec<String> = todo.iter().map(|r| r.name.clone()).collect();
+    let names: Vec<String> = todo.iter().map(|(r, _)| r.name.clone()).collect();
     let plan = Plan {
         spec: std::path::absolute(spec_path).unwrap_or(spec_path.clone()),
         backend: args.backend.name().into(),

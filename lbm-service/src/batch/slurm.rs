@@ -23,10 +23,10 @@ use super::status::{self, Queue, Standing, Tally};
 /// Slurm's default `MaxArraySize`: array indices run from 0 to 1000.
 pub const DEFAULT_MAX_ARRAY_SIZE: usize = 1001;
 
-/// Nanoseconds per lattice node and coupled step on one thread, rounded up from the S10
-/// benchmark (1385 × 801 nodes, 5000 grains: about 18 ms per step on two threads of the
-/// loaded development host, docs/fluidization.md): the default time limit's step cost.
-const STEP_NS_PER_NODE_THREAD: f64 = 32.0;
+/// Nanoseconds per lattice node and coupled step on one thread, the default time limit's
+/// step cost: the S10 benchmark scene on one thread of the loaded development host,
+/// rounded up (docs/batches.md, "The local default").
+const STEP_NS_PER_NODE_THREAD: f64 = 64.0;
 /// The default time limit is the estimate times this, plus [`TIME_FLOOR_MIN`].
 const TIME_MARGIN: f64 = 1.5;
 /// Minutes added to every default time limit: start-up, pictures, checkpoints.
@@ -329,9 +329,8 @@ pub fn queue(dir: &Path) -> Result<Queue, String> {
     Ok(q)
 }
 
-/// Follows the batch until none of `names` is queued or running, showing its progress;
-/// returns the final standings of the plan's runs.
-pub fn follow(dir: &Path, names: &[String], poll: Duration) -> Result<Tally, String> {
+/// Follows the batch until none of `names` is queued or running, showing its progress.
+pub fn follow(dir: &Path, names: &[String], poll: Duration) -> Result<(), String> {
     let mut progress = Progress::new(names.len());
     let mut reported: Vec<String> = Vec::new();
     loop {
@@ -361,8 +360,78 @@ pub fn follow(dir: &Path, names: &[String], poll: Duration) -> Result<Tally, Str
         progress.show();
         if names.iter().all(|n| !q.contains_key(n)) {
             progress.finish();
-            return Ok(t);
+            return Ok(());
         }
         std::thread::sleep(poll);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn s10_bench() -> Scene {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/fluidization/s10_bench.toml");
+        Scene::load(&path).expect("s10_bench.toml")
+    }
+
+    #[test]
+    fn default_resources_follow_the_lattice_and_the_steps() {
+        let s = s10_bench();
+        // Fluid 284 MB (lbm::memory), DEM 60 MB, a quarter more: 430 MB, rounded up.
+        assert_eq!(default_memory_mb(&s), 500);
+        // 200 steps × 1.11e6 nodes × 64 ns = 14 s on one thread: the floor dominates.
+        assert_eq!(default_time_minutes(&s, 1), 6);
+        let mut long = s.clone();
+        long.run.steps = Some(1_000_000);
+        assert_eq!(default_time_minutes(&long, 1), TIME_CAP_MIN as u64);
+        assert!(default_time_minutes(&long, 8) < TIME_CAP_MIN as u64);
+    }
+
+    #[test]
+    fn the_script_passes_the_settings_through_and_requeues_on_usr1() {
+        let settings = SlurmSection {
+            partition: Some("compute".into()),
+            account: Some("geomech".into()),
+            qos: None,
+            max_running: Some(4),
+            signal_before_s: 300,
+            modules: vec!["gcc/12".into()],
+            sbatch: vec!["--constraint=avx2".into()],
+            setup: vec!["ulimit -c 0".into()],
+        };
+        let res = TaskResources {
+            cpus: 2,
+            memory_mb: 500,
+            time_minutes: 90,
+        };
+        let text = script(
+            Path::new("/data/b it's"),
+            Path::new("/opt/lbm-service"),
+            Path::new("/data/b/batch/slurm/array-1-0.runs"),
+            10,
+            res,
+            &settings,
+        );
+        for line in [
+            "#SBATCH --array=0-9%4\n",
+            "#SBATCH --cpus-per-task=2\n",
+            "#SBATCH --mem=500M\n",
+            "#SBATCH --time=90\n",
+            "#SBATCH --signal=B:USR1@300\n",
+            "#SBATCH --requeue\n",
+            "#SBATCH --partition=compute\n",
+            "#SBATCH --account=geomech\n",
+            "#SBATCH --constraint=avx2\n",
+            "#SBATCH --output=/data/b/batch/slurm/array-1-0_%a.out\n",
+            "module load gcc/12\nulimit -c 0\n",
+            "'/opt/lbm-service' batch task '/data/b it'\\''s' --manifest",
+            "--index \"$SLURM_ARRAY_TASK_ID\" --threads 2 &",
+            "scontrol requeue \"${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\"",
+        ] {
+            assert!(text.contains(line), "{line:?} not in\n{text}");
+        }
+        assert!(!text.contains("--qos"), "{text}");
     }
 }

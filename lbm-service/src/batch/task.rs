@@ -224,7 +224,8 @@ pub fn run(dir: &Path, name: &str, threads: usize) -> Result<i32, String> {
     Ok(exit)
 }
 
-/// The run directory `DIR/<name>` and its log, for messages.
+/// One line on a failed run: its exit status, its summary's status and stop reason, its log
+/// and its directory.
 pub fn describe_failure(dir: &Path, name: &str, m: &Marker) -> String {
     let exit = match (m.exit_code, m.signal) {
         (_, Some(s)) => format!("killed by signal {s}"),
