@@ -118,8 +118,12 @@ pub fn expand(spec: &Spec, spec_path: &Path) -> Result<Vec<Planned>, SpecError> 
     Ok(runs)
 }
 
-/// `text` with the overrides of `set` applied, and, for a scene read from `origin`, its
-/// packing file made absolute, so that the copy in the run directory loads the same one.
+/// The scene keys that name files, relative to the scene file's directory.
+const FILE_KEYS: [[&str; 2]; 2] = [["dem", "packing_file"], ["fluid", "initial_field"]];
+
+/// `text` with the overrides of `set` applied, and, for a scene read from `origin`, the
+/// files it names (the packing, the initial field) made absolute, so that the copy in the
+/// run directory loads the same ones.
 fn overridden(
     run: &str,
     text: &str,
@@ -139,14 +143,20 @@ fn overridden(
     })?;
     if let Some(origin) = origin {
         let dir = origin.parent().unwrap_or(Path::new("."));
-        if let Some(toml::Value::String(file)) =
-            table.get_mut("dem").and_then(|d| d.get_mut("packing_file"))
-        {
-            let joined = Scene::resolve(dir, Path::new(file.as_str()));
-            *file = std::path::absolute(&joined)
-                .unwrap_or(joined)
-                .display()
-                .to_string();
+        for [section, key] in FILE_KEYS {
+            let value = table.get_mut(section).and_then(|t| t.get_mut(key));
+            // `initial_field` is a table `{ path = … }`, `packing_file` a string.
+            let file = match value {
+                Some(toml::Value::Table(t)) => t.get_mut("path"),
+                other => other,
+            };
+            if let Some(toml::Value::String(file)) = file {
+                let joined = Scene::resolve(dir, Path::new(file.as_str()));
+                *file = std::path::absolute(&joined)
+                    .unwrap_or(joined)
+                    .display()
+                    .to_string();
+            }
         }
     }
     toml::to_string(&table).map_err(|e| scene_error(format!("cannot write the scene: {e}")))
