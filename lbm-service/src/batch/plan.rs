@@ -248,7 +248,15 @@ set = { "run.duration_s" = 0.5 }
         assert!(short.dem.unwrap().packing_file.unwrap().is_absolute());
         let swept: Scene = toml::from_str(&runs[1].toml).unwrap();
         assert_eq!(swept.run.duration_s, Some(0.5));
-        assert!(runs[1].packing.is_some());
+        // Written where it runs, with its packing, it is a valid scene; so is the run's.
+        let dir = std::env::temp_dir().join(format!("chimney-plan-{}", std::process::id()));
+        for run in [&runs[0], &runs[1]] {
+            let path = write_scene(&dir, run).unwrap();
+            assert_eq!(path, dir.join(&run.name).join("scene.toml"));
+            Scene::load(&path).unwrap();
+        }
+        assert!(dir.join("s10-A-0.08/packing.txt").is_file());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
