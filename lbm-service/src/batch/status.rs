@@ -44,19 +44,19 @@ pub type Queue = HashMap<String, String>;
 
 /// The standing of run `name` of the batch in `dir`.
 pub fn standing(dir: &Path, name: &str, queue: &Queue) -> Standing {
-    let m = marker::read(dir, name);
     let queued = queue.get(name);
-    match (m.as_ref().map(|m| m.state), queued.map(String::as_str)) {
-        (Some(State::Done), _) => return Standing::Done,
-        (Some(State::Running), Some("RUNNING")) => return Standing::Running,
-        (Some(State::Failed), None) => return Standing::Failed(m.expect("matched Some")),
-        (Some(State::Running), None) => {
-            let m = m.as_ref().expect("matched Some");
-            if m.slurm_job.is_none() && m.host == marker::host() && marker::alive(m.pid) {
-                return Standing::Running;
+    if let Some(m) = marker::read(dir, name) {
+        match (m.state, queued) {
+            (State::Done, _) => return Standing::Done,
+            (State::Failed, None) => return Standing::Failed(m),
+            // A task of this host without Slurm: running while its process lives.
+            (State::Running, None)
+                if m.slurm_job.is_none() && m.host == marker::host() && marker::alive(m.pid) =>
+            {
+                return Standing::Running
             }
+            _ => {}
         }
-        _ => {}
     }
     if queued.is_some_and(|s| s == "RUNNING") {
         return Standing::Running;
