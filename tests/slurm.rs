@@ -4,7 +4,8 @@
 //! `slurmctld` and `slurmd` as root on free ports, with a `slurm.conf` of a unique cluster
 //! name (`SlurmUser=root`, `proctrack/linuxproc`, `task/none`, `select/cons_tres` with
 //! `CR_CPU`, the node's CPUs and half its memory, a scheduler pass every second, a
-//! requeue delay of 5 s, `jobcomp/filetxt` for the jobs' exit codes without a database).
+//! requeue delay of 5 s, `jobcomp/filetxt` for the jobs' exit codes without a database,
+//! and `MaxArraySize=2`, so that a batch of three runs is split into two arrays).
 //! [`Cluster`] stops it when dropped, whatever the test did: its jobs are cancelled, then
 //! the daemons are ended by their pid files.
 
@@ -150,6 +151,7 @@ impl Cluster {
              JobCompType=jobcomp/filetxt\n\
              JobCompLoc={d}/log/jobcomp.txt\n\
              SchedulerParameters=sched_interval=1,batch_sched_delay=0\n\
+             MaxArraySize=2\n\
              SlurmctldPidFile={d}/state/slurmctld.pid\n\
              SlurmdPidFile={d}/state/slurmd.pid\n\
              SlurmdSpoolDir={d}/spool\n\

@@ -9,7 +9,8 @@
 //! - a real single-node Slurm (`slurm_cluster`, started and stopped by the test): the same
 //!   batch as job arrays, the long run signalled as a job's time limit signals it
 //!   (`scancel --signal=USR1 --batch`, what `--signal=B:USR1@N` sends) so that it
-//!   checkpoints, requeues and resumes; the failure's exit code in the job completion log;
+//!   checkpoints, requeues and resumes; the batch split into two arrays by the cluster's
+//!   `MaxArraySize` of 2; the failure's exit code in the job completion log;
 //!   a resubmission that reruns only the failed run; every result equal bit for bit to the
 //!   local backend's. Skipped, with the reason printed, where Slurm is not installed
 //!   (`.ci/run` installs it). The scheduler's own time-limit signal is the ignored test.
@@ -233,6 +234,13 @@ fn latest_array(out: &Path) -> (String, String) {
     (last["job"].as_str().expect("job id").to_string(), manifest)
 }
 
+/// How many arrays were submitted for the batch in `out`.
+fn arrays(out: &Path) -> usize {
+    let text = std::fs::read_to_string(out.join("batch/slurm/jobs.json")).expect("jobs.json");
+    let jobs: serde_json::Value = serde_json::from_str(&text).expect("jobs JSON");
+    jobs.as_array().map_or(0, Vec::len)
+}
+
 /// The latest array's manifest.
 fn latest_manifest(out: &Path) -> String {
     latest_array(out).1
@@ -311,6 +319,11 @@ fn slurm_cluster_runs_requeues_and_reruns_failures_with_the_local_results() {
         "the failing task's exit code in the completion log:\n{jobs}"
     );
     assert_same_results(&local, &out);
+    assert_eq!(
+        arrays(&out),
+        2,
+        "three runs split by MaxArraySize=2: {said}"
+    );
 
     // Resubmitted with --retry-failed: one array of the failed run alone.
     let before = modified(&out.join("long/summary.json"));
