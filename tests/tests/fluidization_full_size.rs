@@ -69,10 +69,12 @@ fn fig_9a_set_i_stays_static_at_0_10_m_s() {
     assert_eq!(s["regime"], "static", "{s}");
 }
 
+/// The whole 10 s: `--until steady` would judge a bed static whose cavity opens after its
+/// one-second window, and the paper's state is the one at 10 s.
 #[test]
-#[ignore = "full size, one to several hours on 2 cores"]
+#[ignore = "full size, 10 s simulated: hours on 2 cores"]
 fn fig_9b_set_i_forms_a_fluidized_cavity_at_0_20_m_s() {
-    let s = fluidize("s10-I-0.20", "I", 0.20, "steady");
+    let s = fluidize("s10-I-0.20", "I", 0.20, "duration");
     assert_eq!(s["regime"], "fluidized_cavity", "{s}");
 }
 
