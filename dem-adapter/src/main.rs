@@ -167,7 +167,10 @@ fn check(scene: &Path, backend: &Option<String>) -> Result<(), AnyError> {
     let d = setup.derived;
     println!("scene {}: {}", scene.display(), s.title);
     println!("  particles            {}", setup.disks.len());
-    println!("  backend              {}", setup.params.backend.name());
+    println!(
+        "  backend              {}",
+        dem::detect::detector(setup.params.backend).name()
+    );
     println!("  m_min                {:e} kg/m", d.min_mass_kg_m);
     println!("  Δt_cr (Eq. 20)       {:e} s", d.critical_time_step_s);
     println!("  λ·Δt_cr              {:e} s", d.max_time_step_s);

@@ -25,8 +25,6 @@
 //! Forces are summed in the canonical candidate order, so the result is independent of the
 //! detector. Particle ids are array indices and never change.
 
-use scene::dem::DemBackend;
-
 use crate::contact::{effective_mass, ContactLaw, DiskKinematics, PairForce};
 use crate::detect::{detector, Candidates, ContactDetector};
 use crate::walls::Wall;
@@ -81,7 +79,7 @@ pub struct DemParams {
     /// Blow-up threshold: overlap over the smaller radius of the pair.
     pub max_overlap_fraction: f64,
     /// Contact detector.
-    pub backend: DemBackend,
+    pub backend: crate::detect::Backend,
 }
 
 /// What went wrong when the integration blew up.

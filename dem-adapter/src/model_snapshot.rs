@@ -139,7 +139,6 @@ mod tests {
     use crate::contact::{ContactLaw, LinearSpringDashpot, RegularizedCoulomb};
     use crate::model::DemParams;
     use crate::Disk;
-    use scene::dem::DemBackend;
 
     fn model() -> Dem {
         let disks: Vec<Disk> = (0..12)
@@ -167,7 +166,7 @@ mod tests {
             skin: 2e-4,
             walls: crate::walls::container(0.01, 0.02),
             max_overlap_fraction: 0.5,
-            backend: DemBackend::CellList,
+            backend: crate::detect::Backend::CellList,
         };
         Dem::new(&disks, params).expect("model")
     }

@@ -186,7 +186,10 @@ pub fn params(
         skin,
         walls: walls::container(dem.container.width_m, dem.container.height_m),
         max_overlap_fraction: dem.guards.max_overlap_fraction,
-        backend: backend.unwrap_or(dem.backend),
+        backend: match backend.unwrap_or(dem.backend) {
+            DemBackend::CellList => crate::detect::Backend::CellList,
+            DemBackend::Rapier => crate::detect::Backend::Rapier,
+        },
     };
     let d = Derived {
         min_mass_kg_m: m_min,

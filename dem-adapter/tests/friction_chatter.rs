@@ -7,9 +7,9 @@
 //! friction settles on the load, inside the Coulomb bound, with a constant sign.
 
 use dem::contact::{ContactLaw, LinearSpringDashpot, RegularizedCoulomb};
+use dem::detect::Backend;
 use dem::walls::container;
 use dem::{Dem, DemParams, Disk};
-use scene::dem::DemBackend;
 
 #[test]
 fn loaded_contact_at_rest_does_not_chatter() {
@@ -38,7 +38,7 @@ fn loaded_contact_at_rest_does_not_chatter() {
         skin: 1e-4,
         walls: vec![container(0.2, 0.1)[2].clone()],
         max_overlap_fraction: 0.5,
-        backend: DemBackend::CellList,
+        backend: Backend::CellList,
     };
     // At rest on the floor with its static overlap, loaded sideways by half the Coulomb
     // bound, the torque of the friction at the contact point balanced, so that the disk

@@ -11,8 +11,6 @@ pub mod rapier;
 pub use cell_list::CellList;
 pub use rapier::RapierDetector;
 
-use scene::dem::DemBackend;
-
 use crate::walls::Wall;
 
 /// Candidate pairs found by a detector.
@@ -57,10 +55,22 @@ pub trait ContactDetector: Send {
     );
 }
 
+/// Which contact detector finds the touching pairs (a scene's `dem.backend`, mapped by
+/// `setup`). Detection only: the contact law, the integrator and the order in which forces
+/// are summed are the same for both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Backend {
+    /// The native cell list.
+    #[default]
+    CellList,
+    /// rapier2d-f64's broad and narrow phases.
+    Rapier,
+}
+
 /// The detector of a backend.
-pub fn detector(backend: DemBackend) -> Box<dyn ContactDetector> {
+pub fn detector(backend: Backend) -> Box<dyn ContactDetector> {
     match backend {
-        DemBackend::CellList => Box::new(CellList::default()),
-        DemBackend::Rapier => Box::new(RapierDetector::default()),
+        Backend::CellList => Box::new(CellList::default()),
+        Backend::Rapier => Box::new(RapierDetector::default()),
     }
 }

@@ -2,9 +2,9 @@
 #![allow(dead_code)]
 
 use dem::contact::{ContactLaw, LinearSpringDashpot, RegularizedCoulomb};
+use dem::detect::Backend;
 use dem::walls::Wall;
 use dem::DemParams;
-use scene::dem::DemBackend;
 
 /// Parameters of the paper (Sec. III A) per unit depth, no gravity, given walls and step.
 pub fn params(e: f64, mu: f64, k_t: f64, clip: bool, dt: f64, walls: Vec<Wall>) -> DemParams {
@@ -21,6 +21,6 @@ pub fn params(e: f64, mu: f64, k_t: f64, clip: bool, dt: f64, walls: Vec<Wall>) 
         skin: 1e-4,
         walls,
         max_overlap_fraction: 0.5,
-        backend: DemBackend::CellList,
+        backend: Backend::CellList,
     }
 }
