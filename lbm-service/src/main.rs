@@ -33,7 +33,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scene (the built-in Re 100 cavity when none is given).
+    /// Run a scene (the built-in chimney demo, `scenarios/fluidization/demo.toml`, when none is given).
     Run {
         /// Scene file (TOML).
         scene: Option<PathBuf>,
