@@ -32,7 +32,7 @@ use crate::obstacle_loads;
 use crate::output::atomic::{self, Appender, WriteError};
 use crate::output::pvd;
 use crate::output::vtp::{self, DiskRecord};
-use crate::psm::{Disk, ParticleMap};
+use crate::psm::{Disk, ParticleMap, Weighting};
 use crate::run::{
     keep_first, progress_bar, reserve_summary, start_output, write_fields, write_picture,
     write_probes, write_summary, RunOptions, Status, Summary,
@@ -43,6 +43,14 @@ pub fn solid_fraction(method: scene::coupling::SolidFraction) -> SolidFraction {
     match method {
         scene::coupling::SolidFraction::Exact => SolidFraction::Exact,
         scene::coupling::SolidFraction::CellCentre => SolidFraction::CellCentre,
+    }
+}
+
+/// The kernel's solid weighting for the scene's `[coupling] solid_weight`.
+pub fn weighting(rule: scene::coupling::SolidWeight) -> Weighting {
+    match rule {
+        scene::coupling::SolidWeight::NobleTorczynski => Weighting::NobleTorczynski,
+        scene::coupling::SolidWeight::Fraction => Weighting::Fraction,
     }
 }
 
@@ -288,6 +296,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         );
     }
     let mut fluid = Fluid::from_scene(fl);
+    fluid.weighting = weighting(coupling.solid_weight);
     if let Some(states) = &initial {
         fluid.set_initial_states(states);
     }
@@ -601,7 +610,8 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                             scan.max_speed * 3f64.sqrt(),
                         ));
                         // Body-force input and wall force of the step (`momentum_balance`), N/m.
-                        let g = body_force_input(&fluid.geo, fluid.force, &map, fluid.tau());
+                        let g =
+                            body_force_input(&fluid.geo, fluid.force, &map, fluid.solid_weight());
                         let w = fluid.wall_force();
                         let [gx, gy, wx, wy] =
                             [g[0], g[1], w[0], w[1]].map(|v| units.force_to_si(v));

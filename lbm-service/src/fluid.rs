@@ -14,7 +14,7 @@ use crate::geometry::Geometry;
 use crate::initial_field::NodeStates;
 use crate::lattice::{equilibrium, CX, CY, Q};
 use crate::momentum_balance;
-use crate::psm::{self, Disk, ParticleMap};
+use crate::psm::{self, Disk, ParticleMap, Weight, Weighting};
 use crate::storage::{Precision, Stored};
 use crate::stream_collide::{self, InPlace, Particles};
 use std::time::{Duration, Instant};
@@ -53,6 +53,9 @@ pub struct Fluid {
     pub force: [f64; 2],
     /// Nodes held at a velocity after every step (`[[fluid.inlet]]`).
     pub inlets: Vec<InletNodes>,
+    /// How the covered cells' solid fraction weights their solid collision (coupled
+    /// steps only).
+    pub weighting: Weighting,
     /// The static obstacles' solid nodes (each node's obstacle, `u32::MAX` for none) and the
     /// points their torques are taken about (lattice coordinates, node `x` at `x + ½`).
     obstacles: Obstacles,
@@ -150,6 +153,7 @@ impl Fluid {
             op,
             force,
             inlets: Vec::new(),
+            weighting: Weighting::default(),
             obstacles: Obstacles::default(),
             lattice,
             span_forces: Vec::new(),
@@ -334,6 +338,11 @@ impl Fluid {
         }
     }
 
+    /// The solid weight `B(ε)` of the coupled step: [`Self::weighting`] at [`Self::tau`].
+    pub fn solid_weight(&self) -> Weight {
+        Weight::new(self.weighting, self.tau())
+    }
+
     /// Advances one step with particles: the covered cells collide by the partially
     /// saturated method and `out` (one `[fx, fy, torque]` per disk) receives the
     /// hydrodynamic force and torque on each disk in lattice units. Returns the time spent
@@ -369,7 +378,7 @@ impl Fluid {
 
     fn coupled_step<C: Collide>(&mut self, op: C, map: &ParticleMap, disks: &[Disk]) {
         let [fx, fy] = self.force;
-        let tau = self.tau();
+        let weight = self.solid_weight();
         let (spans, covers) = (map.span_start(), map.cover_start());
         self.span_forces
             .resize(spans.last().copied().unwrap_or(0), [0.0; 3]);
@@ -378,7 +387,7 @@ impl Fluid {
         let particles = Particles {
             map,
             disks,
-            tau,
+            weight,
             span_forces: &mut self.span_forces,
             cover_forces: &mut self.cover_forces,
         };

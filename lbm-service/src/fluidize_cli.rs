@@ -76,6 +76,11 @@ pub struct FluidizeArgs {
     /// Run directory (created): the resolved scene, its packing, and every result.
     #[arg(long)]
     out: PathBuf,
+    /// Change a key of the generated scene, `KEY=VALUE` with a dotted key and a TOML value
+    /// (a bare word is taken as a string), e.g. `--set coupling.solid_weight=fraction`;
+    /// repeatable, applied in order and validated as the scene file would be.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
+    set: Vec<(String, toml::Value)>,
     /// Write the scene only, do not run it.
     #[arg(long)]
     dry_run: bool,
@@ -109,7 +114,32 @@ fn write_scene(args: &FluidizeArgs) -> Result<PathBuf, String> {
         },
     };
     let made = paper::scene(&req)?;
-    write_run_scene(&args.out, &made.toml, Some(made.packing), args.overwrite)
+    let text = if args.set.is_empty() {
+        made.toml
+    } else {
+        let mut table: toml::Table = made.toml.parse().map_err(|e| format!("{e}"))?;
+        for (key, value) in &args.set {
+            scene::overrides::apply(&mut table, key, value.clone())
+                .map_err(|e| format!("--set {key}: {e}"))?;
+        }
+        toml::to_string(&table).map_err(|e| e.to_string())?
+    };
+    write_run_scene(&args.out, &text, Some(made.packing), args.overwrite)
+}
+
+/// `KEY=VALUE` of `--set`: the value as TOML (`10`, `"fraction"`, `[0.0, 1.0]`), a bare word
+/// that is not TOML as a string.
+fn parse_override(arg: &str) -> Result<(String, toml::Value), String> {
+    let (key, value) = arg.split_once('=').ok_or_else(|| {
+        format!("`{arg}` is not KEY=VALUE; write e.g. `--set coupling.solid_weight=fraction`")
+    })?;
+    let value = value.trim();
+    let parsed = format!("v = {value}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    Ok((key.trim().to_string(), parsed))
 }
 
 /// Writes a scene into `dir` as `scene.toml`, with the packing it loads as `packing.txt`
@@ -252,4 +282,26 @@ pub fn analyze_cmd(args: &AnalyzeArgs) -> Result<(), String> {
         path.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_override;
+
+    #[test]
+    fn overrides_take_toml_values_and_bare_words() {
+        let (k, v) = parse_override("coupling.solid_weight=fraction").unwrap();
+        assert_eq!(
+            (k.as_str(), v),
+            ("coupling.solid_weight", toml::Value::from("fraction"))
+        );
+        let (_, v) = parse_override("run.steps = 200").unwrap();
+        assert_eq!(v, toml::Value::Integer(200));
+        let (_, v) = parse_override("fluid.guards.max_mach=0.5").unwrap();
+        assert_eq!(v, toml::Value::Float(0.5));
+        let (_, v) = parse_override("a.b=\"x y\"").unwrap();
+        assert_eq!(v, toml::Value::from("x y"));
+        let e = parse_override("coupling.solid_weight").unwrap_err();
+        assert!(e.contains("KEY=VALUE"), "{e}");
+    }
 }

@@ -7,17 +7,22 @@
 use crate::boundary::{bounce_back, bouzidi, Edge};
 use crate::geometry::{Geometry, Link};
 use crate::lattice::{CX, CY, OPP};
-use crate::psm::{weight, ParticleMap};
+use crate::psm::{ParticleMap, Weight};
 use crate::storage::Stored;
 use crate::stream_collide::InPlace;
 
 /// Momentum the body force `g` puts into the fluid in one step:
-/// `Σ_fluid nodes (1 − Σ_s B_s) g = g (N_fluid − Σ_covered cells B(ε, τ))`, the Noble–Torczynski
+/// `Σ_fluid nodes (1 − Σ_s B_s) g = g (N_fluid − Σ_covered cells B(ε))`, the solid
 /// weights `B` of the covered cells in `map` (the covered part of a cell collides without the
 /// fluid operator that carries the force). Static solid nodes take no force.
-pub fn body_force_input(geo: &Geometry, g: [f64; 2], map: &ParticleMap, tau: f64) -> [f64; 2] {
+pub fn body_force_input(
+    geo: &Geometry,
+    g: [f64; 2],
+    map: &ParticleMap,
+    weight: Weight,
+) -> [f64; 2] {
     let fluid_nodes = geo.solid.iter().filter(|&&s| !s).count() as f64;
-    let covered: f64 = map.cells(geo.nx).map(|(_, _, eps)| weight(eps, tau)).sum();
+    let covered: f64 = map.cells(geo.nx).map(|(_, _, eps)| weight.of(eps)).sum();
     g.map(|gi| gi * (fluid_nodes - covered))
 }
 
@@ -151,6 +156,7 @@ fn zou_he_replaces(geo: &Geometry, x: usize, y: usize, i: usize) -> bool {
 mod tests {
     use super::*;
     use crate::lattice::equilibrium;
+    use crate::psm::Weighting;
 
     fn fill(geo: &Geometry, rho: f64, ux: f64, uy: f64) -> InPlace<f64> {
         let e = equilibrium(rho, ux, uy);
@@ -237,7 +243,12 @@ mod tests {
             vec![p; nx],
         );
         let map = ParticleMap::default();
-        let [gx, gy] = body_force_input(&geo, [2.0, -1.0], &map, 0.8);
+        let [gx, gy] = body_force_input(
+            &geo,
+            [2.0, -1.0],
+            &map,
+            Weight::new(Weighting::NobleTorczynski, 0.8),
+        );
         assert_eq!((gx, gy), (38.0, -19.0));
     }
 }

@@ -9,7 +9,7 @@ use lbm::coverage::SolidFraction;
 use lbm::fluid::Fluid;
 use lbm::geometry::Geometry;
 use lbm::momentum_balance::body_force_input;
-use lbm::psm::{Disk, ParticleMap};
+use lbm::psm::{Disk, ParticleMap, Weighting};
 use lbm::stability::operator;
 use lbm::storage::Precision;
 
@@ -144,11 +144,26 @@ fn box_momentum(precision: Precision) -> (f64, f64) {
 /// of the body force or more.
 #[test]
 fn fixed_disk_in_channel_balances_body_force() {
+    let nt = channel_balance(Weighting::NobleTorczynski);
+    // B = ε gives the partly covered cells a larger solid share at τ = 0.8 (0.5 against
+    // 0.19 at ε = ½), so the disk is seen larger and carries more of the load; the
+    // balance must close with either weight.
+    let fraction = channel_balance(Weighting::Fraction);
+    assert!(
+        fraction > nt * (1.0 + 1e-3),
+        "B = ε drag {fraction:e} against Noble–Torczynski {nt:e}"
+    );
+}
+
+/// The drag on the disk of `fixed_disk_in_channel_balances_body_force` with `weighting`,
+/// after checking the balance.
+fn channel_balance(weighting: Weighting) -> f64 {
     let (nx, ny) = (80, 41);
     let g = 2e-6;
     let geo = Geometry::open(nx, ny, Edge::Periodic, Edge::Wall);
     let tau = 0.8;
     let mut fluid = Fluid::new(geo, operator(true, tau), [g, 0.0], [0.0, 0.0]);
+    fluid.weighting = weighting;
     let disks = [Disk {
         x: 40.0,
         y: 20.5,
@@ -158,7 +173,7 @@ fn fixed_disk_in_channel_balances_body_force() {
         radius: 6.0,
     }];
     let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact);
-    let input = body_force_input(&fluid.geo, fluid.force, &map, tau)[0];
+    let input = body_force_input(&fluid.geo, fluid.force, &map, fluid.solid_weight())[0];
     let mut out = [[0.0; 3]];
     for _ in 0..40_000 {
         fluid.step_with_particles(&map, &disks, &mut out);
@@ -166,12 +181,18 @@ fn fixed_disk_in_channel_balances_body_force() {
     let drag = out[0][0];
     let wall = fluid.wall_force()[0];
     let imbalance = (input - drag - wall) / input;
-    println!("body force {input:.6e}, drag {drag:.6e}, wall {wall:.6e}, imbalance {imbalance:.2e}");
+    println!(
+        "{weighting:?}: body force {input:.6e}, drag {drag:.6e}, wall {wall:.6e}, imbalance {imbalance:.2e}"
+    );
     assert!(
         drag > 0.1 * input,
         "the disk must carry a real share of the load"
     );
-    assert!(imbalance.abs() < 5e-11, "imbalance {imbalance}");
+    assert!(
+        imbalance.abs() < 5e-11,
+        "{weighting:?}: imbalance {imbalance}"
+    );
+    drag
 }
 
 /// Stokes drag of a fixed disk (R = 10 h, exact solid fraction) in a square array at

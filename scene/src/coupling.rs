@@ -16,6 +16,20 @@ pub enum SolidFraction {
     CellCentre,
 }
 
+/// How a covered cell's solid fraction ε weights its solid collision (the partially
+/// saturated method's `B`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SolidWeight {
+    /// `B = ε (τ − ½) / ((1 − ε) + (τ − ½))` of Noble & Torczynski (1998) (default).
+    #[default]
+    NobleTorczynski,
+    /// `B = ε`, independent of τ: at τ near ½ the Noble–Torczynski weight of a partly
+    /// covered cell nearly vanishes (0.0037 at ε = ½ for τ = 0.50375), which shrinks the
+    /// grain the fluid sees (docs/fluidization.md, "A frozen bed").
+    Fraction,
+}
+
 /// The `[coupling]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -27,6 +41,9 @@ pub struct CouplingSection {
     /// Solid-fraction method.
     #[serde(default)]
     pub solid_fraction: SolidFraction,
+    /// Solid weight of a covered cell.
+    #[serde(default)]
+    pub solid_weight: SolidWeight,
     /// Ids of particles held in place by the DEM (their force is still measured).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub fixed_particles: Vec<usize>,
@@ -62,6 +79,7 @@ impl Default for CouplingSection {
         CouplingSection {
             hydraulic_radius_factor: default_k(),
             solid_fraction: SolidFraction::Exact,
+            solid_weight: SolidWeight::NobleTorczynski,
             fixed_particles: Vec::new(),
             peer_timeout_s: default_timeout(),
             remap_tolerance_cells: default_remap_tolerance(),

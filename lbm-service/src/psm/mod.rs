@@ -4,7 +4,7 @@
 //!
 //! A cell covered to the fraction ε by the disk of hydraulic radius `R_h = k R` collides as
 //! `f_i* = f_i + (1 − ΣB) Ω_i^fluid + Σ_s B_s Ω_i^s`, with the weight
-//! `B = ε (τ − ½) / ((1 − ε) + (τ − ½))` and the solid collision (superposition form)
+//! `B = ε (τ − ½) / ((1 − ε) + (τ − ½))` (or `B = ε`, [`Weighting`]) and the solid collision (superposition form)
 //! `Ω_i^s = f_{−i} − f_i + f_i^eq(ρ, u_s) − f_{−i}^eq(ρ, u)`, `u_s = V + ω × (x − X)` the
 //! local solid velocity and `u` the fluid velocity. The force on the particle is the
 //! momentum the solid term takes from the fluid, `F = −Σ_cells B Σ_i Ω_i^s c_i`, and the
@@ -75,10 +75,47 @@ fn prefetch_all(values: &[f64]) {
     }
 }
 
-/// Noble–Torczynski weight `B(ε, τ)`.
-#[inline]
-pub fn weight(eps: f64, tau: f64) -> f64 {
-    eps * (tau - 0.5) / ((1.0 - eps) + (tau - 0.5))
+/// How a covered cell's solid fraction ε becomes the weight `B` of its solid collision.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Weighting {
+    /// `B = ε (τ − ½) / ((1 − ε) + (τ − ½))`, Noble & Torczynski (1998): the solid
+    /// term's share falls below ε as τ → ½ (B = 0.0037 at ε = ½, τ = 0.50375), so that a
+    /// partly covered cell's bounce-back does not dominate the weak viscous relaxation.
+    #[default]
+    NobleTorczynski,
+    /// `B = ε`, independent of τ, the linear weighting that the partially saturated
+    /// literature compares with Noble & Torczynski's: a partly covered cell stays as solid
+    /// as its fraction at any τ.
+    Fraction,
+}
+
+/// The weight `B(ε)` of one step's relaxation time, as `B = ε t / (a (1 − ε) + t)`:
+/// `a = 1`, `t = τ − ½` for [`Weighting::NobleTorczynski`] (bit for bit its formula), `a =
+/// 0`, `t = 1` for [`Weighting::Fraction`], so the kernels evaluate one expression with no
+/// branch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weight {
+    a: f64,
+    t: f64,
+}
+
+impl Weight {
+    /// The weight of `rule` at relaxation time `tau`.
+    pub fn new(rule: Weighting, tau: f64) -> Self {
+        match rule {
+            Weighting::NobleTorczynski => Weight {
+                a: 1.0,
+                t: tau - 0.5,
+            },
+            Weighting::Fraction => Weight { a: 0.0, t: 1.0 },
+        }
+    }
+
+    /// `B(ε)`.
+    #[inline]
+    pub fn of(self, eps: f64) -> f64 {
+        eps * self.t / (self.a * (1.0 - eps) + self.t)
+    }
 }
 
 /// The partially saturated collision of one covered cell.
@@ -89,7 +126,7 @@ pub fn weight(eps: f64, tau: f64) -> f64 {
 #[inline]
 pub fn collide_cell<C: Collide>(
     op: C,
-    tau: f64,
+    weight: Weight,
     force: [f64; 2],
     f: &mut [f64; Q],
     covers: &[Cover],
@@ -97,7 +134,7 @@ pub fn collide_cell<C: Collide>(
     forces: &mut [[f64; 3]],
 ) {
     let pre = *f;
-    let total_b: f64 = covers.iter().map(|c| weight(c.eps, tau)).sum();
+    let total_b: f64 = covers.iter().map(|c| weight.of(c.eps)).sum();
     // A fully covered cell (B = 1, the majority inside a disk) has no fluid collision
     // term: only the fluid velocity of the solid term is needed.
     let (ux, uy) = if total_b == 1.0 {
@@ -111,7 +148,7 @@ pub fn collide_cell<C: Collide>(
     let mut solid = [0.0; Q];
     for (c, out) in covers.iter().zip(forces.iter_mut()) {
         let d = &disks[c.particle];
-        let bw = weight(c.eps, tau);
+        let bw = weight.of(c.eps);
         let [rx, ry] = c.arm(d);
         let (usx, usy) = (d.vx - d.omega * ry, d.vy + d.omega * rx);
         let feq_s = equilibrium(rho, usx, usy);
@@ -163,5 +200,35 @@ pub fn sum_forces(
         for (c, f) in map.covers(y).iter().zip(forces) {
             add(c.particle, f);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The one expression of [`Weight::of`] is Noble & Torczynski's formula bit for bit
+    /// (the kernels' results must not move with the refactoring), and `ε` itself for the
+    /// linear rule; both are 0 and 1 at the ends.
+    #[test]
+    fn weights_are_the_published_formulas() {
+        for tau in [0.50375, 0.59375, 0.8, 1.0, 1.7] {
+            let nt = Weight::new(Weighting::NobleTorczynski, tau);
+            let linear = Weight::new(Weighting::Fraction, tau);
+            for k in 0..=64 {
+                let eps = k as f64 / 64.0;
+                let published = eps * (tau - 0.5) / ((1.0 - eps) + (tau - 0.5));
+                assert_eq!(
+                    nt.of(eps).to_bits(),
+                    published.to_bits(),
+                    "τ {tau}, ε {eps}"
+                );
+                assert_eq!(linear.of(eps), eps);
+            }
+            assert_eq!((nt.of(0.0), nt.of(1.0)), (0.0, 1.0));
+        }
+        // Set I's τ: the partly covered cell is nearly fluid under Noble–Torczynski.
+        let b = Weight::new(Weighting::NobleTorczynski, 0.50375).of(0.5);
+        assert!((b - 0.00373).abs() < 1e-5, "{b}");
     }
 }

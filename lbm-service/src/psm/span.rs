@@ -22,7 +22,7 @@ use std::cell::RefCell;
 use std::ops::Range;
 
 use super::map::{same_run, ParticleMap, Span, MAX_RUN_SPANS};
-use super::{prefetch_all, weight, Disk};
+use super::{prefetch_all, Disk, Weight};
 use crate::collision::Collide;
 use crate::lattice::Q;
 use crate::storage::Stored;
@@ -91,7 +91,7 @@ thread_local! {
 pub fn collide_spans<S: Stored, C: Collide>(
     op: C,
     force: [f64; 2],
-    tau: f64,
+    weight: Weight,
     lattice: &Shared<S>,
     y: usize,
     map: &ParticleMap,
@@ -129,7 +129,7 @@ pub fn collide_spans<S: Stored, C: Collide>(
         };
         // SAFETY: the run's cells are updated here only, and the slices end with the call.
         let slots = unsafe { lattice.lanes(y, a, n) };
-        collide_run(op, force, tau, slots, motion, cells);
+        collide_run(op, force, weight, slots, motion, cells);
         for (s, out) in spans.iter().zip(forces.iter_mut()) {
             let [rx0, ry] = s.arm(&disks[s.particle]);
             let cells = s.x - a..s.x - a + s.len;
@@ -190,7 +190,7 @@ struct RunCells<'a> {
 fn collide_run<S: Stored, C: Collide>(
     op: C,
     force: [f64; 2],
-    tau: f64,
+    weight: Weight,
     slots: [&mut [S]; Q],
     motion: &RunMotion,
     cells: RunCells,
@@ -229,7 +229,7 @@ fn collide_run<S: Stored, C: Collide>(
         ];
         let j = span_of[k] as usize;
         let us = [motion.ux[j], motion.uy[j] + motion.omega[j] * k as f64];
-        let [mx, my] = op.collide_partial(&mut out, force, weight(eps[k], tau), us);
+        let [mx, my] = op.collide_partial(&mut out, force, weight.of(eps[k]), us);
         // f*_i goes where f_{−i} came from.
         p0[k] = S::store(out[0], 0);
         p1[k] = S::store(out[3], 3);
@@ -252,7 +252,7 @@ mod tests {
     use crate::coverage::SolidFraction;
     use crate::geometry::Geometry;
     use crate::lattice::{equilibrium, Q};
-    use crate::psm::{collide_cell, Cover, Disk, ParticleMap};
+    use crate::psm::{collide_cell, Cover, Disk, ParticleMap, Weight, Weighting};
     use crate::stream_collide::{gather, step, step_with, InPlace, Layout, Particles, Pull};
 
     /// Every span cell of a step equals the general path's collision of the same cell
@@ -385,14 +385,15 @@ mod tests {
             map.all_covers().count()
         );
         let op = Mrt::new(1.64, 1.54, 1.2, 1.0 / 0.7);
-        let (fx, fy, tau) = (1e-5, -2e-5, 0.7);
+        let (fx, fy) = (1e-5, -2e-5);
+        let weight = Weight::new(Weighting::NobleTorczynski, 0.7);
         let mut dst = in_layout(geo, &src, layout);
         let mut span_forces = vec![[0.0; 3]; map.all_spans().count()];
         let mut cover_forces = vec![[0.0; 3]; map.all_covers().count()];
         let particles = Particles {
             map: &map,
             disks,
-            tau,
+            weight,
             span_forces: &mut span_forces,
             cover_forces: &mut cover_forces,
         };
@@ -413,7 +414,7 @@ mod tests {
                         row: s.row,
                     };
                     let mut out = [[0.0; 3]];
-                    collide_cell(op, tau, [fx, fy], &mut f, &[cover], disks, &mut out);
+                    collide_cell(op, weight, [fx, fy], &mut f, &[cover], disks, &mut out);
                     for i in 0..Q {
                         let got = dst[geo.idx(x, y, i)];
                         assert!(
@@ -434,7 +435,7 @@ mod tests {
                 let x = cell[0].node - y * nx;
                 let mut f = gather(geo, &pull, x, y).expect("fluid node");
                 let mut out = vec![[0.0; 3]; cell.len()];
-                collide_cell(op, tau, [fx, fy], &mut f, cell, disks, &mut out);
+                collide_cell(op, weight, [fx, fy], &mut f, cell, disks, &mut out);
                 for i in 0..Q {
                     assert_eq!(dst[geo.idx(x, y, i)], f[i], "cover ({x}, {y}) i = {i}");
                 }

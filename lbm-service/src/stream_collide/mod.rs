@@ -26,7 +26,7 @@ use rayon::prelude::*;
 
 use crate::collision::Collide;
 use crate::geometry::Geometry;
-use crate::psm::{Disk, ParticleMap};
+use crate::psm::{Disk, ParticleMap, Weight};
 use crate::storage::Stored;
 
 pub use aa::{InPlace, Layout, Pull, Source};
@@ -40,8 +40,8 @@ pub struct Particles<'a> {
     pub map: &'a ParticleMap,
     /// The disks (lattice units).
     pub disks: &'a [Disk],
-    /// Relaxation time τ.
-    pub tau: f64,
+    /// The solid weight `B(ε)` of the step.
+    pub weight: Weight,
     /// Receives the force and torque of each span of `map`.
     pub span_forces: &'a mut [[f64; 3]],
     /// Receives the force and torque of each cover of `map`.
@@ -54,8 +54,8 @@ pub struct RowParticles<'a> {
     pub map: &'a ParticleMap,
     /// The disks (lattice units).
     pub disks: &'a [Disk],
-    /// Relaxation time τ.
-    pub tau: f64,
+    /// The solid weight `B(ε)` of the step.
+    pub weight: Weight,
     /// Receives the force and torque of each span of the row.
     pub span_forces: &'a mut [[f64; 3]],
     /// Receives the force and torque of each cover of the row.
@@ -106,7 +106,7 @@ pub fn step_with<S: Stored, C: Collide>(
             let spans = per_row(p.span_forces, p.map.span_start());
             let covers = per_row(p.cover_forces, p.map.cover_start());
             (
-                Some((p.map, p.disks, p.tau)),
+                Some((p.map, p.disks, p.weight)),
                 spans.into_iter().zip(covers).collect(),
             )
         }
@@ -116,10 +116,10 @@ pub fn step_with<S: Stored, C: Collide>(
     let lattice = f.shared(geo);
     let update = |(b, band): (usize, &mut [RowSlots])| {
         for (k, (spans, covers)) in band.iter_mut().enumerate() {
-            let row_particles = shared.map(|(map, disks, tau)| RowParticles {
+            let row_particles = shared.map(|(map, disks, weight)| RowParticles {
                 map,
                 disks,
-                tau,
+                weight,
                 span_forces: spans,
                 cover_forces: covers,
             });

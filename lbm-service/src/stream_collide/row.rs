@@ -19,7 +19,7 @@ use crate::boundary::{bounce_back, bouzidi, zou_he, Edge};
 use crate::collision::Collide;
 use crate::geometry::{Geometry, Link};
 use crate::lattice::{OPP, Q};
-use crate::psm::{self, Disk, ParticleMap};
+use crate::psm::{self, Disk, ParticleMap, Weight};
 use crate::storage::Stored;
 
 thread_local! {
@@ -73,7 +73,7 @@ fn update_row<S: Stored, C: Collide>(
                 let cols = psm::collide_spans(
                     op,
                     [fx, fy],
-                    p.tau,
+                    p.weight,
                     lattice,
                     y,
                     p.map,
@@ -98,7 +98,7 @@ fn update_row<S: Stored, C: Collide>(
             geo,
             op,
             [fx, fy],
-            p.tau,
+            p.weight,
             lattice,
             y,
             p.map,
@@ -152,7 +152,7 @@ fn covered_cells<S: Stored, C: Collide>(
     geo: &Geometry,
     op: C,
     force: [f64; 2],
-    tau: f64,
+    weight: Weight,
     lattice: &Shared<S>,
     y: usize,
     map: &ParticleMap,
@@ -166,7 +166,7 @@ fn covered_cells<S: Stored, C: Collide>(
         let x = covers[cell.start].node - y * geo.nx;
         psm::collide_cell(
             op,
-            tau,
+            weight,
             force,
             &mut f,
             &covers[cell.clone()],
