@@ -34,10 +34,7 @@ pub fn animate(frames: &[PathBuf], out: &Path, delay_ms: u16) -> Result<(), Figu
         }
     };
     write_atomic(out, "gif.tmp", |w| {
-        let gif = |source| FigureError::Gif {
-            path: out.to_path_buf(),
-            source,
-        };
+        let gif = |e| FigureError::gif(out, e);
         let mut encoder = gif::Encoder::new(w, w16, h16, &[]).map_err(gif)?;
         encoder.set_repeat(gif::Repeat::Infinite).map_err(gif)?;
         for path in frames {

@@ -62,10 +62,7 @@ impl Canvas {
             enc.set_color(png::ColorType::Rgb);
             enc.set_depth(png::BitDepth::Eight);
             enc.set_compression(png::Compression::Fast);
-            let encode = |source| FigureError::Encode {
-                path: path.to_path_buf(),
-                source,
-            };
+            let encode = |e| FigureError::png(path, e);
             let mut writer = enc.write_header().map_err(encode)?;
             writer.write_image_data(&self.rgb).map_err(encode)?;
             writer.finish().map_err(encode)

@@ -1,6 +1,6 @@
 //! What can go wrong when a figure is drawn and written.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Why a figure (or an animation) was not written. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -36,7 +36,7 @@ pub enum FigureError {
         #[source]
         source: std::io::Error,
     },
-    /// The PNG encoder failed.
+    /// The PNG encoder failed, other than in writing (that is [`FigureError::Write`]).
     #[error("cannot encode {path} as PNG: {source}")]
     Encode {
         /// The file.
@@ -54,7 +54,7 @@ pub enum FigureError {
         #[source]
         source: png::DecodingError,
     },
-    /// The GIF encoder failed.
+    /// The GIF encoder failed, other than in writing (that is [`FigureError::Write`]).
     #[error("cannot encode {path} as GIF: {source}")]
     Gif {
         /// The file.
@@ -63,4 +63,68 @@ pub enum FigureError {
         #[source]
         source: gif::EncodingError,
     },
+}
+
+impl FigureError {
+    /// The PNG encoder's failure on `path`; one in writing (a full disk) is a
+    /// [`FigureError::Write`], and reads as one.
+    pub(crate) fn png(path: &Path, e: png::EncodingError) -> Self {
+        match e {
+            png::EncodingError::IoError(source) => FigureError::Write {
+                path: path.to_path_buf(),
+                source,
+            },
+            source => FigureError::Encode {
+                path: path.to_path_buf(),
+                source,
+            },
+        }
+    }
+
+    /// The GIF encoder's failure on `path`, its writing failures as for [`Self::png`].
+    pub(crate) fn gif(path: &Path, e: gif::EncodingError) -> Self {
+        match e {
+            gif::EncodingError::Io(source) => FigureError::Write {
+                path: path.to_path_buf(),
+                source,
+            },
+            source => FigureError::Gif {
+                path: path.to_path_buf(),
+                source,
+            },
+        }
+    }
+
+    /// The operating system's reason, where the file could not be written (a full disk,
+    /// missing permissions), so that a program can tell its user what to do about it.
+    pub fn io_error(&self) -> Option<&std::io::Error> {
+        match self {
+            FigureError::Write { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A full disk reaches the encoders as their I/O error: it is reported as a write
+    /// failure, the operating system's reason at hand.
+    #[test]
+    fn an_encoder_that_cannot_write_is_a_write_failure() {
+        let full = || std::io::Error::from(std::io::ErrorKind::StorageFull);
+        let path = Path::new("a.png");
+        for e in [
+            FigureError::png(path, png::EncodingError::IoError(full())),
+            FigureError::gif(path, gif::EncodingError::Io(full())),
+        ] {
+            assert!(e.to_string().starts_with("cannot write a.png: "), "{e}");
+            let kind = e.io_error().map(std::io::Error::kind);
+            assert_eq!(kind, Some(std::io::ErrorKind::StorageFull), "{e}");
+        }
+        let encoding = FigureError::png(path, png::EncodingError::LimitsExceeded);
+        assert!(matches!(encoding, FigureError::Encode { .. }), "{encoding}");
+        assert!(encoding.io_error().is_none());
+    }
 }

@@ -33,7 +33,7 @@ pub enum CoupledError {
     #[error(transparent)]
     Write(#[from] WriteError),
     /// The picture could not be drawn or written.
-    #[error(transparent)]
+    #[error("{}{}", .0, crate::output::atomic::figure_remedy(.0))]
     Figure(#[from] figures::FigureError),
     /// An output of the fluidization analysis could not be written.
     #[error(transparent)]

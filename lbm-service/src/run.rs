@@ -28,7 +28,7 @@ pub enum RunError {
     #[error(transparent)]
     Write(#[from] WriteError),
     /// The picture could not be drawn or written.
-    #[error(transparent)]
+    #[error("{}{}", .0, crate::output::atomic::figure_remedy(.0))]
     Figure(#[from] figures::FigureError),
     /// The scene has no fluid to run.
     #[error("the scene has no [fluid] table; a fluid run needs one")]

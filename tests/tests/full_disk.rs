@@ -213,7 +213,8 @@ vtk_every_steps = 2000
 /// Regression: a coupled run (the demo, 0.1 s) whose disk filled while it wrote a frame
 /// left no `summary.json` and its rows in `series.csv.partial` and `space_time.csv.partial`,
 /// and its adapter reported a service that "closed the connection without sending a stop".
-/// Now the adapter is told why, and the run leaves no shared memory either.
+/// Now the adapter is told why, and the run leaves no shared memory either. Regression
+/// too: the frame's error lacked the advice the other writers give for a full disk.
 #[test]
 fn coupled_run_on_a_filling_disk_keeps_its_outputs_and_says_why() {
     if !private_mounts_or_skip("coupled_run_on_a_filling_disk_keeps_its_outputs_and_says_why") {
@@ -236,6 +237,16 @@ fn coupled_run_on_a_filling_disk_keeps_its_outputs_and_says_why() {
     assert!(
         last < 10000,
         "the disk did not fill: the test proves nothing"
+    );
+    let error = f
+        .log
+        .lines()
+        .find(|l| l.starts_with("error:"))
+        .unwrap_or_default();
+    assert!(
+        error.contains(".png") && error.contains("the disk is full: free some space"),
+        "the picture's error does not say what to do: {}",
+        f.log
     );
     assert!(
         f.log.contains("dem-adapter") && f.log.contains("stopped the run"),

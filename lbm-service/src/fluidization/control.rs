@@ -32,7 +32,7 @@ pub enum OutputError {
     #[error(transparent)]
     Write(#[from] WriteError),
     /// A picture.
-    #[error(transparent)]
+    #[error("{}{}", .0, crate::output::atomic::figure_remedy(.0))]
     Figure(#[from] figures::FigureError),
 }
 

@@ -26,8 +26,9 @@ pub struct WriteError {
     pub source: std::io::Error,
 }
 
-/// What to do about `e`, for the failures a user can mend: a full disk or quota.
-fn remedy(e: &std::io::Error) -> &'static str {
+/// What to do about `e`, for the failures a user can mend: a full disk or quota. Every
+/// output writer of the run appends it to its message ([`figure_remedy`] for pictures).
+pub(crate) fn remedy(e: &std::io::Error) -> &'static str {
     match e.kind() {
         std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => {
             " (the disk is full: free some space on it, or give --out a directory on another \
@@ -35,6 +36,12 @@ fn remedy(e: &std::io::Error) -> &'static str {
         }
         _ => "",
     }
+}
+
+/// [`remedy`] for a picture that could not be written (empty for one that could not be
+/// drawn).
+pub(crate) fn figure_remedy(e: &figures::FigureError) -> &'static str {
+    e.io_error().map_or("", remedy)
 }
 
 fn partial(path: &Path) -> PathBuf {
@@ -409,6 +416,11 @@ mod tests {
         .expect_err("fails");
         assert!(e.to_string().contains("free some space"), "{e}");
         assert!(!partial(&path).exists());
+        let picture = crate::run::RunError::from(figures::FigureError::Write {
+            path: dir.join("velocity.png"),
+            source: std::io::Error::from(std::io::ErrorKind::StorageFull),
+        });
+        assert!(picture.to_string().contains("free some space"), "{picture}");
         assert_eq!(std::fs::read(&path).expect("read"), b"old");
         let _ = std::fs::remove_dir_all(&dir);
     }
