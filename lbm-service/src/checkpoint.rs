@@ -120,6 +120,47 @@ pub enum CheckpointError {
     Dir(#[from] DirError),
 }
 
+/// A checkpoint that was not written, and what the run directory holds instead: the
+/// checkpoint's partial directory is removed (both halves), the earlier checkpoints are
+/// left as they were.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "the checkpoint of step {step} was not written: {source}; {}",
+    aftermath(.partial, .left.as_deref(), .kept.as_deref())
+)]
+pub struct NotWritten {
+    /// The step of the checkpoint.
+    pub step: u64,
+    /// Why.
+    #[source]
+    pub source: CheckpointError,
+    /// Its partial directory.
+    pub partial: PathBuf,
+    /// Why the partial directory could not be removed, if it could not.
+    pub left: Option<String>,
+    /// The newest complete checkpoint, which a resume continues from.
+    pub kept: Option<PathBuf>,
+}
+
+/// What [`NotWritten`] left: the partial directory removed or not, the checkpoint kept.
+fn aftermath(partial: &Path, left: Option<&str>, kept: Option<&Path>) -> String {
+    let partial = match left {
+        None => format!("its partial directory {} was removed", partial.display()),
+        Some(why) => format!(
+            "its partial directory {} could not be removed ({why}): delete it by hand",
+            partial.display()
+        ),
+    };
+    match kept {
+        Some(dir) => format!(
+            "{partial}; the newest complete checkpoint, {}, is kept (`lbm-service resume` \
+             continues from it)",
+            dir.display()
+        ),
+        None => format!("{partial}; the run wrote no checkpoint before"),
+    }
+}
+
 /// Why a run cannot be resumed from its newest checkpoint.
 #[derive(Debug, thiserror::Error)]
 pub enum ResumeError {
@@ -226,24 +267,74 @@ impl Schedule {
 
     /// Starts the checkpoint of step `n`: its partial directory exists when this returns,
     /// for the adapter to write into.
-    pub fn begin(&mut self, n: u64) -> Result<(), CheckpointError> {
-        layout::begin(&self.root, n)?;
+    pub fn begin(&mut self, n: u64) -> Result<(), NotWritten> {
+        layout::begin(&self.root, n).map_err(|e| self.abandon(n, e.into()))?;
         self.pending = Some(n);
         Ok(())
     }
 
     /// Completes the pending checkpoint of step `state.step`: writes `fluid.bin`, checks
     /// that the adapter's `dem.bin` is there, writes the manifest, renames the directory
-    /// into place and keeps the newest two. Returns the checkpoint's directory.
+    /// into place and keeps the newest two. Returns the checkpoint's directory. A failure
+    /// before the rename leaves no partial directory. That an older checkpoint could not
+    /// be deleted is a warning: the new one is complete.
     pub fn complete(
         &mut self,
         state: &ServiceState,
         populations: &[f64],
         map: &ParticleMap,
         scene_hash: u64,
-    ) -> Result<PathBuf, CheckpointError> {
+    ) -> Result<PathBuf, NotWritten> {
         let n = state.step;
         self.pending = None;
+        let dir = self
+            .write(state, populations, map, scene_hash)
+            .map_err(|e| self.abandon(n, e))?;
+        if let Err(e) = layout::prune(&self.root) {
+            eprintln!("warning: {e}; delete the older checkpoints by hand");
+        }
+        self.last = Instant::now();
+        Ok(dir)
+    }
+
+    /// Removes what the pending checkpoint wrote so far (a run that ends while the adapter
+    /// writes its half: the adapter failed, died or stopped).
+    pub fn discard_pending(&mut self) -> Result<(), DirError> {
+        match self.pending.take() {
+            Some(n) => layout::discard(&self.root, n),
+            None => Ok(()),
+        }
+    }
+
+    /// The failure of the checkpoint of step `n`, after its partial directory is removed.
+    fn abandon(&self, n: u64, source: CheckpointError) -> NotWritten {
+        let left = layout::discard(&self.root, n).err().map(|e| e.to_string());
+        let kept = layout::list(&self.root)
+            .ok()
+            .and_then(|l| {
+                l.into_iter()
+                    .find(|(_, d)| layout::load_manifest(d).is_ok())
+            })
+            .map(|(_, d)| d);
+        NotWritten {
+            step: n,
+            source,
+            partial: layout::partial_dir(&self.root, n),
+            left,
+            kept,
+        }
+    }
+
+    /// Both halves and the manifest of the checkpoint of step `state.step`, renamed into
+    /// place.
+    fn write(
+        &self,
+        state: &ServiceState,
+        populations: &[f64],
+        map: &ParticleMap,
+        scene_hash: u64,
+    ) -> Result<PathBuf, CheckpointError> {
+        let n = state.step;
         let partial = layout::partial_dir(&self.root, n);
         let fluid = write_fluid(&partial.join(layout::FLUID_FILE), state, populations, map)?;
         let dem = file::info(&partial.join(layout::DEM_FILE))
@@ -265,10 +356,7 @@ impl Schedule {
                 entry(layout::DEM_FILE, dem),
             ],
         };
-        let dir = layout::complete(&self.root, &partial, &manifest)?;
-        layout::prune(&self.root)?;
-        self.last = Instant::now();
-        Ok(dir)
+        Ok(layout::complete(&self.root, &partial, &manifest)?)
     }
 }
 
@@ -414,4 +502,66 @@ pub fn load_newest(
         populations,
         footprints,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(step: u64) -> ServiceState {
+        ServiceState {
+            version: RECORD_VERSION,
+            step,
+            nodes: [1, 1],
+            particles: 0,
+            injection: None,
+            outputs: Vec::new(),
+            resumed_from: Vec::new(),
+            finished: false,
+            wall: WallTimes::default(),
+        }
+    }
+
+    /// Regression: a checkpoint whose completion failed (here the adapter's half is
+    /// missing) left its `.step_<n>.partial` directory behind. Now it is removed, the
+    /// earlier checkpoint is kept and named, and a run that ends while the adapter writes
+    /// its half removes that one's too.
+    #[test]
+    fn a_failed_checkpoint_leaves_no_partial_directory_and_keeps_the_earlier_one() {
+        let root = std::env::temp_dir()
+            .join(format!("chimney-ck-failed-{}", std::process::id()))
+            .join(layout::FOLDER);
+        let _ = std::fs::remove_dir_all(&root);
+        let mut schedule = Schedule::new(root.clone(), Some(10), None);
+        let populations = [0.0; crate::lattice::Q];
+        let map = ParticleMap::default();
+
+        schedule.begin(10).expect("begin");
+        let dem = layout::partial_dir(&root, 10).join(layout::DEM_FILE);
+        file::write(&dem, Kind::Dem, &0u32, &[]).expect("the adapter's half");
+        let first = schedule
+            .complete(&state(10), &populations, &map, 1)
+            .expect("complete");
+        assert_eq!(first, layout::step_dir(&root, 10));
+
+        schedule.begin(20).expect("begin");
+        let e = schedule
+            .complete(&state(20), &populations, &map, 1)
+            .expect_err("the adapter's half is missing");
+        assert!(!layout::partial_dir(&root, 20).exists(), "left behind");
+        assert!(
+            layout::load_manifest(&first).is_ok(),
+            "the earlier one is gone"
+        );
+        let msg = e.to_string();
+        for needle in ["step 20 was not written", "removed", "step_10", "is kept"] {
+            assert!(msg.contains(needle), "{needle:?} not in: {msg}");
+        }
+
+        schedule.begin(30).expect("begin");
+        schedule.discard_pending().expect("discard");
+        assert!(!layout::partial_dir(&root, 30).exists(), "left behind");
+        assert_eq!(schedule.pending, None);
+        let _ = std::fs::remove_dir_all(root.parent().expect("parent"));
+    }
 }

@@ -682,6 +682,11 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         let _ = svc.stop(done, done as f64 * units.dt, true, &e.to_string());
         failure = Some(e);
     }
+    // A checkpoint the adapter was writing when the run ended (it failed, died or stopped
+    // the run) is not completed: remove its partial directory.
+    if let Some(Err(e)) = schedule.as_mut().map(Schedule::discard_pending) {
+        eprintln!("warning: {e}; delete it by hand");
+    }
     let wall = t0.elapsed().as_secs_f64();
     let fluid_only = {
         let mut copy = fluid.clone();

@@ -3,7 +3,7 @@
 use protocol::coupling::{HandshakeError, PeerStop, StepError};
 use protocol::transport::TransportError;
 
-use crate::checkpoint::CheckpointError;
+use crate::checkpoint::NotWritten;
 use crate::fluidization::control;
 use crate::guard::Divergence;
 use crate::output::atomic::WriteError;
@@ -41,9 +41,10 @@ pub enum CoupledError {
     /// The scene lacks a table a coupled run needs.
     #[error("a coupled run needs both [fluid] and [dem] tables")]
     NotCoupled,
-    /// A checkpoint could not be written (the adapter was told to stop).
-    #[error("checkpoint: {0}")]
-    Checkpoint(#[from] CheckpointError),
+    /// A checkpoint could not be written (the adapter was told to stop); its partial
+    /// directory is removed, the earlier checkpoints are kept.
+    #[error(transparent)]
+    Checkpoint(#[from] NotWritten),
     /// The checkpoint's populations do not fit the scene's lattice.
     #[error(
         "cannot resume: the checkpoint holds {found} populations, the scene's lattice {expected}"

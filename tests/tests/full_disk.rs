@@ -14,8 +14,8 @@ use std::process::Command;
 use std::time::Duration;
 
 use chimney_tests::{
-    binary, lines, pids_with, private_mounts_or_skip, run_files, unique, workspace, EndRun, Proc,
-    Scratch,
+    binary, lines, pids_with, private_mounts_or_skip, run_files, unique, workspace, write_packing,
+    EndRun, Proc, Scratch,
 };
 
 /// Runs the service in the namespace on a tmpfs of `$SIZE` at `$DIR/disk`, then copies the
@@ -89,10 +89,26 @@ fn files(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
-/// The checks both runs share: exit 1 naming a file of the output directory and the full
-/// disk, no `.partial` file, `summary.json` saying `failed` and why, `series.csv` of the
-/// header and complete rows every `every` steps, every field and frame complete. Returns
-/// the last step of the series.
+/// Every file and directory under `dir` whose name ends in `.partial`, recursively (a
+/// checkpoint's partial directory as well as a file's temporary).
+fn partials(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        if p.to_string_lossy().ends_with(".partial") {
+            out.push(p.clone());
+        }
+        if p.is_dir() {
+            out.extend(partials(&p));
+        }
+    }
+    out
+}
+
+/// The checks all runs share: exit 1 naming a file of the output directory and the full
+/// disk, no `.partial` file or directory, `summary.json` saying `failed` and why,
+/// `series.csv` of the header and complete rows every `every` steps, every field and frame
+/// complete. Returns the last step of the series.
 fn assert_kept(f: &Filled, every: u64) -> u64 {
     let log = f.log.to_lowercase();
     assert_eq!(f.rc, 1, "exit code: {}", f.log);
@@ -101,11 +117,7 @@ fn assert_kept(f: &Filled, every: u64) -> u64 {
         "the message names neither the file nor the full disk: {}",
         f.log
     );
-    let all = files(&f.kept);
-    let partial: Vec<_> = all
-        .iter()
-        .filter(|p| p.to_string_lossy().ends_with(".partial"))
-        .collect();
+    let partial = partials(&f.kept);
     assert!(partial.is_empty(), "left behind: {partial:?}");
 
     let summary: serde_json::Value = serde_json::from_str(
@@ -140,7 +152,7 @@ fn assert_kept(f: &Filled, every: u64) -> u64 {
         "the series ends at step {last}, the run at step {ran}"
     );
 
-    for p in &all {
+    for p in &files(&f.kept) {
         let bytes = std::fs::read(p).expect("read");
         let name = p.to_string_lossy();
         if name.ends_with(".vti") || name.ends_with(".vtp") {
@@ -265,4 +277,107 @@ fn coupled_run_on_a_filling_disk_keeps_its_outputs_and_says_why() {
     let kept = std::fs::read_to_string(f.kept.join("space_time.csv")).expect("space_time.csv");
     assert!(kept.ends_with('\n'), "space_time.csv ends in a cut row");
     println!("series kept to step {last}");
+}
+
+/// Regression: a checkpoint whose write failed on a full disk left its
+/// `checkpoints/.step_<n>.partial` directory behind (the adapter's `dem.bin` and a cut
+/// `fluid.bin`). Now it is removed, the two checkpoints before it are kept whole, and the
+/// message says which one a resume continues from.
+#[test]
+fn coupled_checkpoint_on_a_filling_disk_leaves_no_partial_directory() {
+    if !private_mounts_or_skip("coupled_checkpoint_on_a_filling_disk_leaves_no_partial_directory") {
+        return;
+    }
+    let dir = Scratch::new("full-disk-checkpoint");
+    write_packing(&dir.join("one.txt"), &[[0.016, 0.016, 0.004]]);
+    let scene = dir.join("box.toml");
+    std::fs::write(
+        &scene,
+        r#"
+title = "checkpoints on a disk that fills"
+[run]
+steps = 100000
+[fluid]
+nodes_x = 32
+nodes_y = 32
+spacing_m = 1e-3
+lattice_speed_m_s = 1.0
+density_kg_m3 = 1000.0
+viscosity_m2_s = 1e-4
+body_force_n_m3 = [1.0, 0.0]
+[fluid.boundaries]
+left = { kind = "periodic" }
+right = { kind = "periodic" }
+bottom = { kind = "periodic" }
+top = { kind = "periodic" }
+[dem]
+density_kg_m3 = 2000.0
+gravity_m_s2 = [0.0, 0.0]
+substeps = 4
+packing_file = "one.txt"
+[dem.contact]
+normal_stiffness_n_m2 = 1.0e5
+restitution = 0.5
+friction = 0.3
+[dem.container]
+width_m = 0.032
+height_m = 0.032
+[output]
+series_every_steps = 100
+checkpoint_every_steps = 200
+png = false
+"#,
+    )
+    .expect("scene");
+    let id = unique("full-disk-checkpoint");
+    // A checkpoint takes about 84 KB of the tmpfs (fluid.bin 74 KB, dem.bin and the
+    // manifest a page each), the scene, the rows and the held summary.json about 24 KB:
+    // 230 KB hold two checkpoints, not a third.
+    let f = run_on_full_disk(&dir, &scene, "230k", &id, &format!("--run-id {id}"));
+    assert_kept(&f, 100);
+    let error = f
+        .log
+        .lines()
+        .find(|l| l.starts_with("error:"))
+        .unwrap_or_default();
+    let failed: u64 = error
+        .split("the checkpoint of step ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("the error names no failed checkpoint: {}", f.log));
+    let mut kept: Vec<u64> = std::fs::read_dir(f.kept.join("checkpoints"))
+        .expect("checkpoints kept")
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.strip_prefix("step_")?.parse().ok())
+        .collect();
+    kept.sort();
+    assert_eq!(
+        kept,
+        [failed - 400, failed - 200],
+        "not the two checkpoints before the failed one"
+    );
+    for step in &kept {
+        for name in ["fluid.bin", "dem.bin", "manifest.json"] {
+            let p = f.kept.join(format!("checkpoints/step_{step}/{name}"));
+            assert!(p.is_file(), "{} missing", p.display());
+        }
+    }
+    let newest = format!("checkpoints/step_{}", failed - 200);
+    assert!(
+        error.contains("partial directory")
+            && error.contains("was removed")
+            && error.contains(&newest)
+            && error.contains("is kept"),
+        "the error does not say what is left: {error}"
+    );
+    assert!(
+        pids_with(&id, "serve").is_empty() && pids_with(&id, "run").is_empty(),
+        "a process of the run is still there"
+    );
+    assert!(
+        f.shm_left.is_empty(),
+        "shared memory left: {:?}",
+        f.shm_left
+    );
 }

@@ -131,6 +131,18 @@ pub fn begin(root: &Path, step: u64) -> Result<PathBuf, DirError> {
     Ok(dir)
 }
 
+/// Removes the [`partial_dir`] of step `n`, if there is one: what a checkpoint that was
+/// not completed left (either side's file, whole or cut).
+pub fn discard(root: &Path, step: u64) -> Result<(), DirError> {
+    let dir = partial_dir(root, step);
+    match std::fs::remove_dir_all(&dir) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(io(&dir, "remove the partial checkpoint")(e))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Completes the checkpoint in `partial`: writes and syncs `manifest`, renames the
 /// directory to [`step_dir`] (replacing one of the same step) and syncs `root`.
 pub fn complete(root: &Path, partial: &Path, manifest: &Manifest) -> Result<PathBuf, DirError> {
@@ -239,6 +251,11 @@ mod tests {
             assert_eq!(done, step_dir(&root, step));
             assert!(!p.exists());
         }
+        let abandoned = begin(&root, 350).expect("partial");
+        std::fs::write(abandoned.join(FLUID_FILE), b"cut").expect("file");
+        discard(&root, 350).expect("discard");
+        assert!(!abandoned.exists());
+        discard(&root, 350).expect("nothing to discard");
         let stale = begin(&root, 400).expect("partial");
         let steps = |r: &Path| {
             list(r)
