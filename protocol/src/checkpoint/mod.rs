@@ -8,7 +8,8 @@
 //!     dem.bin                        the DEM adapter's state ([`file`] format, kind DEM)
 //!     manifest.json                  [`Manifest`]: step, scene hash, protocol version,
 //!                                    lattice, particles, each file's size and checksum
-//! DIR/checkpoints/.step_<n>.partial/ a checkpoint being written (ignored when resuming)
+//! DIR/checkpoints/.step_<n>.partial/ a checkpoint being written (ignored when resuming,
+//!                                    removed by [`discard`] if not completed)
 //! ```
 //!
 //! Both sides write their file into [`partial_dir`] and sync it; the service, once it
