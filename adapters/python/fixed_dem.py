@@ -486,8 +486,8 @@ def exchange(end, data, disks, dt, step_timeout):
     reply = end.recv_reply(HANDSHAKE_TIMEOUT_S)
     if reply.accepted != ACCEPTED:
         raise PeerFailed(
-            f"handshake with the LBM service failed: the LBM service refused the "
-            f"handshake: {decode_text(reply.reason)}"
+            f"the LBM service refused this adapter at the handshake: "
+            f"{decode_text(reply.reason)}"
         )
     states = (ParticleState * n)(
         *[ParticleState(x=x, y=y, radius=r, flags=PARTICLE_FIXED) for x, y, r in disks]

@@ -432,7 +432,7 @@ fn serve_cmd(
     checkpoint_dir: &Option<PathBuf>,
     resume: &Option<PathBuf>,
 ) -> Result<(), AnyError> {
-    use protocol::coupling::{AdapterSide, HandshakeError, Timeouts};
+    use protocol::coupling::{AdapterSide, Timeouts};
     use protocol::transport::ipc::{IpcAdapter, IpcConfig};
     use protocol::transport::RunId;
     // Open our end first: if the scene is refused below, this process exits and the
@@ -469,10 +469,7 @@ fn serve_cmd(
     )
     .map_err(|e| match (e, &d.packing_file) {
         // The service's reason names no file: say which ones this adapter read.
-        (
-            e @ dem::serve::ServeError::Handshake(HandshakeError::RefusedByService { .. }),
-            Some(f),
-        ) => {
+        (e @ dem::serve::ServeError::Refused(_), Some(f)) => {
             let packing = Scene::resolve(base, f);
             format!(
                 "{e} (this adapter read scene {} and packing file {}: particle data hash \

@@ -59,9 +59,12 @@ pub enum ServeError {
         /// Particles in the run.
         count: usize,
     },
-    /// The handshake failed or was refused.
+    /// The handshake failed (the service died, hung or did not connect).
     #[error("handshake with the LBM service failed: {0}")]
-    Handshake(#[from] HandshakeError),
+    Handshake(HandshakeError),
+    /// The LBM service refused this adapter at the handshake, saying why.
+    #[error("the LBM service refused this adapter at the handshake: {0}")]
+    Refused(String),
     /// The exchange failed (the service died, hung or broke the protocol).
     #[error("coupling exchange failed: {0}")]
     Exchange(#[from] StepError),
@@ -83,6 +86,17 @@ pub enum ServeError {
     /// The service asked for a checkpoint this adapter was not set up to write.
     #[error("the LBM service asked for a checkpoint at step {0}, but this adapter has no checkpoint folder (start it with --checkpoint-dir RUN_DIR/checkpoints)")]
     NoCheckpointDir(u64),
+}
+
+impl From<HandshakeError> for ServeError {
+    /// A refusal is [`ServeError::Refused`], so that its message says once what was
+    /// refused and why.
+    fn from(e: HandshakeError) -> Self {
+        match e {
+            HandshakeError::RefusedByService { reason } => ServeError::Refused(reason),
+            e => ServeError::Handshake(e),
+        }
+    }
 }
 
 /// Where the adapter writes its half of a checkpoint, and from which step it starts.

@@ -410,7 +410,7 @@ fn run_from(
             Ok(s)
         }
         // The adapter's reason names no file: say which one the service read.
-        Err(e @ CoupledError::Handshake(HandshakeError::Refused(Refusal::Particles { .. }))) => {
+        Err(e @ CoupledError::Refused(Refusal::Particles { .. })) => {
             Err(format!("{e} (the fluid service read {})", particles.source))
         }
         // Before the exchange the adapter's own end is the news; after, it follows ours.

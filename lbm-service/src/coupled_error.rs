@@ -1,6 +1,6 @@
 //! Why a coupled run failed: one variant per cause, each naming the side and the fix.
 
-use protocol::coupling::{HandshakeError, PeerStop, StepError};
+use protocol::coupling::{HandshakeError, PeerStop, Refusal, StepError};
 use protocol::transport::TransportError;
 
 use crate::checkpoint::NotWritten;
@@ -14,9 +14,12 @@ pub enum CoupledError {
     /// `[fluid.initial_field]` cannot be used.
     #[error(transparent)]
     InitialField(#[from] crate::initial_field::InitialFieldError),
-    /// The handshake failed or was refused.
+    /// The handshake failed (the DEM adapter died, hung or did not connect).
     #[error("handshake with the DEM adapter failed: {0}")]
-    Handshake(#[from] HandshakeError),
+    Handshake(HandshakeError),
+    /// The DEM adapter's hello does not fit the run; the refusal was sent to it.
+    #[error("the DEM adapter was refused at the handshake: {0}")]
+    Refused(Refusal),
     /// The exchange failed (the DEM adapter died, hung or broke the protocol).
     #[error("coupling exchange failed: {0}")]
     Exchange(#[from] StepError),
@@ -74,4 +77,15 @@ pub enum CoupledError {
         /// Particles in the run.
         count: usize,
     },
+}
+
+impl From<HandshakeError> for CoupledError {
+    /// A refusal is [`CoupledError::Refused`], so that its message says once what was
+    /// refused and why.
+    fn from(e: HandshakeError) -> Self {
+        match e {
+            HandshakeError::Refused(r) => CoupledError::Refused(r),
+            e => CoupledError::Handshake(e),
+        }
+    }
 }

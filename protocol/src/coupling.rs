@@ -205,7 +205,10 @@ pub struct PeerInfo {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum Refusal {
     /// Different [`PROTOCOL_VERSION`].
-    #[error("protocol version mismatch: service speaks {service}, adapter {adapter}")]
+    #[error(
+        "protocol version mismatch: service speaks {service}, adapter {adapter}; run an \
+         adapter that speaks version {service} (docs/protocol.md)"
+    )]
     Version {
         /// The service's version.
         service: u32,
@@ -213,7 +216,10 @@ pub enum Refusal {
         adapter: u32,
     },
     /// Different particle count.
-    #[error("particle count mismatch: service's scene has {service}, adapter announced {adapter}")]
+    #[error(
+        "particle count mismatch: service's scene has {service}, adapter announced {adapter} \
+         (both sides must load the same scene and packing file)"
+    )]
     ParticleCount {
         /// The service's count.
         service: usize,
@@ -235,9 +241,9 @@ pub enum Refusal {
     /// from the service's (another file of the same name, or edited since). The text
     /// names no file (each side knows its own and adds it to what it reports).
     #[error(
-        "the DEM adapter loaded different particles than the fluid service: particle data \
-         hash {adapter:016x}, the service's {service:016x}; rerun both with the same scene \
-         and packing file"
+        "particle data mismatch: the adapter loaded different particles than the service \
+         (particle data hash {adapter:016x}, the service's {service:016x}); rerun both with \
+         the same scene and packing file"
     )]
     Particles {
         /// The service's particle hash.
@@ -259,10 +265,10 @@ pub enum Refusal {
 #[derive(Debug, thiserror::Error)]
 pub enum HandshakeError {
     /// (Service side) the adapter's hello did not match; the refusal was sent to it.
-    #[error("refused the DEM adapter: {0}")]
+    #[error("the DEM adapter was refused at the handshake: {0}")]
     Refused(Refusal),
     /// (Adapter side) the service refused our hello, saying why.
-    #[error("the LBM service refused the handshake: {reason}")]
+    #[error("the LBM service refused this adapter at the handshake: {reason}")]
     RefusedByService {
         /// The service's reason.
         reason: String,

@@ -498,7 +498,9 @@ fn service_killed_while_opening_services_leaves_nothing() {
 }
 
 /// An adapter that loads another scene is refused at the handshake, with the reason, and
-/// both sides exit non-zero.
+/// both sides exit non-zero. Regression: each side said it twice ("handshake with the DEM
+/// adapter failed: refused the DEM adapter: …", "handshake with the LBM service failed:
+/// the LBM service refused the handshake: …").
 #[test]
 fn mismatched_scene_is_refused_at_the_handshake() {
     let dir = Scratch::new("refuse");
@@ -513,10 +515,21 @@ fn mismatched_scene_is_refused_at_the_handshake() {
     let mut dem = Proc::spawn(&mut dem);
     let (st, txt) = svc.wait_for(Duration::from_secs(30)).expect("service ends");
     assert!(!st.success());
-    assert!(txt.contains("scene mismatch"), "{txt}");
+    let error = txt.lines().find(|l| l.starts_with("error:")).unwrap_or("");
+    assert!(
+        error.starts_with("error: the DEM adapter was refused at the handshake: scene mismatch")
+            && error.contains("both sides must load the same scene file")
+            && error.matches("the DEM adapter").count() == 1,
+        "{txt}"
+    );
     let (st, txt) = dem.wait_for(Duration::from_secs(10)).expect("adapter ends");
     assert!(!st.success());
-    assert!(txt.contains("refused"), "{txt}");
+    let error = txt.lines().find(|l| l.contains("error:")).unwrap_or("");
+    assert!(
+        error.contains("the LBM service refused this adapter at the handshake: scene mismatch")
+            && error.matches("handshake").count() == 1,
+        "{txt}"
+    );
 }
 
 /// SIGINT to the service stops both sides cleanly: the service exits, the adapter exits

@@ -291,16 +291,27 @@ fn refusal(
     let (st, dtext) = dem.wait_for(Duration::from_secs(10)).expect("adapter ends");
     assert!(!st.success(), "{peer:?} adapter: {dtext}");
     assert!(
-        dtext.contains("refused the handshake"),
+        dtext.contains("the LBM service refused this adapter at the handshake"),
         "{peer:?} adapter: {dtext}"
     );
     assert_nothing_left(&id, &format!("after refusing the {peer:?} adapter"));
     // The line that says why, without the run-specific waiting hint.
     let why = stext
         .lines()
-        .find(|l| l.contains("refused the DEM adapter"))
+        .find(|l| l.contains("the DEM adapter was refused at the handshake"))
         .unwrap_or_else(|| panic!("no refusal in: {stext}"))
         .to_string();
+    // Said once, on either side.
+    assert_eq!(why.matches("refused").count(), 1, "{why}");
+    let told = dtext
+        .lines()
+        .find(|l| l.contains("refused this adapter"))
+        .unwrap_or_default();
+    assert_eq!(
+        told.matches("handshake").count(),
+        1,
+        "{peer:?} adapter: {dtext}"
+    );
     (why, dtext)
 }
 
