@@ -131,9 +131,9 @@ pub enum CheckpointError {
 pub struct NotWritten {
     /// The step of the checkpoint.
     pub step: u64,
-    /// Why.
+    /// Why (boxed: the error travels up the run loop's results).
     #[source]
-    pub source: CheckpointError,
+    pub source: Box<CheckpointError>,
     /// Its partial directory.
     pub partial: PathBuf,
     /// Why the partial directory could not be removed, if it could not.
@@ -318,7 +318,7 @@ impl Schedule {
             .map(|(_, d)| d);
         NotWritten {
             step: n,
-            source,
+            source: Box::new(source),
             partial: layout::partial_dir(&self.root, n),
             left,
             kept,
