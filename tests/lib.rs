@@ -296,6 +296,56 @@ pub fn write_packing(path: &Path, disks: &[[f64; 3]]) {
     std::fs::write(path, s).expect("packing");
 }
 
+/// Writes the small coupled scene the process tests run when they need an exchange going
+/// on, not its physics: `DIR/NAME.toml` and its packing `DIR/NAME.txt`, one free disk of
+/// radius 4 mm at the centre of a periodic box of `nodes` × `nodes` nodes of 1 mm (c =
+/// 1 m/s, ν = 1e-4 m²/s: τ = 0.8) driven by a body force of 1 N/m³, a soft contact law,
+/// `steps` coupling steps. `output` is the body of its `[output]` table, the last one (so
+/// tables after it, e.g. `[coupling]`, may follow). Returns the scene's path.
+pub fn coupled_box(dir: &Path, name: &str, nodes: u32, steps: u64, output: &str) -> PathBuf {
+    let side = f64::from(nodes) * 1e-3;
+    write_packing(
+        &dir.join(format!("{name}.txt")),
+        &[[side / 2.0, side / 2.0, 0.004]],
+    );
+    let path = dir.join(format!("{name}.toml"));
+    let text = format!(
+        r#"title = "{name}"
+[run]
+steps = {steps}
+[fluid]
+nodes_x = {nodes}
+nodes_y = {nodes}
+spacing_m = 1e-3
+lattice_speed_m_s = 1.0
+density_kg_m3 = 1000.0
+viscosity_m2_s = 1e-4
+body_force_n_m3 = [1.0, 0.0]
+[fluid.boundaries]
+left = {{ kind = "periodic" }}
+right = {{ kind = "periodic" }}
+bottom = {{ kind = "periodic" }}
+top = {{ kind = "periodic" }}
+[dem]
+density_kg_m3 = 2000.0
+gravity_m_s2 = [0.0, 0.0]
+substeps = 4
+packing_file = "{name}.txt"
+[dem.contact]
+normal_stiffness_n_m2 = 1.0e5
+restitution = 0.5
+friction = 0.3
+[dem.container]
+width_m = {side}
+height_m = {side}
+[output]
+{output}
+"#
+    );
+    std::fs::write(&path, text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    path
+}
+
 /// The largest of `values` (0 for none), NaN as soon as one is NaN: `f64::max` returns the
 /// other operand when one is NaN, so a maximum folded with it passes a field that blew up.
 pub fn max_or_nan(values: impl IntoIterator<Item = f64>) -> f64 {

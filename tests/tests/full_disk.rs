@@ -14,7 +14,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use chimney_tests::{
-    binary, lines, pids_with, private_mounts_or_skip, run_files, unique, workspace, write_packing,
+    binary, coupled_box, lines, pids_with, private_mounts_or_skip, run_files, unique, workspace,
     EndRun, Proc, Scratch,
 };
 
@@ -289,46 +289,13 @@ fn coupled_checkpoint_on_a_filling_disk_leaves_no_partial_directory() {
         return;
     }
     let dir = Scratch::new("full-disk-checkpoint");
-    write_packing(&dir.join("one.txt"), &[[0.016, 0.016, 0.004]]);
-    let scene = dir.join("box.toml");
-    std::fs::write(
-        &scene,
-        r#"
-title = "checkpoints on a disk that fills"
-[run]
-steps = 100000
-[fluid]
-nodes_x = 32
-nodes_y = 32
-spacing_m = 1e-3
-lattice_speed_m_s = 1.0
-density_kg_m3 = 1000.0
-viscosity_m2_s = 1e-4
-body_force_n_m3 = [1.0, 0.0]
-[fluid.boundaries]
-left = { kind = "periodic" }
-right = { kind = "periodic" }
-bottom = { kind = "periodic" }
-top = { kind = "periodic" }
-[dem]
-density_kg_m3 = 2000.0
-gravity_m_s2 = [0.0, 0.0]
-substeps = 4
-packing_file = "one.txt"
-[dem.contact]
-normal_stiffness_n_m2 = 1.0e5
-restitution = 0.5
-friction = 0.3
-[dem.container]
-width_m = 0.032
-height_m = 0.032
-[output]
-series_every_steps = 100
-checkpoint_every_steps = 200
-png = false
-"#,
-    )
-    .expect("scene");
+    let scene = coupled_box(
+        &dir.0,
+        "box",
+        32,
+        100_000,
+        "series_every_steps = 100\ncheckpoint_every_steps = 200\npng = false",
+    );
     let id = unique("full-disk-checkpoint");
     // A checkpoint takes about 84 KB of the tmpfs (fluid.bin 74 KB, dem.bin and the
     // manifest a page each), the scene, the rows and the held summary.json about 24 KB:

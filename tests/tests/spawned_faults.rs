@@ -22,8 +22,8 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use chimney_tests::{
-    binary, lines, pids_with, private_mounts_or_skip, run_files, signal, unique, wait_for_file,
-    write_packing, EndRun, Proc, Scratch,
+    binary, coupled_box, lines, pids_with, private_mounts_or_skip, run_files, signal, unique,
+    wait_for_file, EndRun, Proc, Scratch,
 };
 
 /// The shell run inside the namespace: mounts, starts the service, lists the shared-memory
@@ -77,47 +77,16 @@ fn fault(f: Fault) {
         return;
     }
     let dir = Scratch::new("spawned-fault");
-    write_packing(&dir.join("one.txt"), &[[0.032, 0.032, 0.004]]);
-    let scene = dir.join("long.toml");
-    std::fs::write(
-        &scene,
-        r#"
-[run]
-steps = 10000000
-[fluid]
-nodes_x = 64
-nodes_y = 64
-spacing_m = 1e-3
-lattice_speed_m_s = 1.0
-density_kg_m3 = 1000.0
-viscosity_m2_s = 1e-4
-body_force_n_m3 = [1.0, 0.0]
-[fluid.boundaries]
-left = { kind = "periodic" }
-right = { kind = "periodic" }
-bottom = { kind = "periodic" }
-top = { kind = "periodic" }
-[dem]
-density_kg_m3 = 2000.0
-gravity_m_s2 = [0.0, 0.0]
-substeps = 4
-packing_file = "one.txt"
-[dem.contact]
-normal_stiffness_n_m2 = 1.0e5
-restitution = 0.5
-friction = 0.3
-[dem.container]
-width_m = 0.064
-height_m = 0.064
-[output]
-series_every_steps = 1000
-png = false
-[coupling]
-peer_timeout_s = PEER_TIMEOUT_S
-"#
-        .replace("PEER_TIMEOUT_S", &PEER_TIMEOUT.as_secs_f64().to_string()),
-    )
-    .expect("scene");
+    let scene = coupled_box(
+        &dir.0,
+        "long",
+        64,
+        10_000_000,
+        &format!(
+            "series_every_steps = 1000\npng = false\n[coupling]\npeer_timeout_s = {}",
+            PEER_TIMEOUT.as_secs_f64()
+        ),
+    );
     let id = unique("spawned");
     let _end = EndRun(id.clone());
     let out = dir.join("out");

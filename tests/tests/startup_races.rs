@@ -32,7 +32,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use chimney_tests::{
-    binary, lines, pids_with, private_mounts_or_skip, unique, write_packing, EndRun, Proc, Scratch,
+    binary, coupled_box, lines, pids_with, private_mounts_or_skip, unique, EndRun, Proc, Scratch,
 };
 
 /// How long the survivor may take to exit once its peer is killed.
@@ -159,49 +159,10 @@ impl SplitMix {
     }
 }
 
-/// A coupled scene of one fixed disk on a 64 × 64 lattice, of `steps` steps.
+/// The coupled box of `steps` steps, without checkpoints.
 fn scene(dir: &Scratch, name: &str, steps: u64) -> std::path::PathBuf {
-    let path = dir.join(name);
-    std::fs::write(
-        &path,
-        format!(
-            r#"
-[run]
-steps = {steps}
-[fluid]
-nodes_x = 64
-nodes_y = 64
-spacing_m = 1e-3
-lattice_speed_m_s = 1.0
-density_kg_m3 = 1000.0
-viscosity_m2_s = 1e-4
-body_force_n_m3 = [1.0, 0.0]
-[fluid.boundaries]
-left = {{ kind = "periodic" }}
-right = {{ kind = "periodic" }}
-bottom = {{ kind = "periodic" }}
-top = {{ kind = "periodic" }}
-[dem]
-density_kg_m3 = 2000.0
-gravity_m_s2 = [0.0, 0.0]
-substeps = 4
-packing_file = "one.txt"
-[dem.contact]
-normal_stiffness_n_m2 = 1.0e5
-restitution = 0.5
-friction = 0.3
-[dem.container]
-width_m = 0.064
-height_m = 0.064
-[output]
-series_every_steps = 100
-png = false
-checkpoint_every_minutes = 0
-"#
-        ),
-    )
-    .expect("scene");
-    path
+    let output = "series_every_steps = 100\npng = false\ncheckpoint_every_minutes = 0";
+    coupled_box(&dir.0, name, 64, steps, output)
 }
 
 fn read(path: &Path) -> String {
@@ -227,9 +188,8 @@ fn campaign(mode: Mode, tries: usize, seed: u64) {
         return;
     }
     let dir = Scratch::new("startup-race");
-    write_packing(&dir.join("one.txt"), &[[0.032, 0.032, 0.004]]);
-    let long = scene(&dir, "long.toml", 10_000_000);
-    let short = scene(&dir, "short.toml", 200);
+    let long = scene(&dir, "long", 10_000_000);
+    let short = scene(&dir, "short", 200);
     let mut rng = SplitMix(seed);
     let delays: Vec<u64> = (0..tries)
         .map(|_| rng.next() % (MAX_DELAY_MS + 1))

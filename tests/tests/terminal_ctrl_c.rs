@@ -21,8 +21,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use chimney_tests::{
-    binary, lines, pids_with, private_mounts_or_skip, run_files, unique, wait_for_file,
-    write_packing, EndRun, Proc, Scratch,
+    binary, coupled_box, lines, pids_with, private_mounts_or_skip, run_files, unique,
+    wait_for_file, EndRun, Proc, Scratch,
 };
 use rustix::pty::{ioctl_tiocgptpeer, openpt, unlockpt, OpenptFlags};
 
@@ -116,45 +116,13 @@ fn ctrl_c_at_the_terminal_stops_the_coupled_run_and_keeps_its_outputs() {
         return;
     }
     let dir = Scratch::new("terminal-ctrl-c");
-    write_packing(&dir.join("one.txt"), &[[0.032, 0.032, 0.004]]);
-    let scene = dir.join("long.toml");
-    std::fs::write(
-        &scene,
-        r#"
-title = "stopped by Ctrl-C"
-[run]
-steps = 10000000
-[fluid]
-nodes_x = 64
-nodes_y = 64
-spacing_m = 1e-3
-lattice_speed_m_s = 1.0
-density_kg_m3 = 1000.0
-viscosity_m2_s = 1e-4
-body_force_n_m3 = [1.0, 0.0]
-[fluid.boundaries]
-left = { kind = "periodic" }
-right = { kind = "periodic" }
-bottom = { kind = "periodic" }
-top = { kind = "periodic" }
-[dem]
-density_kg_m3 = 2000.0
-gravity_m_s2 = [0.0, 0.0]
-substeps = 4
-packing_file = "one.txt"
-[dem.contact]
-normal_stiffness_n_m2 = 1.0e5
-restitution = 0.5
-friction = 0.3
-[dem.container]
-width_m = 0.064
-height_m = 0.064
-[output]
-series_every_steps = 100
-png = true
-"#,
-    )
-    .expect("scene");
+    let scene = coupled_box(
+        &dir.0,
+        "long",
+        64,
+        10_000_000,
+        "series_every_steps = 100\npng = true",
+    );
     let id = unique("terminal");
     let _end = EndRun(id.clone());
     let out = dir.join("out");
