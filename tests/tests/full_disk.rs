@@ -44,6 +44,29 @@ struct Filled {
     shm_left: Vec<String>,
 }
 
+impl Filled {
+    /// The service's error line (`error: …`; empty if there is none).
+    fn error(&self) -> &str {
+        self.log
+            .lines()
+            .find(|l| l.starts_with("error:"))
+            .unwrap_or_default()
+    }
+}
+
+/// What a coupled run must not leave: a process of the run `id` or a shared-memory file.
+fn assert_nothing_left(f: &Filled, id: &str) {
+    assert!(
+        pids_with(id, "serve").is_empty() && pids_with(id, "run").is_empty(),
+        "a process of the run is still there"
+    );
+    assert!(
+        f.shm_left.is_empty(),
+        "shared memory left: {:?}",
+        f.shm_left
+    );
+}
+
 fn run_on_full_disk(dir: &Scratch, scene: &Path, size: &str, id: &str, args: &str) -> Filled {
     let _end = EndRun(id.to_string());
     let mut sh = Command::new("unshare");
@@ -250,11 +273,7 @@ fn coupled_run_on_a_filling_disk_keeps_its_outputs_and_says_why() {
         last < 10000,
         "the disk did not fill: the test proves nothing"
     );
-    let error = f
-        .log
-        .lines()
-        .find(|l| l.starts_with("error:"))
-        .unwrap_or_default();
+    let error = f.error();
     assert!(
         error.contains(".png") && error.contains("the disk is full: free some space"),
         "the picture's error does not say what to do: {}",
@@ -265,15 +284,7 @@ fn coupled_run_on_a_filling_disk_keeps_its_outputs_and_says_why() {
         "the adapter was not told why the run stopped: {}",
         f.log
     );
-    assert!(
-        pids_with(&id, "serve").is_empty() && pids_with(&id, "run").is_empty(),
-        "a process of the run is still there"
-    );
-    assert!(
-        f.shm_left.is_empty(),
-        "shared memory left: {:?}",
-        f.shm_left
-    );
+    assert_nothing_left(&f, &id);
     let kept = std::fs::read_to_string(f.kept.join("space_time.csv")).expect("space_time.csv");
     assert!(kept.ends_with('\n'), "space_time.csv ends in a cut row");
     println!("series kept to step {last}");
@@ -302,11 +313,7 @@ fn coupled_checkpoint_on_a_filling_disk_leaves_no_partial_directory() {
     // 230 KB hold two checkpoints, not a third.
     let f = run_on_full_disk(&dir, &scene, "230k", &id, &format!("--run-id {id}"));
     assert_kept(&f, 100);
-    let error = f
-        .log
-        .lines()
-        .find(|l| l.starts_with("error:"))
-        .unwrap_or_default();
+    let error = f.error();
     let failed: u64 = error
         .split("the checkpoint of step ")
         .nth(1)
@@ -338,13 +345,5 @@ fn coupled_checkpoint_on_a_filling_disk_leaves_no_partial_directory() {
             && error.contains("is kept"),
         "the error does not say what is left: {error}"
     );
-    assert!(
-        pids_with(&id, "serve").is_empty() && pids_with(&id, "run").is_empty(),
-        "a process of the run is still there"
-    );
-    assert!(
-        f.shm_left.is_empty(),
-        "shared memory left: {:?}",
-        f.shm_left
-    );
+    assert_nothing_left(&f, &id);
 }
