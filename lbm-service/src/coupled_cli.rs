@@ -414,15 +414,15 @@ fn run_from(
             Err(format!("{e} (the fluid service read {})", particles.source))
         }
         // Before the exchange the adapter's own end is the news; after, it follows ours.
-        Err(e @ (CoupledError::Handshake(_) | CoupledError::Exchange(_))) => {
-            Err(match child_status {
-                Some(_) if grace.is_zero() => format!("{e}; the DEM adapter was killed"),
-                Some(st) if !st.success() => {
-                    format!("{e} (DEM adapter {st}; its own messages, if any, are above)")
-                }
-                _ => e.to_string(),
-            })
-        }
+        Err(
+            e @ (CoupledError::Handshake(_) | CoupledError::Refused(_) | CoupledError::Exchange(_)),
+        ) => Err(match child_status {
+            Some(_) if grace.is_zero() => format!("{e}; the DEM adapter was killed"),
+            Some(st) if !st.success() => {
+                format!("{e} (DEM adapter {st}; its own messages, if any, are above)")
+            }
+            _ => e.to_string(),
+        }),
         Err(e) => Err(e.to_string()),
     }
 }
