@@ -410,19 +410,19 @@ fn run_from(
             Ok(s)
         }
         // The adapter's reason names no file: say which one the service read.
-        Err(e @ CoupledError::Handshake(HandshakeError::Refused(Refusal::Particles { .. }))) => {
+        Err(e @ CoupledError::Refused(Refusal::Particles { .. })) => {
             Err(format!("{e} (the fluid service read {})", particles.source))
         }
         // Before the exchange the adapter's own end is the news; after, it follows ours.
-        Err(e @ (CoupledError::Handshake(_) | CoupledError::Exchange(_))) => {
-            Err(match child_status {
-                Some(_) if grace.is_zero() => format!("{e}; the DEM adapter was killed"),
-                Some(st) if !st.success() => {
-                    format!("{e} (DEM adapter {st}; its own messages, if any, are above)")
-                }
-                _ => e.to_string(),
-            })
-        }
+        Err(
+            e @ (CoupledError::Handshake(_) | CoupledError::Refused(_) | CoupledError::Exchange(_)),
+        ) => Err(match child_status {
+            Some(_) if grace.is_zero() => format!("{e}; the DEM adapter was killed"),
+            Some(st) if !st.success() => {
+                format!("{e} (DEM adapter {st}; its own messages, if any, are above)")
+            }
+            _ => e.to_string(),
+        }),
         Err(e) => Err(e.to_string()),
     }
 }

@@ -1,9 +1,9 @@
 //! Why a coupled run failed: one variant per cause, each naming the side and the fix.
 
-use protocol::coupling::{HandshakeError, PeerStop, StepError};
+use protocol::coupling::{HandshakeError, PeerStop, Refusal, StepError};
 use protocol::transport::TransportError;
 
-use crate::checkpoint::CheckpointError;
+use crate::checkpoint::NotWritten;
 use crate::fluidization::control;
 use crate::guard::Divergence;
 use crate::output::atomic::WriteError;
@@ -14,9 +14,12 @@ pub enum CoupledError {
     /// `[fluid.initial_field]` cannot be used.
     #[error(transparent)]
     InitialField(#[from] crate::initial_field::InitialFieldError),
-    /// The handshake failed or was refused.
+    /// The handshake failed (the DEM adapter died, hung or did not connect).
     #[error("handshake with the DEM adapter failed: {0}")]
-    Handshake(#[from] HandshakeError),
+    Handshake(HandshakeError),
+    /// The DEM adapter's hello does not fit the run; the refusal was sent to it.
+    #[error("the DEM adapter was refused at the handshake: {0}")]
+    Refused(Refusal),
     /// The exchange failed (the DEM adapter died, hung or broke the protocol).
     #[error("coupling exchange failed: {0}")]
     Exchange(#[from] StepError),
@@ -33,7 +36,7 @@ pub enum CoupledError {
     #[error(transparent)]
     Write(#[from] WriteError),
     /// The picture could not be drawn or written.
-    #[error(transparent)]
+    #[error("{}{}", .0, crate::output::atomic::figure_remedy(.0))]
     Figure(#[from] figures::FigureError),
     /// An output of the fluidization analysis could not be written.
     #[error(transparent)]
@@ -41,9 +44,10 @@ pub enum CoupledError {
     /// The scene lacks a table a coupled run needs.
     #[error("a coupled run needs both [fluid] and [dem] tables")]
     NotCoupled,
-    /// A checkpoint could not be written (the adapter was told to stop).
-    #[error("checkpoint: {0}")]
-    Checkpoint(#[from] CheckpointError),
+    /// A checkpoint could not be written (the adapter was told to stop); its partial
+    /// directory is removed, the earlier checkpoints are kept.
+    #[error(transparent)]
+    Checkpoint(#[from] NotWritten),
     /// The checkpoint's populations do not fit the scene's lattice.
     #[error(
         "cannot resume: the checkpoint holds {found} populations, the scene's lattice {expected}"
@@ -73,4 +77,15 @@ pub enum CoupledError {
         /// Particles in the run.
         count: usize,
     },
+}
+
+impl From<HandshakeError> for CoupledError {
+    /// A refusal is [`CoupledError::Refused`], so that its message says once what was
+    /// refused and why.
+    fn from(e: HandshakeError) -> Self {
+        match e {
+            HandshakeError::Refused(r) => CoupledError::Refused(r),
+            e => CoupledError::Handshake(e),
+        }
+    }
 }
