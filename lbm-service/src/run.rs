@@ -381,13 +381,18 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
     let t0 = Instant::now();
     let mut status = Status::Completed;
     let mut step = 0;
+    // Ctrl-C or SIGTERM ends the loop after the current step, and the run closes its files
+    // and writes its final fields and summary (`interrupted`) as an uninterrupted one does.
+    crate::interrupt::install();
     // The stepping loop; an error (a guard's stop, an output that cannot be written) ends
     // it, and the run still closes its files and writes its summary below.
     let stepped = (|| -> Result<(), RunError> {
         while step < total {
             fluid.step();
             step += 1;
-            let is_series = step % out_cfg.series_every_steps == 0 || step == total;
+            // Read once per step, so that the step that stops has its series row.
+            let interrupted = crate::interrupt::requested();
+            let is_series = step % out_cfg.series_every_steps == 0 || step == total || interrupted;
             let is_guard = step % fl.guards.check_every_steps == 0;
             let mut steady_now = false;
             if let Some(st) = &scene.run.steady {
@@ -434,6 +439,10 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
             }
             if steady_now {
                 status = Status::Converged;
+                break;
+            }
+            if interrupted {
+                status = Status::Interrupted;
                 break;
             }
         }
