@@ -28,6 +28,9 @@ pub struct Geometry {
     /// (`boundary::bouzidi`), with their wall distances; empty for half-way bounce-back on
     /// every solid node.
     pub walls: WallLinks,
+    /// `true` for the solid nodes that lie inside a moving grain of the interpolated
+    /// coupling (`ibb`) rather than a static obstacle, row-major; empty when there is none.
+    pub grain: Vec<bool>,
 }
 
 impl Geometry {
@@ -61,7 +64,60 @@ impl Geometry {
             bottom,
             top,
             walls: WallLinks::default(),
+            grain: Vec::new(),
         }
+    }
+
+    /// Whether a row's interior columns can take the fast path: no solid node in it or
+    /// next to it, and not an edge row.
+    fn is_plain(&self, y: usize) -> bool {
+        let row_has_solid = |r: usize| self.solid[r * self.nx..(r + 1) * self.nx].contains(&true);
+        y > 0 && y + 1 < self.ny && !(row_has_solid(y - 1) || row_has_solid(y) || row_has_solid(y + 1))
+    }
+
+    /// Makes node `n` (row-major) solid as a grain's node (`true`) or fluid (`false`) for
+    /// each `(n, grain)` of `changes`, and updates the fast rows. Static solid nodes must
+    /// not be among them. Only the mask changes: the populations of an in-place array
+    /// must be moved with it (`stream_collide::InPlace::move_solids`).
+    pub fn set_grain_nodes(&mut self, changes: &[(usize, bool)]) {
+        if changes.is_empty() {
+            return;
+        }
+        if self.grain.is_empty() {
+            self.grain = vec![false; self.nx * self.ny];
+        }
+        let mut rows = vec![false; self.ny];
+        for &(n, grain) in changes {
+            debug_assert!(grain || self.grain[n], "node {n} is a static solid node");
+            self.solid[n] = grain;
+            self.grain[n] = grain;
+            let y = n / self.nx;
+            rows[y.saturating_sub(1)..(y + 2).min(self.ny)].fill(true);
+        }
+        for (y, _) in rows.iter().enumerate().filter(|(_, &r)| r) {
+            self.plain_row[y] = self.is_plain(y);
+        }
+    }
+
+    /// Whether node `n` (row-major) is a moving grain's solid node.
+    #[inline]
+    pub fn is_grain(&self, n: usize) -> bool {
+        self.grain.get(n).copied().unwrap_or(false)
+    }
+
+    /// The node `(x + dx, y + dy)`, wrapped across periodic sides; `None` outside the
+    /// lattice.
+    #[inline]
+    pub fn neighbour(&self, x: usize, y: usize, dx: i32, dy: i32) -> Option<(usize, usize)> {
+        let (mut sx, mut sy) = (x as isize + dx as isize, y as isize + dy as isize);
+        if self.periodic_x() {
+            sx = sx.rem_euclid(self.nx as isize);
+        }
+        if self.periodic_y() {
+            sy = sy.rem_euclid(self.ny as isize);
+        }
+        ((0..self.nx as isize).contains(&sx) && (0..self.ny as isize).contains(&sy))
+            .then_some((sx as usize, sy as usize))
     }
 
     /// This geometry with interpolated bounce-back on the links into solid nodes where

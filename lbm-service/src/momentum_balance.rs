@@ -31,12 +31,15 @@ pub fn body_force_input(geo: &Geometry, g: [f64; 2], map: &ParticleMap, tau: f64
 /// wall receives `c_o (f*_o + f_i)` (`2 c_o f*_o − 6 w_o c_o (c_o·u_w)` half-way). Links whose
 /// returning population a Zou–He side replaces, and periodic links, carry nothing to a
 /// wall. A link crossing two sides takes the rule of the top or bottom side, as in
-/// `stream_collide::gather`.
+/// `stream_collide::gather`. Links into the solid nodes of moving grains (`ibb`) are no
+/// wall: their momentum is the grains' force.
 pub fn wall_force<S: Stored>(geo: &Geometry, f: &InPlace<S>) -> [f64; 2] {
     let mut force = [0.0; 2];
     for (x, y, i, link) in outer_links(geo) {
         // `i` arrives from `x − c_i`, where the outgoing `o = −i` went.
         let (ux, uy) = match link {
+            // A moving grain's node takes its load as a particle force (`ibb`).
+            Link::Solid if geo.is_grain(solid_node(geo, x, y, i)) => continue,
             Link::Solid | Link::Side(Edge::Wall) => (0.0, 0.0),
             Link::Side(Edge::Moving { ux, uy }) => (ux, uy),
             Link::Node(..) | Link::Side(_) => continue,
@@ -97,6 +100,13 @@ pub fn obstacle_forces<S: Stored>(
     out
 }
 
+/// The node (row-major) that link `i` of node `(x, y)` comes from, `x − c_i`, wrapped.
+fn solid_node(geo: &Geometry, x: usize, y: usize, i: usize) -> usize {
+    let sx = (x as isize - CX[i] as isize).rem_euclid(geo.nx as isize) as usize;
+    let sy = (y as isize - CY[i] as isize).rem_euclid(geo.ny as isize) as usize;
+    sy * geo.nx + sx
+}
+
 /// The population a solid node returns along link `i` (`Link::Solid`) of fluid node
 /// `(x, y)` in the next streaming step, computed from the post-collision populations `f`
 /// as `stream_collide::gather` will, and the fraction `q` of the link where the wall lies:
@@ -111,8 +121,11 @@ fn solid_return<S: Stored>(
 ) -> (f64, f64) {
     let o = OPP[i];
     let toward = f.post(geo, x, y, o);
-    let q = geo.walls.find(x, y).and_then(|k| geo.walls.q(k)[i]);
-    let Some(q) = q else {
+    let Some((k, q)) = geo
+        .walls
+        .find(x, y)
+        .and_then(|k| geo.walls.q(k)[i].map(|q| (k, q)))
+    else {
         return (toward, 0.5);
     };
     let behind = match geo.link(x, y, o) {
@@ -120,7 +133,13 @@ fn solid_return<S: Stored>(
         _ => None,
     };
     let away = f.post(geo, x, y, i);
-    (bouzidi::returning(q, toward, behind, away), q)
+    let rho = if geo.walls.is_moving() {
+        bouzidi::density(|j| f.post(geo, x, y, j))
+    } else {
+        0.0
+    };
+    let wall = geo.walls.wall_term(k, i, rho);
+    (bouzidi::returning(q, toward, behind, away, wall), q)
 }
 
 /// Every link `i` of the fluid nodes that may end outside the fluid, with its

@@ -177,6 +177,39 @@ impl<S: Stored> InPlace<S> {
         self.f.is_empty()
     }
 
+    /// Applies `changes` to `geo`'s grain nodes (`Geometry::set_grain_nodes`) keeping every
+    /// node's post-collision populations `f*_i(x)`: where a population lies depends on
+    /// whether its node and the node it streams to are solid (module doc), so the slots of
+    /// the changed nodes and of their eight neighbours are read in the old layout and
+    /// written back in the new. No other node's populations change place (theirs depend on
+    /// nodes whose flag stays), so these slots are the same set before and after.
+    pub fn move_solids(&mut self, geo: &mut Geometry, changes: &[(usize, bool)]) {
+        if changes.is_empty() {
+            return;
+        }
+        let mut near: Vec<usize> = Vec::with_capacity(9 * changes.len());
+        for &(n, _) in changes {
+            let (x, y) = (n % geo.nx, n / geo.nx);
+            for i in 0..Q {
+                if let Some((a, b)) = geo.neighbour(x, y, CX[i], CY[i]) {
+                    near.push(b * geo.nx + a);
+                }
+            }
+        }
+        near.sort_unstable();
+        near.dedup();
+        let kept: Vec<[S; Q]> = near
+            .iter()
+            .map(|&n| std::array::from_fn(|i| self.stored(geo, n % geo.nx, n / geo.nx, i)))
+            .collect();
+        geo.set_grain_nodes(changes);
+        for (&n, values) in near.iter().zip(&kept) {
+            for (i, &v) in values.iter().enumerate() {
+                self.set(geo, n % geo.nx, n / geo.nx, i, v);
+            }
+        }
+    }
+
     /// The array for one step, shared by the threads that update its rows, with the
     /// populations of `geo.walls`' nodes copied aside (module doc); the layout moves on to
     /// the next once the step is done ([`InPlace::advance`]).
@@ -355,6 +388,23 @@ mod tests {
                         }
                     }
                 }
+            }
+            // Solid nodes that come and go keep every node's populations in place.
+            let value = |x: usize, y: usize, i: usize| (x * 1000 + y * 10 + i) as f64;
+            let mut moved = geo.clone();
+            let mut lattice = InPlace::new(&moved, value);
+            let changes = [(2 * nx + 4, true), (0, true), (nx - 1, true), (nx + 5, true)];
+            for layout in [Layout::Streamed, Layout::Swapped] {
+                lattice.layout = layout;
+                let before = lattice.canonical(&moved);
+                lattice.move_solids(&mut moved, &changes);
+                assert!(moved.solid[0] && moved.is_grain(nx + 5));
+                assert_eq!(lattice.canonical(&moved), before, "{layout:?}");
+                let back: Vec<_> = changes.iter().map(|&(n, _)| (n, false)).collect();
+                lattice.move_solids(&mut moved, &back);
+                assert_eq!(lattice.canonical(&moved), before, "{layout:?}");
+                assert_eq!(moved.solid, geo.solid);
+                assert_eq!(moved.plain_row, geo.plain_row);
             }
             let value = |x: usize, y: usize, i: usize| (x * 100 + y * 10 + i) as f64;
             let lattice = InPlace::new(&geo, value);

@@ -275,12 +275,19 @@ pub fn gather(geo: &Geometry, src: &impl Source, x: usize, y: usize) -> Option<[
     }
     if let Some(k) = solid.then(|| geo.walls.find(x, y)).flatten() {
         let arrived = f;
+        // The node's density for the moving-wall term (none on walls at rest).
+        let rho = if geo.walls.is_moving() {
+            bouzidi::density(|j| src.wall_node_post(k, j))
+        } else {
+            0.0
+        };
         for (i, q) in geo.walls.q(k).iter().enumerate() {
             let Some(q) = *q else { continue };
             let o = OPP[i];
             // f*_o(x) came back along i; f*_o(x + c_i) arrived along o.
             let behind = matches!(geo.link(x, y, o), Link::Node(..)).then_some(arrived[o]);
-            f[i] = bouzidi::returning(q, arrived[i], behind, src.wall_node_post(k, i));
+            let wall = geo.walls.wall_term(k, i, rho);
+            f[i] = bouzidi::returning(q, arrived[i], behind, src.wall_node_post(k, i), wall);
         }
     }
     let (last_x, last_y) = (geo.nx - 1, geo.ny - 1);
