@@ -197,10 +197,36 @@ impl Fluid {
         true
     }
 
+    /// Makes node `n` (row-major) a moving grain's solid node or a fluid node again for
+    /// each `(n, grain)` of `changes`, keeping every node's populations
+    /// (`stream_collide::InPlace::move_solids`); the interpolated coupling (`ibb`) sets the
+    /// changed nodes' populations after.
+    pub fn move_solids(&mut self, changes: &[(usize, bool)]) {
+        let geo = &mut self.geo;
+        on_lattice!(&mut self.lattice, f => f.move_solids(geo, changes));
+    }
+
+    /// Sets the post-collision populations of node `(x, y)` to `post` (stored in the
+    /// lattice's precision).
+    pub fn set_node(&mut self, x: usize, y: usize, post: &[f64; Q]) {
+        let geo = &self.geo;
+        on_lattice!(&mut self.lattice, f => {
+            for (i, &v) in post.iter().enumerate() {
+                f.set(geo, x, y, i, Stored::store(v, i));
+            }
+        });
+    }
+
     /// Momentum the fluid gave the bounce-back walls in the last streaming step
     /// ([`momentum_balance::wall_force`]).
     pub fn wall_force(&self) -> [f64; 2] {
         on_lattice!(&self.lattice, f => momentum_balance::wall_force(&self.geo, f))
+    }
+
+    /// [`momentum_balance::obstacle_forces`] of the solid nodes `owner` gives to `n`
+    /// obstacles (moments about the lattice origin).
+    pub fn solid_loads(&self, owner: &[u32], n: usize) -> Vec<[f64; 3]> {
+        on_lattice!(&self.lattice, f => momentum_balance::obstacle_forces(&self.geo, f, owner, n))
     }
 
     /// The force `(F_x, F_y)` and the torque about its centre that the fluid exerted on

@@ -72,7 +72,9 @@ impl Geometry {
     /// next to it, and not an edge row.
     fn is_plain(&self, y: usize) -> bool {
         let row_has_solid = |r: usize| self.solid[r * self.nx..(r + 1) * self.nx].contains(&true);
-        y > 0 && y + 1 < self.ny && !(row_has_solid(y - 1) || row_has_solid(y) || row_has_solid(y + 1))
+        y > 0
+            && y + 1 < self.ny
+            && !(row_has_solid(y - 1) || row_has_solid(y) || row_has_solid(y + 1))
     }
 
     /// Makes node `n` (row-major) solid as a grain's node (`true`) or fluid (`false`) for

@@ -14,6 +14,7 @@ pub mod fluid;
 pub mod fluidization;
 pub mod geometry;
 pub mod guard;
+pub mod ibb;
 pub mod initial_field;
 pub mod interrupt;
 pub mod lattice;

@@ -225,7 +225,10 @@ mod tests {
         }
         assert_eq!(returning(0.2, toward, None, away, 0.0), toward);
         // q = 1: the wall sits on the solid node, the rule averages the link's two.
-        assert_eq!(returning(1.0, toward, None, away, 0.0), 0.5 * (toward + away));
+        assert_eq!(
+            returning(1.0, toward, None, away, 0.0),
+            0.5 * (toward + away)
+        );
     }
 
     /// With a moving wall both branches still meet at half-way, where the rule is the

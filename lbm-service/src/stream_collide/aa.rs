@@ -393,7 +393,12 @@ mod tests {
             let value = |x: usize, y: usize, i: usize| (x * 1000 + y * 10 + i) as f64;
             let mut moved = geo.clone();
             let mut lattice = InPlace::new(&moved, value);
-            let changes = [(2 * nx + 4, true), (0, true), (nx - 1, true), (nx + 5, true)];
+            let changes = [
+                (2 * nx + 4, true),
+                (0, true),
+                (nx - 1, true),
+                (nx + 5, true),
+            ];
             for layout in [Layout::Streamed, Layout::Swapped] {
                 lattice.layout = layout;
                 let before = lattice.canonical(&moved);

@@ -1,0 +1,413 @@
+//! Interpolated bounce-back coupling of moving disks (`[coupling] method = "bouzidi"`), the
+//! alternative to the partially saturated cells of `psm` (paper Sec. II C, Eqs. 22–24).
+//!
+//! Each step, for the disks as the fluid sees them (lattice units, hydraulic radius):
+//!
+//! 1. **Mask.** A node whose centre lies inside a disk (boundary included, as for a static
+//!    `[[fluid.obstacle]]`) is a solid node of that grain (`Geometry::grain`). The nodes
+//!    and links of a grain are recomputed only when its centre or radius changed since
+//!    the last step (a fixed grain never is); a grain that only changed its velocity keeps
+//!    them and takes the new wall velocities.
+//! 2. **Covered nodes** (fluid at the last step, solid now): their populations leave the
+//!    fluid, and so does their momentum `Σ c_i f*_i`, which is given to the grain that
+//!    covers them (added to its force of the step); their slots are set to the rest
+//!    equilibrium, as a static solid node's. The mass they held is dropped.
+//! 3. **Uncovered nodes** (solid at the last step, fluid now): refilled with the
+//!    equilibrium `f^eq(ρ̄, u_w)` at the grain's rigid-body velocity at the node,
+//!    `u_w = u + ω × (x − x_c)`, and the mean density `ρ̄` of their neighbours that were
+//!    fluid already (1 where there is none); the grain that uncovered them loses the
+//!    momentum `ρ̄ u_w` the fluid gains. This is the refill of Fang, Wang & Chen 2002 /
+//!    Lallemand & Luo 2003 (J. Comput. Phys. 184, 406) without their extrapolation; it
+//!    is first order in the grain's displacement per step, which at the Mach numbers of
+//!    these scenes is far below a cell, so a node is refilled only once per crossing.
+//! 4. **Links.** Every link from a fluid node into a grain's node gets its exact wall
+//!    distance `q` from the circle and the wall velocity `u + ω × r` at the point where it
+//!    meets the wall (paper Eq. 24 takes the link's midpoint; the wall point is where the
+//!    rule reflects). The links of the static obstacles and of the grains form one table,
+//!    `Geometry::walls`, which the kernel applies (`boundary::bouzidi`); where two grains'
+//!    disks overlap, a link takes the nearer wall.
+//! 5. **Force** (`exchange`): momentum exchange along each grain's links in the Galilean
+//!    invariant form of Wen et al. 2014, plus the covered and uncovered nodes' momentum.
+//!
+//! What the fluid loses is then what the grains receive, up to one term: a link returns
+//! `f_i − f*_o` more mass than it took (`boundary::bouzidi` conserves mass only at
+//! `q = ½`), and the Galilean correction counts that mass at the wall velocity,
+//! `u_w (f_i − f*_o)`, which is neither fluid nor grain momentum. The balance
+//! `ΔP_fluid + Σ F_grains − G = −Σ u_w (f*_o − f_i)` therefore holds to round-off, with
+//! the right side reported per step ([`StepRecord::wall_mass_momentum`]); it vanishes for
+//! grains at rest. The plain exchange `c_o (f*_o + f_i)` would close the balance exactly
+//! but makes the force on a moving grain depend on the frame.
+
+mod exchange;
+
+use crate::boundary::bouzidi::WallLinks;
+use crate::fluid::Fluid;
+use crate::geometry::Geometry;
+use crate::lattice::{equilibrium, CX, CY, Q};
+use crate::psm::Disk;
+
+/// One link of a grain: fluid node `node` (row-major) pulls population `i` from the
+/// grain's node `node − c_i`, whose wall lies at fraction `q` of the link from the fluid
+/// node; `arm` is the point where the link meets the wall, from the disk's centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct GrainLink {
+    node: u32,
+    i: u8,
+    q: f64,
+    arm: [f64; 2],
+}
+
+/// One grain's nodes and links, for the disk they were computed for.
+#[derive(Debug, Clone, Default)]
+struct Grain {
+    /// `(x, y, radius)` of the disk the nodes and links are for; `None` before the first.
+    at: Option<[f64; 3]>,
+    /// The grain's solid nodes (row-major), static solid nodes excluded.
+    cells: Vec<u32>,
+    /// Its links from nodes outside the disk (which may be another grain's nodes: the
+    /// table keeps only those from fluid nodes).
+    links: Vec<GrainLink>,
+}
+
+/// What one step's [`GrainWalls::update`] and [`GrainWalls::forces`] did, lattice units.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepRecord {
+    /// Grains whose nodes and links were recomputed.
+    pub remapped: usize,
+    /// Nodes that became solid.
+    pub covered: usize,
+    /// Nodes that became fluid and were refilled.
+    pub uncovered: usize,
+    /// Mass the fluid lost with the covered nodes.
+    pub covered_mass: f64,
+    /// Mass the refill put in.
+    pub refill_mass: f64,
+    /// `Σ_links (f_i − f*_o)` of the grains' links: the mass the interpolated rule creates
+    /// in the step.
+    pub link_mass: f64,
+    /// `Σ_links u_w (f*_o − f_i)`: the Galilean correction of the exchange, the momentum
+    /// that closes the balance of fluid and grains (module doc).
+    pub wall_mass_momentum: [f64; 2],
+}
+
+/// The state of the interpolated coupling: each grain's nodes and links, which node is
+/// covered by which grain, and the static walls to merge the grains' links with.
+#[derive(Debug, Clone)]
+pub struct GrainWalls {
+    /// The static obstacles' links (`Geometry::with_walls`), kept to merge with the grains'.
+    static_walls: WallLinks,
+    /// The static solid nodes.
+    static_solid: Vec<bool>,
+    grains: Vec<Grain>,
+    /// How many grains cover each node.
+    cover: Vec<u16>,
+    /// The grain that last covered each node.
+    owner: Vec<u32>,
+    /// The velocities `(vx, vy, ω)` the wall table was built with, per grain.
+    table_velocities: Vec<[f64; 3]>,
+    /// The links of `Geometry::walls`' nodes that lead into a grain: its index, per link
+    /// (`u32::MAX` for a static wall or no link).
+    link_owner: Vec<[u32; Q]>,
+    /// Momentum `[px, py, torque]` given to each grain by the last update's covered and
+    /// uncovered nodes, part of its force of the step.
+    impulse: Vec<[f64; 3]>,
+    /// The last step's record.
+    pub record: StepRecord,
+}
+
+impl GrainWalls {
+    /// The coupling of `n` grains on `geo` (which holds the static obstacles only).
+    pub fn new(geo: &Geometry, n: usize) -> Self {
+        let nodes = geo.nx * geo.ny;
+        GrainWalls {
+            static_walls: geo.walls.clone(),
+            static_solid: geo.solid.clone(),
+            grains: vec![Grain::default(); n],
+            cover: vec![0; nodes],
+            owner: vec![u32::MAX; nodes],
+            table_velocities: vec![[f64::NAN; 3]; n],
+            link_owner: Vec::new(),
+            impulse: vec![[0.0; 3]; n],
+            record: StepRecord::default(),
+        }
+    }
+
+    /// Moves the grains to `disks` before a step: the mask, the covered and uncovered
+    /// nodes and the link table of `fluid.geo` (module doc, items 1–4).
+    pub fn update(&mut self, fluid: &mut Fluid, disks: &[Disk]) {
+        assert_eq!(disks.len(), self.grains.len(), "one disk per grain");
+        let geo = &fluid.geo;
+        let mut record = StepRecord::default();
+        self.impulse.iter_mut().for_each(|p| *p = [0.0; 3]);
+        // 1. The nodes of the grains that moved.
+        let mut touched = Vec::new();
+        for (g, d) in disks.iter().enumerate() {
+            let at = [d.x, d.y, d.radius];
+            let grain = &mut self.grains[g];
+            if grain.at == Some(at) {
+                continue;
+            }
+            record.remapped += 1;
+            for &n in &grain.cells {
+                self.cover[n as usize] -= 1;
+                touched.push(n);
+            }
+            map_grain(geo, &self.static_solid, d, grain);
+            for &n in &grain.cells {
+                self.cover[n as usize] += 1;
+                self.owner[n as usize] = g as u32;
+                touched.push(n);
+            }
+        }
+        touched.sort_unstable();
+        touched.dedup();
+        let changes: Vec<(usize, bool)> = touched
+            .iter()
+            .map(|&n| (n as usize, self.cover[n as usize] > 0))
+            .filter(|&(n, solid)| geo.solid[n] != solid)
+            .collect();
+        // 2. The covered nodes' momentum goes to their grain.
+        for &(n, _) in changes.iter().filter(|c| c.1) {
+            let (x, y) = (n % geo.nx, n / geo.nx);
+            let post: [f64; Q] = std::array::from_fn(|i| fluid.population(x, y, i));
+            let (rho, px, py) = crate::lattice::moments(&post);
+            let g = self.owner[n] as usize;
+            let [rx, ry] = arm(geo, &disks[g], x, y);
+            let p = &mut self.impulse[g];
+            p[0] += px;
+            p[1] += py;
+            p[2] += rx * py - ry * px;
+            record.covered += 1;
+            record.covered_mass += rho;
+        }
+        fluid.move_solids(&changes);
+        let rest = equilibrium(1.0, 0.0, 0.0);
+        for &(n, _) in changes.iter().filter(|c| c.1) {
+            fluid.set_node(n % fluid.geo.nx, n / fluid.geo.nx, &rest);
+        }
+        // 3. The uncovered nodes are refilled at their grain's velocity.
+        let geo = &fluid.geo;
+        let is_new = |n: usize| changes.binary_search(&(n, false)).is_ok();
+        let refills: Vec<(usize, [f64; Q])> = changes
+            .iter()
+            .filter(|c| !c.1)
+            .map(|&(n, _)| {
+                let (x, y) = (n % geo.nx, n / geo.nx);
+                let (mut sum, mut count) = (0.0, 0u32);
+                for i in 1..Q {
+                    let Some((a, b)) = geo.neighbour(x, y, CX[i], CY[i]) else {
+                        continue;
+                    };
+                    let m = b * geo.nx + a;
+                    if !geo.solid[m] && !is_new(m) {
+                        sum += crate::boundary::bouzidi::density(|j| fluid.population(a, b, j));
+                        count += 1;
+                    }
+                }
+                let rho = if count > 0 { sum / count as f64 } else { 1.0 };
+                let g = self.owner[n] as usize;
+                let d = &disks[g];
+                let [rx, ry] = arm(geo, d, x, y);
+                let (ux, uy) = (d.vx - d.omega * ry, d.vy + d.omega * rx);
+                let p = &mut self.impulse[g];
+                p[0] -= rho * ux;
+                p[1] -= rho * uy;
+                p[2] -= rho * (rx * uy - ry * ux);
+                record.uncovered += 1;
+                record.refill_mass += rho;
+                (n, equilibrium(rho, ux, uy))
+            })
+            .collect();
+        for (n, f) in &refills {
+            fluid.set_node(n % fluid.geo.nx, n / fluid.geo.nx, f);
+        }
+        // 4. The link table, when a grain moved or changed its velocity.
+        let velocities_changed = disks
+            .iter()
+            .zip(&self.table_velocities)
+            .any(|(d, v)| *v != [d.vx, d.vy, d.omega]);
+        if record.remapped > 0 || velocities_changed {
+            self.build_table(&mut fluid.geo, disks);
+            for (v, d) in self.table_velocities.iter_mut().zip(disks) {
+                *v = [d.vx, d.vy, d.omega];
+            }
+        }
+        self.record = record;
+    }
+
+    /// Merges the static walls' links with the grains' links from fluid nodes into
+    /// `geo.walls`, and records which grain each link leads into.
+    fn build_table(&mut self, geo: &mut Geometry, disks: &[Disk]) {
+        // (node, i, q, u_w, grain), the grains' links from fluid nodes.
+        let mut links: Vec<(u32, u8, f64, [f64; 2], u32)> = Vec::new();
+        for (g, (grain, d)) in self.grains.iter().zip(disks).enumerate() {
+            for l in grain.links.iter().filter(|l| !geo.solid[l.node as usize]) {
+                let uw = [d.vx - d.omega * l.arm[1], d.vy + d.omega * l.arm[0]];
+                links.push((l.node, l.i, l.q, uw, g as u32));
+            }
+        }
+        links.sort_unstable_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)).then(a.2.total_cmp(&b.2)));
+        let nx = geo.nx;
+        let mut rows: Vec<((usize, usize), [Option<f64>; Q], [[f64; 2]; Q])> = Vec::new();
+        let mut owners: Vec<[u32; Q]> = Vec::new();
+        // The static links of fluid nodes, then the grains', node by node in order.
+        let statics = (0..self.static_walls.len())
+            .map(|k| (self.static_walls.node(k), *self.static_walls.q(k)))
+            .filter(|&((x, y), _)| !geo.solid[y * nx + x]);
+        let mut statics = statics.peekable();
+        let mut k = 0;
+        loop {
+            let next_grain = links.get(k).map(|l| l.0 as usize);
+            let next_static = statics.peek().map(|&((x, y), _)| y * nx + x);
+            let n = match (next_grain, next_static) {
+                (None, None) => break,
+                (Some(a), Some(b)) => a.min(b),
+                (Some(a), None) => a,
+                (None, Some(b)) => b,
+            };
+            let (mut q, mut uw, mut owner) = ([None; Q], [[0.0; 2]; Q], [u32::MAX; Q]);
+            if next_static == Some(n) {
+                q = statics.next().expect("peeked").1;
+            }
+            while let Some(&(m, i, lq, luw, g)) = links.get(k) {
+                if m as usize != n {
+                    break;
+                }
+                let i = i as usize;
+                // The nearest wall of the link (the first of the sorted ones).
+                if q[i].is_none() {
+                    q[i] = Some(lq);
+                    uw[i] = luw;
+                    owner[i] = g;
+                }
+                k += 1;
+            }
+            rows.push(((n % nx, n / nx), q, uw));
+            owners.push(owner);
+        }
+        geo.walls = WallLinks::moving(geo.ny, rows);
+        self.link_owner = owners;
+    }
+
+    /// `out` (one `[fx, fy, torque]` per grain, lattice units) receives the force and
+    /// torque the fluid exerts on each grain in the step about to be taken, from the
+    /// current populations (module doc, item 5); call after [`GrainWalls::update`].
+    pub fn forces(&mut self, fluid: &Fluid, disks: &[Disk], out: &mut [[f64; 3]]) {
+        out.copy_from_slice(&self.impulse);
+        let (mass, correction) = exchange::link_forces(fluid, &self.link_owner, disks, out);
+        self.record.link_mass = mass;
+        self.record.wall_mass_momentum = correction;
+    }
+
+    /// The solid fraction of every node (row-major) as the grains give it: 1 on their
+    /// nodes, 0 elsewhere.
+    pub fn solid_fraction(&self, geo: &Geometry) -> Vec<f64> {
+        (0..geo.nx * geo.ny)
+            .map(|n| if geo.is_grain(n) { 1.0 } else { 0.0 })
+            .collect()
+    }
+}
+
+/// Node `(x, y)`'s centre from disk `d`'s centre, lattice units, the nearest image across
+/// periodic sides.
+fn arm(geo: &Geometry, d: &Disk, x: usize, y: usize) -> [f64; 2] {
+    let near = |v: f64, n: usize, periodic: bool| {
+        let n = n as f64;
+        if periodic {
+            v - n * (v / n).round()
+        } else {
+            v
+        }
+    };
+    [
+        near(x as f64 + 0.5 - d.x, geo.nx, geo.periodic_x()),
+        near(y as f64 + 0.5 - d.y, geo.ny, geo.periodic_y()),
+    ]
+}
+
+/// Where the segment from `a` to `b` (lattice coordinates, `a` outside the circle of
+/// `centre` and `radius`, `b` inside) meets the circle, as the fraction of the way: the
+/// smaller root of `|a + t (b − a) − centre|² = R²`, in the form
+/// `t = 2 c₀ / (−β + √(β² − 4 α c₀))` that does not cancel when `a` lies near the circle
+/// (the same root as `scene::obstacle::Obstacle::entry` for a static circle).
+fn circle_entry(centre: [f64; 2], radius: f64, a: [f64; 2], b: [f64; 2]) -> Option<f64> {
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let r = [a[0] - centre[0], a[1] - centre[1]];
+    let alpha = d[0] * d[0] + d[1] * d[1];
+    let beta = 2.0 * (d[0] * r[0] + d[1] * r[1]);
+    let c0 = r[0] * r[0] + r[1] * r[1] - radius * radius;
+    let disc = beta * beta - 4.0 * alpha * c0;
+    if beta >= 0.0 || disc < 0.0 {
+        return None;
+    }
+    let t = 2.0 * c0 / (-beta + disc.sqrt());
+    (t <= 1.0).then_some(t)
+}
+
+/// Fills `grain` with the nodes and links of disk `d` on `geo` (static solid nodes
+/// excluded from both), for the disk's position and radius.
+fn map_grain(geo: &Geometry, static_solid: &[bool], d: &Disk, grain: &mut Grain) {
+    grain.at = Some([d.x, d.y, d.radius]);
+    grain.cells.clear();
+    grain.links.clear();
+    let r = d.radius;
+    let inside = |px: f64, py: f64| (px - d.x).hypot(py - d.y) <= r;
+    // The node of unwrapped lattice coordinates (ix, iy), wrapped; None outside.
+    let node = |ix: isize, iy: isize| -> Option<usize> {
+        let (mut x, mut y) = (ix, iy);
+        if geo.periodic_x() {
+            x = x.rem_euclid(geo.nx as isize);
+        }
+        if geo.periodic_y() {
+            y = y.rem_euclid(geo.ny as isize);
+        }
+        ((0..geo.nx as isize).contains(&x) && (0..geo.ny as isize).contains(&y))
+            .then(|| y as usize * geo.nx + x as usize)
+    };
+    let (x0, x1) = (
+        (d.x - r - 0.5).floor() as isize,
+        (d.x + r - 0.5).ceil() as isize,
+    );
+    let (y0, y1) = (
+        (d.y - r - 0.5).floor() as isize,
+        (d.y + r - 0.5).ceil() as isize,
+    );
+    for iy in y0..=y1 {
+        for ix in x0..=x1 {
+            let b = [ix as f64 + 0.5, iy as f64 + 0.5];
+            if !inside(b[0], b[1]) {
+                continue;
+            }
+            let Some(n) = node(ix, iy) else { continue };
+            if static_solid[n] {
+                continue;
+            }
+            grain.cells.push(n as u32);
+            for i in 1..Q {
+                let a = [b[0] + CX[i] as f64, b[1] + CY[i] as f64];
+                if inside(a[0], a[1]) {
+                    continue;
+                }
+                let Some(m) = node(ix + CX[i] as isize, iy + CY[i] as isize) else {
+                    continue;
+                };
+                if static_solid[m] {
+                    continue;
+                }
+                let q = circle_entry([d.x, d.y], r, a, b)
+                    .unwrap_or(0.5)
+                    .clamp(f64::MIN_POSITIVE, 1.0);
+                let wall = [a[0] - q * CX[i] as f64, a[1] - q * CY[i] as f64];
+                grain.links.push(GrainLink {
+                    node: m as u32,
+                    i: i as u8,
+                    q,
+                    arm: [wall[0] - d.x, wall[1] - d.y],
+                });
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

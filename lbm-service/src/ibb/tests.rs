@@ -1,0 +1,259 @@
+//! The interpolated coupling's invariants: a grain held still is a static obstacle with
+//! interpolated walls, to the bit; the momentum and mass balance of a closed periodic box
+//! with moving grains; the in-place kernel against the two-lattice reference while the
+//! grains move.
+
+use super::*;
+use crate::boundary::Edge;
+use crate::collision::{Collide, Mrt};
+use crate::fluid::Operator;
+use crate::momentum_balance::body_force_input;
+use crate::psm::ParticleMap;
+use crate::stream_collide::{gather, Pull};
+
+const TAU: f64 = 0.7;
+
+fn mrt() -> Mrt {
+    Mrt::new(1.64, 1.54, 1.2, 1.0 / TAU)
+}
+
+fn periodic(nx: usize, ny: usize) -> Geometry {
+    Geometry::open(nx, ny, Edge::Periodic, Edge::Periodic)
+}
+
+fn disk(x: f64, y: f64, radius: f64, v: [f64; 3]) -> Disk {
+    Disk {
+        x,
+        y,
+        vx: v[0],
+        vy: v[1],
+        omega: v[2],
+        radius,
+    }
+}
+
+/// Moves each disk by its velocity for one step.
+fn advance(disks: &mut [Disk]) {
+    for d in disks {
+        d.x += d.vx;
+        d.y += d.vy;
+    }
+}
+
+/// Fluid mass, `Σ ρ` over the fluid nodes.
+fn mass(fluid: &Fluid) -> f64 {
+    let geo = &fluid.geo;
+    let mut m = 0.0;
+    for y in 0..geo.ny {
+        for x in 0..geo.nx {
+            if !geo.solid[y * geo.nx + x] {
+                m += bouzidi_density(fluid, x, y);
+            }
+        }
+    }
+    m
+}
+
+fn bouzidi_density(fluid: &Fluid, x: usize, y: usize) -> f64 {
+    crate::boundary::bouzidi::density(|j| fluid.population(x, y, j))
+}
+
+/// A disk held still by the coupling is a `[[fluid.obstacle]]` circle with
+/// `obstacle_boundary = "bouzidi"`: the same solid nodes and wall distances, and a wall
+/// term that is exactly zero, so the populations agree to the bit over a driven run, and
+/// the exchange force agrees with the static obstacle's (`momentum_balance`) to
+/// round-off (the two sum the same terms in another order and form).
+#[test]
+fn a_grain_held_still_is_a_static_interpolated_obstacle() {
+    let (nx, ny) = (60, 33);
+    let (cx, cy, r) = (21.37, 16.08, 6.3);
+    let static_geo = {
+        let mut solid = vec![false; nx * ny];
+        for y in 0..ny {
+            for x in 0..nx {
+                solid[y * nx + x] = (x as f64 + 0.5 - cx).hypot(y as f64 + 0.5 - cy) <= r;
+            }
+        }
+        let p = Edge::Periodic;
+        Geometry::new(
+            nx,
+            ny,
+            solid,
+            vec![p; ny],
+            vec![p; ny],
+            vec![Edge::Wall; nx],
+            vec![Edge::Wall; nx],
+        )
+        .with_walls(|a, b| circle_entry([cx, cy], r, a, b))
+    };
+    let plain = {
+        let mut g = static_geo.clone();
+        g = Geometry::new(
+            nx,
+            ny,
+            vec![false; nx * ny],
+            g.left,
+            g.right,
+            g.bottom,
+            g.top,
+        );
+        g
+    };
+    let force = [2e-6, 0.0];
+    let op = Operator::Mrt(mrt());
+    let mut obstacle = Fluid::new(static_geo, op, force, [0.0; 2]);
+    let mut grain = Fluid::new(plain.clone(), op, force, [0.0; 2]);
+    let disks = [disk(cx, cy, r, [0.0; 3])];
+    let mut walls = GrainWalls::new(&grain.geo, 1);
+    let mut out = [[0.0; 3]];
+    let owner: Vec<u32> = obstacle
+        .geo
+        .solid
+        .iter()
+        .map(|&s| if s { 0 } else { u32::MAX })
+        .collect();
+    for step in 0..400 {
+        walls.update(&mut grain, &disks);
+        walls.forces(&grain, &disks, &mut out);
+        let expected = on_static(&obstacle, &owner, [cx, cy]);
+        for c in 0..3 {
+            // Round-off of some 80 pushes of about 0.2 each; the static torque is taken
+            // about the origin, some 30 spacings away, and moved to the centre.
+            let arm = if c == 2 { 30.0 } else { 1.0 };
+            let scale = (expected[0].abs() + expected[1].abs() + 1e-2) * arm;
+            assert!(
+                (out[0][c] - expected[c]).abs() <= 1e-12 * scale,
+                "step {step}, component {c}: {} {}",
+                out[0][c],
+                expected[c]
+            );
+        }
+        obstacle.step();
+        grain.step();
+        // A still grain is mapped once.
+        assert_eq!(walls.record.remapped, usize::from(step == 0));
+        if step == 0 {
+            assert_eq!(grain.geo.solid, obstacle.geo.solid);
+        }
+    }
+    assert!(out[0][0] > 1e-4, "the grain carries the load: {:?}", out[0]);
+    assert_eq!(grain.stored_values(), obstacle.stored_values());
+}
+
+/// The static obstacle's load about `centre` (`momentum_balance::obstacle_forces`).
+fn on_static(fluid: &Fluid, owner: &[u32], centre: [f64; 2]) -> [f64; 3] {
+    let l = fluid.solid_loads(owner, 1)[0];
+    [l[0], l[1], l[2] - (centre[0] * l[1] - centre[1] * l[0])]
+}
+
+/// A closed periodic box (no wall, a body force) with two grains that translate and
+/// rotate, one across the periodic side: every step, the change of the fluid's momentum
+/// plus the forces on the grains equals the body-force input less the Galilean correction
+/// `Σ u_w (f*_o − f_i)` of the exchange (the momentum of the mass the interpolated links
+/// create at the wall velocity), to round-off; and the change of the fluid's mass equals
+/// the refilled less the covered nodes' mass plus the links' mass. The correction is the
+/// level to which the method balances momentum without it; it is printed and must be
+/// small beside the forces.
+#[test]
+fn a_closed_periodic_box_with_moving_grains_balances_momentum() {
+    let (nx, ny) = (48, 40);
+    let g = [1e-6, -5e-7];
+    let mut fluid = Fluid::new(periodic(nx, ny), Operator::Mrt(mrt()), g, [0.0; 2]);
+    let mut disks = vec![
+        disk(12.3, 20.2, 6.1, [0.02, 0.005, 0.002]),
+        disk(42.7, 15.9, 5.3, [0.015, -0.01, -0.003]),
+    ];
+    let mut walls = GrainWalls::new(&fluid.geo, disks.len());
+    let mut out = vec![[0.0; 3]; 2];
+    let (mut covered, mut uncovered) = (0, 0);
+    let (mut worst_p, mut worst_m, mut largest_f, mut largest_c) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for _ in 0..300 {
+        let (p0, m0) = (fluid.momentum(), mass(&fluid));
+        walls.update(&mut fluid, &disks);
+        walls.forces(&fluid, &disks, &mut out);
+        let input = body_force_input(&fluid.geo, g, &ParticleMap::default(), TAU);
+        fluid.step();
+        let (p1, m1) = (fluid.momentum(), mass(&fluid));
+        let rec = walls.record;
+        for c in 0..2 {
+            let f: f64 = out.iter().map(|o| o[c]).sum();
+            let residual = p1[c] - p0[c] + f + rec.wall_mass_momentum[c] - input[c];
+            worst_p = worst_p.max(residual.abs());
+            largest_f = largest_f.max(f.abs());
+            largest_c = largest_c.max(rec.wall_mass_momentum[c].abs());
+        }
+        let dm = m1 - m0 - (rec.refill_mass - rec.covered_mass + rec.link_mass);
+        worst_m = worst_m.max(dm.abs());
+        covered += rec.covered;
+        uncovered += rec.uncovered;
+        advance(&mut disks);
+    }
+    println!(
+        "momentum residual {worst_p:.2e} (largest total force {largest_f:.2e}, largest \
+         Galilean correction {largest_c:.2e}); mass residual {worst_m:.2e}; {covered} nodes \
+         covered, {uncovered} uncovered"
+    );
+    assert!(covered > 20 && uncovered > 20, "{covered} {uncovered}");
+    assert!(largest_f > 1e-4, "{largest_f}");
+    // Round-off of sums over the box (its mass is 1920, its momentum sums of about 300).
+    assert!(worst_p < 1e-12, "momentum residual {worst_p:e}");
+    assert!(worst_m < 1e-10, "mass residual {worst_m:e}");
+    assert!(
+        largest_c > 0.0 && largest_c < 0.05 * largest_f,
+        "{largest_c:e}"
+    );
+}
+
+/// The in-place kernel against a two-lattice step written node by node from the same
+/// populations, every step while grains move fast enough to cover and uncover nodes each
+/// step (both layouts of `aa`, the changed masks in between): moving-wall links of both
+/// branches, a one-node gap between two grains (no node behind), a grain across the
+/// periodic side, and a lattice large enough for the parallel bands.
+#[test]
+fn moving_grains_match_the_two_lattice_reference() {
+    let (nx, ny) = (132, 128);
+    let op = mrt();
+    let force = [1e-6, 2e-6];
+    let mut fluid = Fluid::new(periodic(nx, ny), Operator::Mrt(op), force, [0.01, 0.0]);
+    let mut disks = vec![
+        disk(30.2, 40.7, 9.3, [0.3, 0.1, 0.05]),
+        disk(49.9, 41.1, 9.6, [0.3, 0.1, -0.04]),
+        disk(128.4, 90.3, 7.7, [0.25, -0.2, 0.02]),
+    ];
+    let mut walls = GrainWalls::new(&fluid.geo, disks.len());
+    let mut out = vec![[0.0; 3]; disks.len()];
+    let mut changed = 0;
+    for step in 0..7 {
+        walls.update(&mut fluid, &disks);
+        walls.forces(&fluid, &disks, &mut out);
+        changed += walls.record.covered + walls.record.uncovered;
+        let before = fluid.stored_values();
+        let geo = fluid.geo.clone();
+        let pull = Pull {
+            f: &before,
+            geo: &geo,
+        };
+        let mut expected = before.clone();
+        for y in 0..ny {
+            for x in 0..nx {
+                if let Some(mut p) = gather(&geo, &pull, x, y) {
+                    op.collide(&mut p, force[0], force[1]);
+                    for (i, v) in p.iter().enumerate() {
+                        expected[geo.idx(x, y, i)] = *v;
+                    }
+                }
+            }
+        }
+        fluid.step();
+        let got = fluid.stored_values();
+        let differ = got
+            .iter()
+            .zip(&expected)
+            .filter(|(a, b)| a.to_bits() != b.to_bits())
+            .count();
+        assert_eq!(differ, 0, "step {step}: {differ} populations differ");
+        advance(&mut disks);
+    }
+    assert!(changed > 100, "{changed}");
+    assert!(fluid.geo.walls.is_moving());
+}
