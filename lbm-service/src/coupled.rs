@@ -1,14 +1,19 @@
 //! Runs a coupled scene from the fluid side: handshake with the DEM adapter, then per
 //! coupling step receive `ParticleState[n]`, map the disks, run the fluid step with the
-//! partially saturated coupling, and send `HydroForce[n]` (see `protocol::coupling` for the
-//! state machine). The transport is a type parameter: iceoryx2 between processes, or the
+//! partially saturated coupling (`psm`) or the interpolated bounce-back (`ibb`, `[coupling]
+//! method = "bouzidi"`), and send `HydroForce[n]` (see `protocol::coupling` for the state
+//! machine). The transport is a type parameter: iceoryx2 between processes, or the
 //! in-process one in tests.
 //!
 //! Checkpoints (`crate::checkpoint`): with an adapter that can write its half, the run asks
 //! for one every `output.checkpoint_every_steps` steps, every
 //! `output.checkpoint_every_minutes`, at its end, and on SIGINT/SIGTERM, which then finish
 //! the step under way and stop after its checkpoint. [`run_coupled_from`] continues a run
-//! from a checkpoint, appending to its files from where they were at the checkpoint.
+//! from a checkpoint, appending to its files from where they were at the checkpoint. With
+//! the interpolated coupling a resumed run rebuilds the grains' nodes from the first
+//! states it receives: the nodes the grains uncover in that first step then start from the
+//! checkpoint's rest populations of solid nodes instead of the refill, so a resumed run
+//! is close to, not bit for bit, the uninterrupted one.
 
 use std::time::{Duration, Instant};
 
@@ -27,6 +32,7 @@ use crate::coverage::SolidFraction;
 use crate::fluid::Fluid;
 use crate::fluidization::control::Injection;
 use crate::guard;
+use crate::ibb::GrainWalls;
 use crate::momentum_balance::body_force_input;
 use crate::obstacle_loads;
 use crate::output::atomic::{self, Appender, WriteError};
@@ -62,6 +68,20 @@ fn residual(
         *p = [d.vx, d.vy];
     }
     crate::run::relative_change(change, speed)
+}
+
+/// The solid fraction of every node: the partially saturated cells', or the interpolated
+/// coupling's grain nodes.
+fn solid_fraction_field(
+    map: &ParticleMap,
+    walls: &Option<GrainWalls>,
+    fluid: &Fluid,
+    n_nodes: usize,
+) -> Vec<f64> {
+    match walls {
+        Some(w) => w.solid_fraction(&fluid.geo),
+        None => map.solid_fraction(fluid.geo.nx, n_nodes),
+    }
 }
 
 /// Delay between the frames of `animation.gif`.
@@ -294,6 +314,10 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     let n_nodes = fl.nodes_x * fl.nodes_y;
     let mut injection = Injection::of_scene(scene);
     let mut map = ParticleMap::default();
+    // The interpolated coupling's grains (`[coupling] method = "bouzidi"`); the partially
+    // saturated map stays empty then.
+    let mut grain_walls = (coupling.method == scene::coupling::Method::Bouzidi)
+        .then(|| GrainWalls::new(&fluid.geo, particle_count));
     let start = restart.as_ref().map_or(0, |r| r.state.step);
     let mut resumed_from = Vec::new();
     let mut last_checkpoint = None;
@@ -536,20 +560,40 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
             }
             disks_of(&states, &units, &coupling, &mut disks);
             let t = Instant::now();
-            map.update(
-                &fluid.geo,
-                &disks,
-                solid_fraction(coupling.solid_fraction),
-                coupling.remap_tolerance_cells,
-            );
-            samples.remapped.push(map.remapped);
-            samples.relisted.push(map.relisted);
+            match grain_walls.as_mut() {
+                None => {
+                    map.update(
+                        &fluid.geo,
+                        &disks,
+                        solid_fraction(coupling.solid_fraction),
+                        coupling.remap_tolerance_cells,
+                    );
+                    samples.remapped.push(map.remapped);
+                    samples.relisted.push(map.relisted);
+                }
+                Some(walls) => {
+                    walls.update(&mut fluid, &disks);
+                    samples.remapped.push(walls.record.remapped);
+                    samples.relisted.push(0);
+                }
+            }
             samples.map.push(t.elapsed().as_secs_f64());
             if let Some(inj) = &injection {
                 inj.apply(done, &mut fluid);
             }
+            // The interpolated coupling's exchange is that of the step about to be taken,
+            // from the populations before it.
+            let mut sum_s = 0.0;
+            if let Some(walls) = grain_walls.as_mut() {
+                let t = Instant::now();
+                walls.forces(&fluid, &disks, &mut lattice_forces);
+                sum_s = t.elapsed().as_secs_f64();
+            }
             let t = Instant::now();
-            fluid.collide_with_particles(&map, &disks);
+            match grain_walls {
+                None => fluid.collide_with_particles(&map, &disks),
+                Some(_) => fluid.step(),
+            }
             samples.kernel.push(t.elapsed().as_secs_f64());
             done += 1;
             if let Some(inj) = injection.as_mut() {
@@ -577,9 +621,12 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                 // that also scan the lattice or write fields the forces come too late for it.
                 svc.forces_soon()?;
             }
-            let t = Instant::now();
-            fluid.particle_forces(&map, &mut lattice_forces);
-            samples.sum.push(t.elapsed().as_secs_f64());
+            if grain_walls.is_none() {
+                let t = Instant::now();
+                fluid.particle_forces(&map, &mut lattice_forces);
+                sum_s = t.elapsed().as_secs_f64();
+            }
+            samples.sum.push(sum_s);
             for (f, l) in forces.iter_mut().zip(&lattice_forces) {
                 *f = HydroForce {
                     fx: units.force_to_si(l[0]),
@@ -642,7 +689,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                 samples.pictures += t.elapsed().as_secs_f64();
             }
             if is_vtk {
-                let phi = map.solid_fraction(fl.nodes_x, n_nodes);
+                let phi = solid_fraction_field(&map, &grain_walls, &fluid, n_nodes);
                 write_fields(
                     &fluid,
                     &units,
@@ -718,7 +765,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     let pictures_wall_s = before.pictures_s + samples.pictures;
     let checkpoints_wall_s = before.checkpoints_s + samples.checkpoints;
     if failure.is_none() {
-        let phi = map.solid_fraction(fl.nodes_x, n_nodes);
+        let phi = solid_fraction_field(&map, &grain_walls, &fluid, n_nodes);
         let finals = write_fields(&fluid, &units, Some(&phi), &out.join("fluid_final.vti"))
             .and_then(|()| vtp::write(&out.join("particles_final.vtp"), &records(&states, &forces)))
             .and_then(|()| write_particles_csv(&out.join("particles_final.csv"), &states, &forces))
@@ -736,7 +783,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         keep_first(&mut failure, finals);
     } else if let Some(CoupledError::Diverged(_)) = &failure {
         status = Status::Diverged;
-        let phi = map.solid_fraction(fl.nodes_x, n_nodes);
+        let phi = solid_fraction_field(&map, &grain_walls, &fluid, n_nodes);
         let path = out.join(crate::run::DIVERGED_FIELDS);
         if let Err(e) = write_fields(&fluid, &units, Some(&phi), &path) {
             eprintln!("warning: {e}");

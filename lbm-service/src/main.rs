@@ -181,6 +181,22 @@ fn check(path: &Path) -> Result<(), String> {
             let g = f.body_force_n_m3.map(|g| u.force_density_to_lattice(g));
             println!("  body force       lattice ({:.6e}, {:.6e})", g[0], g[1]);
         }
+        if scene.dem.is_some() {
+            let c = scene.coupling_or_default();
+            let method = match c.method {
+                scene::coupling::Method::Psm => format!(
+                    "psm (partially saturated cells, solid fraction {:?}, remap tolerance {} h)",
+                    c.solid_fraction, c.remap_tolerance_cells
+                ),
+                scene::coupling::Method::Bouzidi => {
+                    "bouzidi (interpolated bounce-back on the hydraulic disks)".to_string()
+                }
+            };
+            println!(
+                "  coupling         {method}, R_h = {} R",
+                c.hydraulic_radius_factor
+            );
+        }
     }
     Ok(())
 }

@@ -376,3 +376,34 @@ fn an_initial_field_is_checked_by_name_format_and_content() {
     );
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// `[coupling] method`: a bad value is refused with the two methods named; `check`
+/// reports the method; the interpolated coupling is refused in a fluidization scene,
+/// whose analysis reads the partially saturated cells' solid fractions.
+#[test]
+fn the_coupling_method_is_checked_and_reported() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios");
+    let demo = std::fs::read_to_string(format!("{root}/fluidization/demo.toml"))
+        .expect("the demo scene")
+        .replace("\"../packings/", &format!("\"{root}/packings/"));
+    let (ok, msg) = check(&demo);
+    assert!(ok && msg.contains("coupling         psm"), "{msg}");
+    let with = |m: &str| demo.replace("[coupling]", &format!("[coupling]\nmethod = \"{m}\""));
+    refused(&with("ibb"), &["method", "ibb", "psm", "bouzidi"]);
+    refused(
+        &with("bouzidi"),
+        &[
+            "coupling.method",
+            "fluidization analysis",
+            "coupling.method = \"psm\"",
+        ],
+    );
+    let start = demo.find("[fluidization]").expect("a fluidization table");
+    let end = demo[start + 1..]
+        .find("\n[")
+        .map_or(demo.len(), |e| start + 1 + e);
+    let plain = format!("{}{}", &demo[..start], &demo[end..])
+        .replace("[coupling]", "[coupling]\nmethod = \"bouzidi\"");
+    let (ok, msg) = check(&plain);
+    assert!(ok && msg.contains("coupling         bouzidi"), "{msg}");
+}

@@ -16,10 +16,35 @@ pub enum SolidFraction {
     CellCentre,
 }
 
+/// `[coupling] method`: how the fluid sees the moving grains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Partially saturated cells (Noble & Torczynski 1998): each cell collides with a
+    /// solid term weighted by the fraction of it the hydraulic disk covers (default).
+    #[default]
+    Psm,
+    /// Interpolated bounce-back (Bouzidi, Firdaouss & Lallemand 2001, the paper's Eqs.
+    /// 22–24): nodes inside a hydraulic disk are solid, links into it reflect at the exact
+    /// circle with the grain's wall velocity, and the force is the momentum exchanged.
+    Bouzidi,
+}
+
+impl Method {
+    /// Whether this is the default, [`Method::Psm`].
+    pub fn is_psm(&self) -> bool {
+        *self == Method::Psm
+    }
+}
+
 /// The `[coupling]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CouplingSection {
+    /// The fluid–particle coupling, `"psm"` (default) or `"bouzidi"` (docs/coupling.md says
+    /// which to choose when).
+    #[serde(default, skip_serializing_if = "Method::is_psm")]
+    pub method: Method,
     /// `k` of the hydraulic radius `R_h = k R` (paper Sec. II C: 0.8, so that the fluid
     /// can pass between touching grains in 2D).
     #[serde(default = "default_k")]
@@ -36,7 +61,8 @@ pub struct CouplingSection {
     #[serde(default = "default_timeout")]
     pub peer_timeout_s: f64,
     /// How far (in lattice spacings h) a disk may move before the solid fractions of the
-    /// cells it covers are recomputed; 0 recomputes on any motion. An exact fraction changes
+    /// cells it covers are recomputed; 0 recomputes on any motion. `method = "psm"` only:
+    /// the interpolated coupling follows every motion (its wall distances are exact). An exact fraction changes
     /// by about `√2 δ` (R ≫ h) when its disk moves by δ, which bounds the error of a kept
     /// footprint to first order. Default 1e-2: the drag of a disk of R = 6 h moving at
     /// 2e-4 c then differs from δ = 0 by 1.9e-4 of itself at worst and 2e-6 on average
@@ -60,6 +86,7 @@ fn default_k() -> f64 {
 impl Default for CouplingSection {
     fn default() -> Self {
         CouplingSection {
+            method: Method::Psm,
             hydraulic_radius_factor: default_k(),
             solid_fraction: SolidFraction::Exact,
             fixed_particles: Vec::new(),

@@ -153,3 +153,84 @@ fn a_coupled_run_stops_when_steady_and_reports_its_obstacles() {
         "{reported}"
     );
 }
+
+/// `[coupling] method = "bouzidi"` (issue 14): the disk of `fixed_disk_2proc.toml`, held
+/// by the DEM adapter, takes the same drag as the same circle as a static
+/// `[[fluid.obstacle]]` with `obstacle_boundary = "bouzidi"` in a fluid-only run. A grain
+/// at rest is the static case of the interpolated coupling (same solid nodes, same exact
+/// wall distances, a wall term that is zero), so the two agree to round-off: the wall
+/// distances are computed in lattice units from the DEM's metres in one run and in
+/// metres in the other, and the coupled force is that of step 20 000 while the
+/// obstacle's is taken after it, 3e-16 apart at this steady state. Measured: 7e-13
+/// relative. The coupled run's balance (body force = drag + wall force) closes to 1e-9.
+/// A few seconds per run.
+#[test]
+fn a_fixed_grain_with_interpolated_walls_takes_the_static_obstacles_drag() {
+    let dir = Scratch::new("channel-bouzidi");
+    let base = workspace().join("scenarios/channel");
+    let original = std::fs::read_to_string(base.join("fixed_disk_2proc.toml")).unwrap();
+    let coupled = original
+        .replace(
+            "hydraulic_radius_factor = 1.0",
+            "hydraulic_radius_factor = 1.0\nmethod = \"bouzidi\"",
+        )
+        .replace(
+            "packing_file = \"fixed_disk.txt\"",
+            &format!(
+                "packing_file = {:?}",
+                base.join("fixed_disk.txt").display().to_string()
+            ),
+        );
+    // The same disk (centre 0.04, 0.0205 m, radius 6 mm, R_h = R) as a static obstacle.
+    let (dem, output) = (
+        original.find("[dem]").unwrap(),
+        original.find("[output]").unwrap(),
+    );
+    let fluid_only = format!("{}{}", &original[..dem], &original[output..]).replace(
+        "[fluid.boundaries]",
+        "obstacle_boundary = \"bouzidi\"\n\n[[fluid.obstacle]]\nshape = \"circle\"\n\
+         center_m = [0.04, 0.0205]\nradius_m = 0.006\n\n[fluid.boundaries]",
+    );
+    let run = |name: &str, text: &str| {
+        let scene = dir.join(&format!("{name}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let out = dir.join(name);
+        let id = unique(name);
+        let mut cmd = Command::new(binary("lbm-service"));
+        cmd.arg("run")
+            .arg(&scene)
+            .arg("--out")
+            .arg(&out)
+            .args(["--quiet", "--run-id", &id]);
+        let (status, text) = chimney_tests::run_within(&mut cmd, Duration::from_secs(300));
+        assert!(status.success(), "{text}");
+        out
+    };
+    let grain = run("grain", &coupled);
+    let obstacle = run("obstacle", &fluid_only);
+    let drag = column(&grain.join("particles_final.csv"), "fx_n_m")[0];
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(obstacle.join("summary.json")).unwrap())
+            .unwrap();
+    let static_drag = summary["obstacles"][0]["fx_n_m"].as_f64().unwrap();
+    let series = grain.join("series.csv");
+    let last = |name: &str| *column(&series, name).last().unwrap();
+    let (g, w) = (last("body_force_x_n_m"), last("wall_force_x_n_m"));
+    let imbalance = (g - drag - w) / g;
+    println!(
+        "grain {drag:.16e} N/m, static obstacle {static_drag:.16e} N/m (relative difference \
+         {:.2e}); body force {g:.6e}, wall {w:.6e}, imbalance {imbalance:.2e}",
+        (drag - static_drag) / static_drag
+    );
+    assert!(
+        drag > 0.3 * g,
+        "the disk carries a real share: {drag} of {g}"
+    );
+    assert!(
+        (drag - static_drag).abs() <= 1e-10 * static_drag,
+        "{drag} against {static_drag}"
+    );
+    // Measured 1.3e-11: at steady state the interpolated links create no mass, so the
+    // exchange is the whole momentum the fluid loses.
+    assert!(imbalance.abs() < 1e-9, "imbalance {imbalance}");
+}
