@@ -21,6 +21,7 @@ use crate::coverage::SolidFraction;
 use crate::boundary::Edge;
 use crate::fluid::Fluid;
 use crate::geometry::Geometry;
+use crate::ibb::GrainWalls;
 use crate::psm::{Disk, ParticleMap};
 use crate::stability::operator;
 
@@ -51,6 +52,25 @@ pub fn reference_k(c: f64) -> Option<f64> {
         .map(|(_, k)| k)
 }
 
+/// How the disk of the array meets the fluid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ArrayCoupling {
+    /// Partially saturated cells with this solid-fraction method (`psm`).
+    Psm(SolidFraction),
+    /// Interpolated bounce-back on the exact circle (`ibb`, the disk held still).
+    Bouzidi,
+}
+
+impl ArrayCoupling {
+    /// The name the study's tables print: the solid-fraction method, or `Bouzidi`.
+    pub fn name(&self) -> String {
+        match self {
+            ArrayCoupling::Psm(m) => format!("{m:?}"),
+            ArrayCoupling::Bouzidi => "Bouzidi".to_string(),
+        }
+    }
+}
+
 /// One run of the study.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DragResult {
@@ -58,7 +78,8 @@ pub struct DragResult {
     pub radius_h: f64,
     /// Cell side in nodes.
     pub cells: usize,
-    /// Solid fraction the lattice realises, `Σ ε / L²` over the cell's nodes.
+    /// Solid fraction the lattice realises, `Σ ε / L²` over the cell's nodes (the solid
+    /// nodes over `L²` for the interpolated coupling, whose walls lie on the exact circle).
     pub covered_fraction: f64,
     /// Measured `K`.
     pub k_measured: f64,
@@ -83,6 +104,17 @@ pub fn run(
     radius: f64,
     c: f64,
     method: SolidFraction,
+    tau: f64,
+    tol: f64,
+) -> Result<DragResult, String> {
+    run_with(radius, c, ArrayCoupling::Psm(method), tau, tol)
+}
+
+/// [`run`] with either coupling.
+pub fn run_with(
+    radius: f64,
+    c: f64,
+    coupling: ArrayCoupling,
     tau: f64,
     tol: f64,
 ) -> Result<DragResult, String> {
@@ -112,8 +144,18 @@ pub fn run(
         radius: radius_h,
         ..Disk::default()
     }];
-    let map = ParticleMap::new(&fluid.geo, &disks, method);
-    let covered_fraction = map.cells(l).map(|(_, _, eps)| eps).sum::<f64>() / (lf * lf);
+    let (map, mut walls) = match coupling {
+        ArrayCoupling::Psm(method) => (ParticleMap::new(&fluid.geo, &disks, method), None),
+        ArrayCoupling::Bouzidi => {
+            let mut walls = GrainWalls::new(&fluid.geo, 1);
+            walls.update(&mut fluid, &disks);
+            (ParticleMap::default(), Some(walls))
+        }
+    };
+    let covered_fraction = match walls {
+        None => map.cells(l).map(|(_, _, eps)| eps).sum::<f64>() / (lf * lf),
+        Some(_) => fluid.geo.solid.iter().filter(|&&s| s).count() as f64 / (lf * lf),
+    };
     let superficial = |f: &Fluid| {
         let mut s = 0.0;
         for y in 0..l {
@@ -130,7 +172,15 @@ pub fn run(
     let mut last = f64::NAN;
     let converged = loop {
         for _ in 0..500 {
-            fluid.step_with_particles(&map, &disks, &mut out);
+            match walls.as_mut() {
+                None => {
+                    fluid.step_with_particles(&map, &disks, &mut out);
+                }
+                Some(w) => {
+                    w.update(&mut fluid, &disks);
+                    fluid.step();
+                }
+            }
         }
         steps += 500;
         let u = superficial(&fluid);

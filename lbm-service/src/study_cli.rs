@@ -3,7 +3,7 @@
 
 use clap::Args;
 use lbm::coverage::SolidFraction;
-use lbm::periodic_array::run;
+use lbm::periodic_array::{run_with, ArrayCoupling};
 
 /// Options of `lbm-service work-precision`.
 #[derive(Args)]
@@ -21,6 +21,10 @@ pub struct StudyArgs {
     /// Largest resolution R/h of the sweep (4, 5, 8, 10, 20, 40 by default).
     #[arg(long, default_value_t = 40.0)]
     max_r: f64,
+    /// Also run each resolution with the interpolated bounce-back coupling
+    /// (`[coupling] method = "bouzidi"`), rows named `Bouzidi`.
+    #[arg(long)]
+    bouzidi: bool,
 }
 
 pub fn study(a: &StudyArgs) -> Result<(), String> {
@@ -43,22 +47,26 @@ pub fn study(a: &StudyArgs) -> Result<(), String> {
         .into_iter()
         .filter(|r| *r <= a.max_r)
     {
-        cases.push((r, SolidFraction::Exact));
+        cases.push((r, ArrayCoupling::Psm(SolidFraction::Exact)));
         // The hydraulic radii 0.8 R of R = 5 h and 10 h are resolution cases of the
         // exact fractions only.
         if r != 4.0 && r != 8.0 {
-            cases.push((r, SolidFraction::CellCentre));
+            cases.push((r, ArrayCoupling::Psm(SolidFraction::CellCentre)));
+        }
+        if a.bouzidi {
+            cases.push((r, ArrayCoupling::Bouzidi));
         }
     }
-    for (r, m) in cases {
-        let d = run(r, a.c, m, a.tau, a.tol)?;
+    for (r, coupling) in cases {
+        let d = run_with(r, a.c, coupling, a.tau, a.tol)?;
+        let m = coupling.name();
         let error = if d.converged {
             format!("{:+.2} %", 100.0 * (d.k_measured / d.k_reference - 1.0))
         } else {
             "not converged".to_string()
         };
         println!(
-            "| {:.2} | {} | {m:?} | {:.4} | {:.4} | {:.4} | {error} | {:.1e} | {} | {:.2} |",
+            "| {:.2} | {} | {m} | {:.4} | {:.4} | {:.4} | {error} | {:.1e} | {} | {:.2} |",
             d.radius_h,
             d.cells,
             d.covered_fraction,

@@ -57,6 +57,9 @@ struct GrainLink {
     arm: [f64; 2],
 }
 
+/// One node of the wall table: `(x, y)`, its links' wall distances and wall velocities.
+type TableRow = ((usize, usize), [Option<f64>; Q], [[f64; 2]; Q]);
+
 /// One grain's nodes and links, for the disk they were computed for.
 #[derive(Debug, Clone, Default)]
 struct Grain {
@@ -248,7 +251,7 @@ impl GrainWalls {
         }
         links.sort_unstable_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)).then(a.2.total_cmp(&b.2)));
         let nx = geo.nx;
-        let mut rows: Vec<((usize, usize), [Option<f64>; Q], [[f64; 2]; Q])> = Vec::new();
+        let mut rows: Vec<TableRow> = Vec::new();
         let mut owners: Vec<[u32; Q]> = Vec::new();
         // The static links of fluid nodes, then the grains', node by node in order.
         let statics = (0..self.static_walls.len())
