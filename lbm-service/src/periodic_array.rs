@@ -107,15 +107,17 @@ pub fn run(
     tau: f64,
     tol: f64,
 ) -> Result<DragResult, String> {
-    run_with(radius, c, ArrayCoupling::Psm(method), tau, tol)
+    run_with(radius, c, ArrayCoupling::Psm(method), tau, None, tol)
 }
 
-/// [`run`] with either coupling.
+/// [`run`] with either coupling, and MRT's energy-flux rate `s_q` if given (the scene's
+/// default, `scene::fluid::default_s_q`, otherwise).
 pub fn run_with(
     radius: f64,
     c: f64,
     coupling: ArrayCoupling,
     tau: f64,
+    s_q: Option<f64>,
     tol: f64,
 ) -> Result<DragResult, String> {
     let k_reference = reference_k(c).ok_or_else(|| {
@@ -136,7 +138,15 @@ pub fn run_with(
     let lf = l as f64;
     // U = g L² / (ν K) for unit density, so g sets U L / ν = REYNOLDS.
     let g = REYNOLDS * nu * nu * k_reference / (lf * lf * lf);
-    let mut fluid = Fluid::new(geo, operator(true, tau), [g, 0.0], [0.0, 0.0]);
+    let mut fluid = Fluid::new(geo, match s_q {
+        None => operator(true, tau),
+        Some(s_q) => crate::fluid::Operator::Mrt(crate::collision::Mrt::new(
+            scene::fluid::DEFAULT_S_E,
+            scene::fluid::DEFAULT_S_EPS,
+            s_q,
+            1.0 / tau,
+        )),
+    }, [g, 0.0], [0.0, 0.0]);
     let centre = lf / 2.0;
     let disks = [Disk {
         x: centre,

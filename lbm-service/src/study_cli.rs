@@ -25,6 +25,12 @@ pub struct StudyArgs {
     /// (`[coupling] method = "bouzidi"`), rows named `Bouzidi`.
     #[arg(long)]
     bouzidi: bool,
+    /// MRT's energy-flux rate s_q instead of the scene default
+    /// (`8 (2 − s_ν)/(8 − s_ν)`, held at 0.8 or above); `magic` for that expression
+    /// unclamped, which puts a bounce-back wall of a straight channel exactly half-way
+    /// (Λ = 3/16) at any τ.
+    #[arg(long)]
+    s_q: Option<String>,
 }
 
 pub fn study(a: &StudyArgs) -> Result<(), String> {
@@ -34,10 +40,21 @@ pub fn study(a: &StudyArgs) -> Result<(), String> {
     if !(a.tol > 0.0 && a.tol < 1.0) {
         return Err(format!("--tol {} must lie in (0, 1)", a.tol));
     }
+    let s_nu = 1.0 / a.tau;
+    let s_q = match a.s_q.as_deref() {
+        None => None,
+        Some("magic") => Some(8.0 * (2.0 - s_nu) / (8.0 - s_nu)),
+        Some(v) => match v.parse::<f64>() {
+            Ok(s) if s > 0.0 && s < 2.0 => Some(s),
+            _ => return Err(format!("--s-q {v} must be `magic` or a rate in (0, 2)")),
+        },
+    };
     println!(
-        "Fixed disk in a square periodic array, c = {}, MRT τ = {}, Re = U L/ν = 0.01, \
+        "Fixed disk in a square periodic array, c = {}, MRT τ = {}{}, Re = U L/ν = 0.01, \
          against Sangani & Acrivos (1982), square array:",
-        a.c, a.tau
+        a.c,
+        a.tau,
+        s_q.map_or(String::new(), |s| format!(", s_q = {s:.6}"))
     );
     println!();
     println!("| R/h | L (nodes) | solid fraction | covered fraction | K = F/(μU) | K_ref | error | Re | steps | wall time (s) |");
@@ -58,7 +75,7 @@ pub fn study(a: &StudyArgs) -> Result<(), String> {
         }
     }
     for (r, coupling) in cases {
-        let d = run_with(r, a.c, coupling, a.tau, a.tol)?;
+        let d = run_with(r, a.c, coupling, a.tau, s_q, a.tol)?;
         let m = coupling.name();
         let error = if d.converged {
             format!("{:+.2} %", 100.0 * (d.k_measured / d.k_reference - 1.0))
