@@ -138,15 +138,20 @@ pub fn run_with(
     let lf = l as f64;
     // U = g L² / (ν K) for unit density, so g sets U L / ν = REYNOLDS.
     let g = REYNOLDS * nu * nu * k_reference / (lf * lf * lf);
-    let mut fluid = Fluid::new(geo, match s_q {
-        None => operator(true, tau),
-        Some(s_q) => crate::fluid::Operator::Mrt(crate::collision::Mrt::new(
-            scene::fluid::DEFAULT_S_E,
-            scene::fluid::DEFAULT_S_EPS,
-            s_q,
-            1.0 / tau,
-        )),
-    }, [g, 0.0], [0.0, 0.0]);
+    let mut fluid = Fluid::new(
+        geo,
+        match s_q {
+            None => operator(true, tau),
+            Some(s_q) => crate::fluid::Operator::Mrt(crate::collision::Mrt::new(
+                scene::fluid::DEFAULT_S_E,
+                scene::fluid::DEFAULT_S_EPS,
+                s_q,
+                1.0 / tau,
+            )),
+        },
+        [g, 0.0],
+        [0.0, 0.0],
+    );
     let centre = lf / 2.0;
     let disks = [Disk {
         x: centre,

@@ -9,6 +9,7 @@ use crate::collision::{Collide, Mrt};
 use crate::fluid::Operator;
 use crate::momentum_balance::body_force_input;
 use crate::psm::ParticleMap;
+use crate::storage::{Precision, Stored};
 use crate::stream_collide::{gather, Pull};
 
 const TAU: f64 = 0.7;
@@ -208,13 +209,19 @@ fn a_closed_periodic_box_with_moving_grains_balances_momentum() {
 /// populations, every step while grains move fast enough to cover and uncover nodes each
 /// step (both layouts of `aa`, the changed masks in between): moving-wall links of both
 /// branches, a one-node gap between two grains (no node behind), a grain across the
-/// periodic side, and a lattice large enough for the parallel bands.
+/// periodic side, and a lattice large enough for the parallel bands; in both precisions.
 #[test]
 fn moving_grains_match_the_two_lattice_reference() {
+    matches_reference::<f64>(Precision::F64);
+    matches_reference::<f32>(Precision::F32);
+}
+
+fn matches_reference<S: Stored>(precision: Precision) {
     let (nx, ny) = (132, 128);
     let op = mrt();
     let force = [1e-6, 2e-6];
-    let mut fluid = Fluid::new(periodic(nx, ny), Operator::Mrt(op), force, [0.01, 0.0]);
+    let geo = periodic(nx, ny);
+    let mut fluid = Fluid::with_precision(geo, Operator::Mrt(op), force, [0.01, 0.0], precision);
     let mut disks = vec![
         disk(30.2, 40.7, 9.3, [0.3, 0.1, 0.05]),
         disk(49.9, 41.1, 9.6, [0.3, 0.1, -0.04]),
@@ -227,7 +234,7 @@ fn moving_grains_match_the_two_lattice_reference() {
         walls.update(&mut fluid, &disks);
         walls.forces(&fluid, &disks, &mut out);
         changed += walls.record.covered + walls.record.uncovered;
-        let before = fluid.stored_values();
+        let before: Vec<S> = fluid.stored_values().into_iter().map(S::from_raw).collect();
         let geo = fluid.geo.clone();
         let pull = Pull {
             f: &before,
@@ -239,7 +246,7 @@ fn moving_grains_match_the_two_lattice_reference() {
                 if let Some(mut p) = gather(&geo, &pull, x, y) {
                     op.collide(&mut p, force[0], force[1]);
                     for (i, v) in p.iter().enumerate() {
-                        expected[geo.idx(x, y, i)] = *v;
+                        expected[geo.idx(x, y, i)] = S::store(*v, i);
                     }
                 }
             }
@@ -249,9 +256,12 @@ fn moving_grains_match_the_two_lattice_reference() {
         let differ = got
             .iter()
             .zip(&expected)
-            .filter(|(a, b)| a.to_bits() != b.to_bits())
+            .filter(|(a, b)| a.to_bits() != b.raw().to_bits())
             .count();
-        assert_eq!(differ, 0, "step {step}: {differ} populations differ");
+        assert_eq!(
+            differ, 0,
+            "{precision:?}, step {step}: {differ} populations differ"
+        );
         advance(&mut disks);
     }
     assert!(changed > 100, "{changed}");
