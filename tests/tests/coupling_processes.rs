@@ -146,6 +146,71 @@ fn periodic_box_conserves_momentum_across_processes() {
     assert!(drift < 1e-12, "drift {drift}");
 }
 
+/// The same box with the interpolated coupling (`[coupling] method = "bouzidi"`, issue 14):
+/// the disks move, so their links create mass that the Galilean-invariant exchange counts
+/// at the wall velocity (docs/coupling.md), and the total momentum is conserved to that
+/// level rather than to round-off; the in-process test
+/// (`lbm::ibb::tests::a_closed_periodic_box_with_moving_grains_balances_momentum`) closes
+/// the balance to round-off with that term. Here the bounds are the measured per-step
+/// change and drift, about ten times over, and the disks must take up the fluid's
+/// momentum as they do with the partially saturated cells.
+#[test]
+fn periodic_box_with_interpolated_walls_conserves_momentum_to_the_wall_mass() {
+    let dir = Scratch::new("momentum-bouzidi");
+    let disks = [
+        [0.020, 0.022, 0.004],
+        [0.042, 0.030, 0.005],
+        [0.030, 0.045, 0.0035],
+        [0.033, 0.016, 0.003],
+    ];
+    let s = scene(
+        &dir,
+        "box",
+        10_000,
+        "initial_velocity_m_s = [3e-4, -2e-4]",
+        true,
+        0.0,
+        &disks,
+        1,
+    );
+    let text = std::fs::read_to_string(&s).unwrap().replace(
+        "hydraulic_radius_factor = 1.0",
+        "hydraulic_radius_factor = 1.0\nmethod = \"bouzidi\"",
+    );
+    std::fs::write(&s, text).unwrap();
+    let out = dir.join("out");
+    let (status, text) = run_within(&mut service(&s, &out), Duration::from_secs(300));
+    assert!(status.success(), "{text}");
+    let px = column(&out.join("series.csv"), "momentum_x_kg_m_s_per_m");
+    let py = column(&out.join("series.csv"), "momentum_y_kg_m_s_per_m");
+    assert_eq!(px.len(), 10_000);
+    let scale = px[0].hypot(py[0]);
+    let worst = max_or_nan(
+        px.windows(2)
+            .zip(py.windows(2))
+            .flat_map(|(a, b)| [(a[1] - a[0]).abs() / scale, (b[1] - b[0]).abs() / scale]),
+    );
+    let drift = max_or_nan([
+        (px[px.len() - 1] - px[0]).abs() / scale,
+        (py[py.len() - 1] - py[0]).abs() / scale,
+    ]);
+    let (_, rows) = read_csv(&out.join("particles_final.csv"));
+    let vmax = max_or_nan(
+        rows.iter()
+            .map(|r| r[3].parse::<f64>().unwrap_or(f64::NAN).abs()),
+    );
+    println!(
+        "bouzidi: per-step change {worst:.2e}, drift {drift:.2e} (relative to {scale:.3e}), \
+         disk |vx| up to {vmax:.2e} m/s"
+    );
+    assert!(vmax > 1e-5, "the disks did not move");
+    // Measured 2026-12-18: 3.3e-8 per step, drift 1.3e-6 over the 10 000 steps. A covered
+    // or refilled node whose momentum went uncounted would show at about 1/4096 of the
+    // scale (one node of the box's 4096) in its step.
+    assert!(worst < 3e-7, "per-step change {worst}");
+    assert!(drift < 1e-5, "drift {drift}");
+}
+
 /// The mini chimney scene (`scenarios/fluidization/mini_chimney.toml`: 150 grains of
 /// d = 2 mm ± 20 % resting on the floor of a 250 × 160 lattice, fluid injected through an
 /// 8 mm aperture, and the production contact law of the paper's scenes: k_n = 5e7 N/m²,
