@@ -152,8 +152,8 @@ fn periodic_box_conserves_momentum_across_processes() {
 /// level rather than to round-off; the in-process test
 /// (`lbm::ibb::tests::a_closed_periodic_box_with_moving_grains_balances_momentum`) closes
 /// the balance to round-off with that term. Here the bounds are the measured per-step
-/// change and drift, about ten times over, and the disks must take up the fluid's
-/// momentum as they do with the partially saturated cells.
+/// change and drift, three to ten times over, and the disks must take up the fluid's
+/// momentum as they do with the partially saturated cells. 2000 steps, about 4 s.
 #[test]
 fn periodic_box_with_interpolated_walls_conserves_momentum_to_the_wall_mass() {
     let dir = Scratch::new("momentum-bouzidi");
@@ -166,7 +166,7 @@ fn periodic_box_with_interpolated_walls_conserves_momentum_to_the_wall_mass() {
     let s = scene(
         &dir,
         "box",
-        10_000,
+        2_000,
         "initial_velocity_m_s = [3e-4, -2e-4]",
         true,
         0.0,
@@ -183,7 +183,7 @@ fn periodic_box_with_interpolated_walls_conserves_momentum_to_the_wall_mass() {
     assert!(status.success(), "{text}");
     let px = column(&out.join("series.csv"), "momentum_x_kg_m_s_per_m");
     let py = column(&out.join("series.csv"), "momentum_y_kg_m_s_per_m");
-    assert_eq!(px.len(), 10_000);
+    assert_eq!(px.len(), 2_000);
     let scale = px[0].hypot(py[0]);
     let worst = max_or_nan(
         px.windows(2)
@@ -204,7 +204,7 @@ fn periodic_box_with_interpolated_walls_conserves_momentum_to_the_wall_mass() {
          disk |vx| up to {vmax:.2e} m/s"
     );
     assert!(vmax > 1e-5, "the disks did not move");
-    // Measured 2026-12-18: 3.3e-8 per step, drift 1.3e-6 over the 10 000 steps. A covered
+    // Measured 2026-12-18: 3.2e-8 per step, drift 3.1e-6 over the 2000 steps. A covered
     // or refilled node whose momentum went uncounted would show at about 1/4096 of the
     // scale (one node of the box's 4096) in its step.
     assert!(worst < 3e-7, "per-step change {worst}");

@@ -109,7 +109,12 @@ fn scene_path(name: &str) -> PathBuf {
 /// Runs `scenarios/sedimentation/<name>.toml` and extracts U, C_D, Re. `limit` guards
 /// against a hung run only (the process is killed past it); it claims no speed.
 fn run(name: &str, limit: Duration) -> Outcome {
-    let path = scene_path(name);
+    run_scene(&scene_path(name), name, limit)
+}
+
+/// [`run`] of the scene file at `path`.
+fn run_scene(path: &Path, name: &str, limit: Duration) -> Outcome {
+    let path = path.to_path_buf();
     let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let fl = scene.fluid.as_ref().expect("[fluid]");
     let dem = scene.dem.as_ref().expect("[dem]");
@@ -279,6 +284,62 @@ fn low_re_matches_faxen_confined_drag() {
         "C_D {} vs Lamb {}",
         o.cd,
         lamb_cd(o.re)
+    );
+}
+
+/// `quick_re0_5` with the interpolated coupling (`[coupling] method = "bouzidi"`, issue
+/// 14): the same disk, R/h = 5, settling between the walls, against Faxén's confined drag
+/// with the bounds of [`low_re_matches_faxen_confined_drag`] (C_D within 2 %, terminal
+/// velocity, force balance 1e-3, lateral drift 1e-9 d). The track is written every step:
+/// the force jumps by a few per cent when the disk covers or uncovers a node (spread 4 %
+/// against 0.35 % with the partially saturated cells), and sampled every 16 steps, as the
+/// scene does, its window mean is off by 2 % for the sampling alone. Measured 2026-12-18:
+/// Re 0.532, C_D 39.943 against Faxén's 39.725 (+0.55 %; the partially saturated cells
+/// −1.46 %), force balance −3.8e-4, no lateral drift. About 8 s;
+/// `cargo build --release && cargo test --release -p chimney-tests --test sedimentation --
+/// --ignored --nocapture interpolated`.
+#[test]
+#[ignore]
+fn low_re_with_interpolated_walls_matches_faxen_confined_drag() {
+    let dir = Scratch::new("sed-bouzidi-scene");
+    let base = workspace().join("scenarios/sedimentation");
+    let text = std::fs::read_to_string(base.join("quick_re0_5.toml"))
+        .unwrap()
+        .replace("[coupling]", "[coupling]\nmethod = \"bouzidi\"")
+        .replace("track_every_steps = 16", "track_every_steps = 1")
+        .replace(
+            "packing_file = \"disk_80x240.txt\"",
+            &format!(
+                "packing_file = {:?}",
+                base.join("disk_80x240.txt").display().to_string()
+            ),
+        );
+    assert!(
+        text.contains("method = \"bouzidi\""),
+        "the scene has a [coupling] table"
+    );
+    let path = dir.join("quick_re0_5_bouzidi.toml");
+    std::fs::write(&path, text).unwrap();
+    let o = run_scene(&path, "quick_re0_5_bouzidi", Duration::from_secs(900));
+    println!("| scene | h | Re | C_D | Faxén | Tritton | Tritton×wall | drift | spread | force balance | wall s |");
+    print_row(&o);
+    println!("lateral drift {:e} d", o.drift_d);
+    assert!(o.terminal.converged, "not at terminal velocity: {o:?}");
+    assert!(o.terminal.vy < 0.0, "the disk must fall: {o:?}");
+    assert!(
+        o.balance.abs() < 1e-3,
+        "force balance {:e}: {o:?}",
+        o.balance
+    );
+    assert!(o.drift_d <= 1e-9, "lateral drift {} d", o.drift_d);
+    let fax = 2.0 * faxen_lambda(o.k) / o.re;
+    let err = o.cd / fax - 1.0;
+    println!("C_D {:.4} vs Faxén {fax:.4}: {:+.2} %", o.cd, 100.0 * err);
+    assert!(
+        err.abs() < 0.02,
+        "C_D {} vs Faxén {fax}: {:+.2} %",
+        o.cd,
+        100.0 * err
     );
 }
 
