@@ -43,6 +43,10 @@ impl InletNodes {
     /// Sets the nodes' post-collision populations in `f`, see the module doc.
     pub fn impose<S: Stored>(&self, geo: &Geometry, f: &mut InPlace<S>) {
         for &(x, y) in &self.nodes {
+            // A node a grain of the interpolated coupling covers is no fluid node now.
+            if geo.solid[y * geo.nx + x] {
+                continue;
+            }
             let rho: f64 = (0..Q).map(|i| f.post(geo, x, y, i)).sum();
             let above = (y + 1) % geo.ny;
             let down: f64 = (0..Q)
