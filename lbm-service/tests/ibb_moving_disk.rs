@@ -87,7 +87,7 @@ fn run(ud: [f64; 2], settle: usize, average: usize) -> Measured {
 /// walls' second-order error at this resolution); the moving disk's `K` within 0.5 % of the
 /// fixed disk's at 0.005 c along x (+0.12 %) and along a diagonal (−0.24 %), averaged over
 /// ten cells of travel; the mean exchange force within 1e-3 of the body force on the fluid
-/// (3e-5; a refill at rest instead of the wall velocity gives 3 %). About 4 s.
+/// (3e-5; a refill at rest instead of the wall velocity gives 3 %). About 2 s.
 #[test]
 fn a_disk_translating_through_a_periodic_box_keeps_the_fixed_arrays_drag() {
     let k_ref = reference_k(C).unwrap();

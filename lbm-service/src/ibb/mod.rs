@@ -106,6 +106,10 @@ pub struct GrainWalls {
     cover: Vec<u16>,
     /// The grain that last covered each node.
     owner: Vec<u32>,
+    /// Scratch marks, one per node, all `false` between calls.
+    mark: Vec<bool>,
+    /// Scratch: the wall table's row of each node, `u32::MAX` between calls.
+    row_of: Vec<u32>,
     /// The velocities `(vx, vy, ω)` the wall table was built with, per grain.
     table_velocities: Vec<[f64; 3]>,
     /// The links of `Geometry::walls`' nodes that lead into a grain: its index, per link
@@ -128,6 +132,8 @@ impl GrainWalls {
             grains: vec![Grain::default(); n],
             cover: vec![0; nodes],
             owner: vec![u32::MAX; nodes],
+            mark: vec![false; nodes],
+            row_of: vec![u32::MAX; nodes],
             table_velocities: vec![[f64::NAN; 3]; n],
             link_owner: Vec::new(),
             impulse: vec![[0.0; 3]; n],
@@ -143,7 +149,13 @@ impl GrainWalls {
         let mut record = StepRecord::default();
         self.impulse.iter_mut().for_each(|p| *p = [0.0; 3]);
         // 1. The nodes of the grains that moved.
-        let mut touched = Vec::new();
+        let mut touched: Vec<u32> = Vec::new();
+        let mark = &mut self.mark;
+        let mut touch = |n: u32| {
+            if !std::mem::replace(&mut mark[n as usize], true) {
+                touched.push(n);
+            }
+        };
         for (g, d) in disks.iter().enumerate() {
             let at = [d.x, d.y, d.radius];
             let grain = &mut self.grains[g];
@@ -153,17 +165,18 @@ impl GrainWalls {
             record.remapped += 1;
             for &n in &grain.cells {
                 self.cover[n as usize] -= 1;
-                touched.push(n);
+                touch(n);
             }
             map_grain(geo, &self.static_solid, d, grain);
             for &n in &grain.cells {
                 self.cover[n as usize] += 1;
                 self.owner[n as usize] = g as u32;
-                touched.push(n);
+                touch(n);
             }
         }
-        touched.sort_unstable();
-        touched.dedup();
+        for &n in &touched {
+            self.mark[n as usize] = false;
+        }
         let changes: Vec<(usize, bool)> = touched
             .iter()
             .map(|&n| (n as usize, self.cover[n as usize] > 0))
@@ -190,7 +203,11 @@ impl GrainWalls {
         }
         // 3. The uncovered nodes are refilled at their grain's velocity.
         let geo = &fluid.geo;
-        let is_new = |n: usize| changes.binary_search(&(n, false)).is_ok();
+        for &(n, _) in changes.iter().filter(|c| !c.1) {
+            self.mark[n] = true;
+        }
+        let mark = &self.mark;
+        let is_new = |n: usize| mark[n];
         let refills: Vec<(usize, [f64; Q])> = changes
             .iter()
             .filter(|c| !c.1)
@@ -222,6 +239,7 @@ impl GrainWalls {
             })
             .collect();
         for (n, f) in &refills {
+            self.mark[*n] = false;
             fluid.set_node(n % fluid.geo.nx, n / fluid.geo.nx, f);
         }
         // 4. The link table, when a grain moved or changed its velocity.
@@ -239,54 +257,53 @@ impl GrainWalls {
     }
 
     /// Merges the static walls' links with the grains' links from fluid nodes into
-    /// `geo.walls`, and records which grain each link leads into.
+    /// `geo.walls`, and records which grain each link leads into: the nodes with links are
+    /// marked, numbered in row-major order by a pass over the lattice, and filled; where
+    /// two grains give the same link, the nearer wall (smaller `q`) is kept.
     fn build_table(&mut self, geo: &mut Geometry, disks: &[Disk]) {
-        // (node, i, q, u_w, grain), the grains' links from fluid nodes.
-        let mut links: Vec<(u32, u8, f64, [f64; 2], u32)> = Vec::new();
-        for (g, (grain, d)) in self.grains.iter().zip(disks).enumerate() {
+        let nx = geo.nx;
+        let statics: Vec<usize> = (0..self.static_walls.len())
+            .filter(|&k| {
+                let (x, y) = self.static_walls.node(k);
+                !geo.solid[y * nx + x]
+            })
+            .collect();
+        for &k in &statics {
+            let (x, y) = self.static_walls.node(k);
+            self.mark[y * nx + x] = true;
+        }
+        for grain in &self.grains {
             for l in grain.links.iter().filter(|l| !geo.solid[l.node as usize]) {
-                let uw = [d.vx - d.omega * l.arm[1], d.vy + d.omega * l.arm[0]];
-                links.push((l.node, l.i, l.q, uw, g as u32));
+                self.mark[l.node as usize] = true;
             }
         }
-        links.sort_unstable_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)).then(a.2.total_cmp(&b.2)));
-        let nx = geo.nx;
         let mut rows: Vec<TableRow> = Vec::new();
-        let mut owners: Vec<[u32; Q]> = Vec::new();
-        // The static links of fluid nodes, then the grains', node by node in order.
-        let statics = (0..self.static_walls.len())
-            .map(|k| (self.static_walls.node(k), *self.static_walls.q(k)))
-            .filter(|&((x, y), _)| !geo.solid[y * nx + x]);
-        let mut statics = statics.peekable();
-        let mut k = 0;
-        loop {
-            let next_grain = links.get(k).map(|l| l.0 as usize);
-            let next_static = statics.peek().map(|&((x, y), _)| y * nx + x);
-            let n = match (next_grain, next_static) {
-                (None, None) => break,
-                (Some(a), Some(b)) => a.min(b),
-                (Some(a), None) => a,
-                (None, Some(b)) => b,
-            };
-            let (mut q, mut uw, mut owner) = ([None; Q], [[0.0; 2]; Q], [u32::MAX; Q]);
-            if next_static == Some(n) {
-                q = statics.next().expect("peeked").1;
+        for (n, m) in self.mark.iter_mut().enumerate() {
+            if std::mem::take(m) {
+                self.row_of[n] = rows.len() as u32;
+                rows.push(((n % nx, n / nx), [None; Q], [[0.0; 2]; Q]));
             }
-            while let Some(&(m, i, lq, luw, g)) = links.get(k) {
-                if m as usize != n {
-                    break;
+        }
+        let mut owners = vec![[u32::MAX; Q]; rows.len()];
+        for &k in &statics {
+            let (x, y) = self.static_walls.node(k);
+            rows[self.row_of[y * nx + x] as usize].1 = *self.static_walls.q(k);
+        }
+        for (g, (grain, d)) in self.grains.iter().zip(disks).enumerate() {
+            for l in grain.links.iter().filter(|l| !geo.solid[l.node as usize]) {
+                let r = self.row_of[l.node as usize] as usize;
+                let i = l.i as usize;
+                let row = &mut rows[r];
+                if row.1[i].is_some_and(|q| q <= l.q) {
+                    continue;
                 }
-                let i = i as usize;
-                // The nearest wall of the link (the first of the sorted ones).
-                if q[i].is_none() {
-                    q[i] = Some(lq);
-                    uw[i] = luw;
-                    owner[i] = g;
-                }
-                k += 1;
+                row.1[i] = Some(l.q);
+                row.2[i] = [d.vx - d.omega * l.arm[1], d.vy + d.omega * l.arm[0]];
+                owners[r][i] = g as u32;
             }
-            rows.push(((n % nx, n / nx), q, uw));
-            owners.push(owner);
+        }
+        for row in &rows {
+            self.row_of[row.0 .1 * nx + row.0 .0] = u32::MAX;
         }
         geo.walls = WallLinks::moving(geo.ny, rows);
         self.link_owner = owners;
@@ -354,7 +371,11 @@ fn map_grain(geo: &Geometry, static_solid: &[bool], d: &Disk, grain: &mut Grain)
     grain.cells.clear();
     grain.links.clear();
     let r = d.radius;
-    let inside = |px: f64, py: f64| (px - d.x).hypot(py - d.y) <= r;
+    let r2 = r * r;
+    let inside = |px: f64, py: f64| {
+        let (dx, dy) = (px - d.x, py - d.y);
+        dx * dx + dy * dy <= r2
+    };
     // The node of unwrapped lattice coordinates (ix, iy), wrapped; None outside.
     let node = |ix: isize, iy: isize| -> Option<usize> {
         let (mut x, mut y) = (ix, iy);

@@ -3,8 +3,9 @@
 //!
 //! Interior columns of rows whose neighbourhood holds no solid node take the fast path:
 //! nine equal-length slot slices passed as separate arguments, so the compiler knows they
-//! do not alias and vectorises the loop. Edge columns, edge rows and rows next to
-//! obstacles take the general path, which applies bounce-back, moving walls, periodicity
+//! do not alias and vectorises the loop; in rows next to obstacles or grains, so do the
+//! runs of interior columns with no solid neighbour. Edge columns, edge rows and the
+//! columns next to solid nodes take the general path, which applies bounce-back, moving walls, periodicity
 //! and Zou–He per link. With particles, the stretches of a plain row covered by disks
 //! (and the short gaps between them) take the partially saturated run of `psm::span`
 //! instead of the fast path, and the remaining covered cells are recomputed by the general
@@ -87,6 +88,27 @@ fn update_row<S: Stored, C: Collide>(
         }
         fast_cols(op, fx, fy, lattice, y, x, nx - 1);
         general_node(geo, op, fx, fy, lattice, 0, y);
+        general_node(geo, op, fx, fy, lattice, nx - 1, y);
+    } else if y > 0 && y + 1 < geo.ny && nx > 2 {
+        // Rows next to solid nodes: the runs of interior columns with no solid node among
+        // their eight neighbours take the fast path, the other columns the general one.
+        let solid = |x: usize, y: usize| geo.solid[y * nx + x];
+        let column = |x: usize| solid(x, y - 1) || solid(x, y) || solid(x, y + 1);
+        let near = |x: usize| column(x - 1) || column(x) || column(x + 1);
+        general_node(geo, op, fx, fy, lattice, 0, y);
+        let mut x = 1;
+        while x < nx - 1 {
+            if near(x) {
+                general_node(geo, op, fx, fy, lattice, x, y);
+                x += 1;
+                continue;
+            }
+            let a = x;
+            while x < nx - 1 && !near(x) {
+                x += 1;
+            }
+            fast_cols(op, fx, fy, lattice, y, a, x);
+        }
         general_node(geo, op, fx, fy, lattice, nx - 1, y);
     } else {
         for x in 0..nx {
