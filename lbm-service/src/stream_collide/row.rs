@@ -3,8 +3,9 @@
 //!
 //! Interior columns of rows whose neighbourhood holds no solid node take the fast path:
 //! nine equal-length slot slices passed as separate arguments, so the compiler knows they
-//! do not alias and vectorises the loop. Edge columns, edge rows and rows next to
-//! obstacles take the general path, which applies bounce-back, moving walls, periodicity
+//! do not alias and vectorises the loop; in rows next to obstacles or grains, so do the
+//! runs of interior columns with no solid neighbour. Edge columns, edge rows and the
+//! columns next to solid nodes take the general path, which applies bounce-back, moving walls, periodicity
 //! and Zou–He per link. With particles, the stretches of a plain row covered by disks
 //! (and the short gaps between them) take the partially saturated run of `psm::span`
 //! instead of the fast path, and the remaining covered cells are recomputed by the general
@@ -87,6 +88,27 @@ fn update_row<S: Stored, C: Collide>(
         }
         fast_cols(op, fx, fy, lattice, y, x, nx - 1);
         general_node(geo, op, fx, fy, lattice, 0, y);
+        general_node(geo, op, fx, fy, lattice, nx - 1, y);
+    } else if y > 0 && y + 1 < geo.ny && nx > 2 {
+        // Rows next to solid nodes: the runs of interior columns with no solid node among
+        // their eight neighbours take the fast path, the other columns the general one.
+        let solid = |x: usize, y: usize| geo.solid[y * nx + x];
+        let column = |x: usize| solid(x, y - 1) || solid(x, y) || solid(x, y + 1);
+        let near = |x: usize| column(x - 1) || column(x) || column(x + 1);
+        general_node(geo, op, fx, fy, lattice, 0, y);
+        let mut x = 1;
+        while x < nx - 1 {
+            if near(x) {
+                general_node(geo, op, fx, fy, lattice, x, y);
+                x += 1;
+                continue;
+            }
+            let a = x;
+            while x < nx - 1 && !near(x) {
+                x += 1;
+            }
+            fast_cols(op, fx, fy, lattice, y, a, x);
+        }
         general_node(geo, op, fx, fy, lattice, nx - 1, y);
     } else {
         for x in 0..nx {
@@ -275,12 +297,19 @@ pub fn gather(geo: &Geometry, src: &impl Source, x: usize, y: usize) -> Option<[
     }
     if let Some(k) = solid.then(|| geo.walls.find(x, y)).flatten() {
         let arrived = f;
+        // The node's density for the moving-wall term (none on walls at rest).
+        let rho = if geo.walls.is_moving() {
+            bouzidi::density(|j| src.wall_node_post(k, j))
+        } else {
+            0.0
+        };
         for (i, q) in geo.walls.q(k).iter().enumerate() {
             let Some(q) = *q else { continue };
             let o = OPP[i];
             // f*_o(x) came back along i; f*_o(x + c_i) arrived along o.
             let behind = matches!(geo.link(x, y, o), Link::Node(..)).then_some(arrived[o]);
-            f[i] = bouzidi::returning(q, arrived[i], behind, src.wall_node_post(k, i));
+            let wall = geo.walls.wall_term(k, i, rho);
+            f[i] = bouzidi::returning(q, arrived[i], behind, src.wall_node_post(k, i), wall);
         }
     }
     let (last_x, last_y) = (geo.nx - 1, geo.ny - 1);
