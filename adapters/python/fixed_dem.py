@@ -28,13 +28,14 @@ import tomllib
 import iceoryx2 as iox
 
 # --- Constants (docs/protocol.md, "Constants") -----------------------------------------
-PROTOCOL_VERSION = 3
+PROTOCOL_VERSION = 4
 NAME_LEN = 32
 REASON_LEN = 224
 PARTICLE_FIXED = 1
 STEP_STOP = 1
 STEP_ERROR = 2
 STEP_CHECKPOINT = 4
+STEP_INTERRUPT = 8
 ACCEPTED = 1
 MESSAGE_EVENT = 0
 HINT_EVENT = 1
@@ -85,7 +86,7 @@ class StepHeader(ctypes.Structure):
 
     @staticmethod
     def type_name():
-        return "chimney.StepHeader.v2"
+        return "chimney.StepHeader.v3"
 
 
 class Hello(ctypes.Structure):
@@ -354,17 +355,21 @@ class AdapterEnd:
             return "closed the connection without sending a stop"
         return "died: its process ended without sending a stop"
 
-    def wait_for(self, poll, timeout_s):
+    def wait_for(self, poll, timeout_s, despite_signal=False):
         """Polls `poll` until it yields, sleeping on the wake-up event in liveness slices
-        and checking the service after every slice that nothing woke."""
+        and checking the service after every slice that nothing woke. SIGINT/SIGTERM ends
+        the wait at once, or with `despite_signal` only where `timeout_s` passes."""
         start = time.monotonic()
         while True:
             got = poll()
             if got is not None:
                 return got
-            if _terminate:
+            if _terminate and not despite_signal:
                 raise Interrupted()
-            woke = bool(self.listener.timed_wait(LIVENESS_SLICE))
+            try:
+                woke = bool(self.listener.timed_wait(LIVENESS_SLICE))
+            except iox.ListenerWaitError:  # a signal ended the sleep: look again
+                woke = False
             got = poll()
             if got is not None:
                 return got
@@ -377,6 +382,8 @@ class AdapterEnd:
                     raise PeerFailed(f"the LBM service {why}")
                 waited = time.monotonic() - start
                 if waited >= timeout_s:
+                    if _terminate:
+                        raise Interrupted()
                     if not self.peer:
                         raise PeerFailed(
                             f"the LBM service did not connect within {waited:.1f} s "
@@ -427,7 +434,8 @@ class AdapterEnd:
 
     def recv_forces(self, forces, timeout_s):
         """The header of the next message from the service: forces (copied into `forces`)
-        or a stop."""
+        or a stop. After SIGINT/SIGTERM it waits on: the service still answers the states
+        sent, flagged INTERRUPT, with forces or with its stop."""
 
         def poll():
             sample = self.forces_sub.receive()
@@ -455,7 +463,7 @@ class AdapterEnd:
                 raise PeerFailed("the LBM service sent a message on the stop channel without STOP")
             return header
 
-        return self.wait_for(poll, timeout_s)
+        return self.wait_for(poll, timeout_s, despite_signal=True)
 
 
 # --- The exchange ---------------------------------------------------------------------
@@ -496,10 +504,14 @@ def exchange(end, data, disks, dt, step_timeout):
     step = 0
     while True:
         time_s = step * dt
-        end.send_states(StepHeader(step=step, time=time_s, count=n), states)
+        # After SIGINT/SIGTERM the states say so, and the service ends the run as on its
+        # own interrupt (docs/protocol.md, "End of run and stops").
+        flags = STEP_INTERRUPT if _terminate else 0
+        end.send_states(StepHeader(step=step, time=time_s, count=n, flags=flags), states)
         try:
             header = end.recv_forces(forces, step_timeout)
         except Interrupted:
+            # Interrupted, and the service did not end the run within the step timeout.
             end.send_stop(step, time_s, False, "interrupted (SIGINT/SIGTERM)")
             print(f"fixed_dem.py: interrupted after {step} steps", file=sys.stderr)
             return 0

@@ -23,9 +23,10 @@ use crate::psm::{Disk, ParticleMap};
 /// Version of [`ServiceState`]'s fields.
 pub const RECORD_VERSION: u32 = 2;
 
-/// The oldest coupling protocol version whose checkpoints a run resumes. Version 3 changed
-/// only the handshake (the particles' hash), not what a checkpoint holds, which the
-/// manifest's own `format` and the record's [`RECORD_VERSION`] version.
+/// The oldest coupling protocol version whose checkpoints a run resumes. Versions 3 and 4
+/// changed only the handshake (the particles' hash) and the exchange (the adapter's
+/// interrupt), not what a checkpoint holds, which the manifest's own `format` and the
+/// record's [`RECORD_VERSION`] version.
 pub const OLDEST_RESUMABLE_PROTOCOL: u32 = 2;
 
 /// The service's record in `fluid.bin`.

@@ -34,9 +34,17 @@
 //!                                                   write the manifest, rename
 //!                                                   partial_dir(n) → step_<n>
 //!
+//!  interrupt of the adapter (SIGINT/SIGTERM reached it):
+//!   ParticleState[n] with flag INTERRUPT ──▶ AwaitStates(n)
+//!                                                   as on its own interrupt: a checkpoint
+//!                                                   (CHECKPOINT on the forces of step n,
+//!                                                   answered as above), then
+//!  ◀── StepHeader{STOP, reason "interrupted (SIGINT/SIGTERM)…"} instead of forces
+//!
 //!  stop: either side, instead of its next message, sends a StepHeader with STOP
 //!  (| ERROR for a failure) and a reason, then sends nothing more. The service stops
-//!  normally after receiving the last state it needs; the adapter stops only on failure.
+//!  normally after receiving the last state it needs; the adapter stops only on failure
+//!  (or, without ERROR, when the service does not end an interrupted run in time).
 //!  Whoever receives a stop answers nothing and ends.
 //! ```
 //!
@@ -59,8 +67,11 @@
 //!   the announced particle count.
 //! - A peer that dies (its process ends without a stop), disconnects, or sends nothing
 //!   within [`Timeouts::step`] ends the exchange with a [`TransportError`] naming the side;
-//!   SIGINT/SIGTERM end a blocked wait with [`TransportError::TerminationRequested`],
-//!   after which the caller sends a stop (see [`ServiceSide::stop`]).
+//!   SIGINT/SIGTERM end a blocked wait with [`TransportError::TerminationRequested`].
+//!   The service then finishes the step under way (its checkpoint included) and sends a
+//!   stop (see [`ServiceSide::stop`]); the adapter goes on stepping, its states flagged
+//!   [`StepHeader::INTERRUPT`] ([`AdapterSide::send_states`]), until the service's stop.
+//!   Either keeps receiving with [`despite_termination`].
 //!
 //! # Fields and units
 //!
@@ -80,7 +91,7 @@
 //! | [`StepHeader`] | `step` | – | coupling step `n` |
 //! | | `time` | s | `t_n` |
 //! | | `count` | – | payload elements (particles), 0 for a stop |
-//! | | `flags` | – | `STOP`, `ERROR`, `CHECKPOINT` (on forces: write the state after the next step) |
+//! | | `flags` | – | `STOP`, `ERROR`, `CHECKPOINT` (on forces: write the state after the next step), `INTERRUPT` (on states: the adapter was interrupted) |
 //! | | `reason` | – | why stopped |
 //! | [`ParticleState`] | `x`, `y` | m | centre at `t_n` |
 //! | | `vx`, `vy` | m/s | velocity at `t_n` |
@@ -123,11 +134,16 @@
 //!         Ok(Incoming::Step(s)) => s,
 //!         Ok(Incoming::Stopped(stop)) => return Err(stop.reason.into()), // the adapter failed
 //!         Err(StepError::Transport(TransportError::TerminationRequested)) => {
-//!             svc.stop(0, 0.0, true, "interrupted (SIGINT/SIGTERM)")?; // keep outputs, exit
+//!             svc.stop(0, 0.0, false, "interrupted (SIGINT/SIGTERM)")?; // keep outputs, exit
 //!             return Ok(());
 //!         }
 //!         Err(e) => return Err(e.into()), // names the side: died, hung, closed
 //!     };
+//!     if step.interrupt {
+//!         // SIGINT/SIGTERM reached the adapter: the same end as our own interrupt.
+//!         svc.stop(step.step, step.time, false, "interrupted (SIGINT/SIGTERM)")?;
+//!         return Ok(());
+//!     }
 //!     if step.step == last_step {
 //!         svc.stop(step.step, step.time, false, "end of run")?;
 //!         return Ok(());
@@ -306,6 +322,9 @@ pub struct StepInfo {
     /// (Forces) the service asks for a checkpoint after this step
     /// ([`StepHeader::CHECKPOINT`]).
     pub checkpoint: bool,
+    /// (States) SIGINT/SIGTERM reached the adapter: end the run as on an interrupt of the
+    /// service ([`StepHeader::INTERRUPT`]).
+    pub interrupt: bool,
 }
 
 impl StepInfo {
@@ -314,6 +333,7 @@ impl StepInfo {
             step: h.step,
             time: h.time,
             checkpoint: h.is_checkpoint(),
+            interrupt: h.is_interrupt(),
         }
     }
 }
@@ -371,6 +391,29 @@ impl StepError {
         match self {
             StepError::Transport(e) | StepError::Adapter { source: e, .. } => Some(e),
             _ => None,
+        }
+    }
+}
+
+/// Repeats `recv` while it ends on [`TransportError::TerminationRequested`], for up to
+/// `limit`. After SIGINT/SIGTERM a blocking receive returns at once, but each side still
+/// has a message to wait for: the service the states that end the step under way (and
+/// complete its checkpoint), the adapter the forces of the step it sent, or the service's
+/// stop. Past `limit` the termination is returned.
+pub fn despite_termination(
+    limit: Duration,
+    mut recv: impl FnMut() -> Result<Incoming, StepError>,
+) -> Result<Incoming, StepError> {
+    let start = std::time::Instant::now();
+    loop {
+        match recv() {
+            Err(e)
+                if matches!(e.transport(), Some(TransportError::TerminationRequested))
+                    && start.elapsed() < limit =>
+            {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            r => return r,
         }
     }
 }
@@ -715,7 +758,9 @@ impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
         })
     }
 
-    /// Sends `ParticleState[n]` (step `n`, time `t_n`).
+    /// Sends `ParticleState[n]` (step `n`, time `t_n`); once SIGINT/SIGTERM reached this
+    /// process ([`Transport::termination_requested`]) flagged [`StepHeader::INTERRUPT`], so
+    /// that the service ends the run as an interrupt.
     pub fn send_states(
         &mut self,
         step: u64,
@@ -738,8 +783,11 @@ impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
             }
         }
         self.check_len(states.len())?;
-        self.transport
-            .send_step(&StepHeader::step(step, time, states.len()), states)?;
+        let mut header = StepHeader::step(step, time, states.len());
+        if self.transport.termination_requested() {
+            header.flags |= StepHeader::INTERRUPT;
+        }
+        self.transport.send_step(&header, states)?;
         self.state = AdapterState::AwaitForces(step);
         Ok(())
     }

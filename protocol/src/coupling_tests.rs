@@ -364,6 +364,49 @@ fn adapter_error_stop_reaches_service() {
     }
 }
 
+/// SIGINT/SIGTERM to the adapter alone: its next states carry INTERRUPT, and it still
+/// receives the forces of the step it sent (a plain receive ends on the termination,
+/// [`despite_termination`] waits on) and then the service's stop.
+#[test]
+fn interrupted_adapter_flags_its_states_and_waits_for_the_stop() {
+    let (_, _, mut service, mut adapter) =
+        handshake_with(Hello::new("rapier", 1, HASH, PARTICLES), expected(1));
+    let (mut states, mut forces) = ([ParticleState::default(); 1], [HydroForce::default(); 1]);
+    adapter.send_states(0, 0.0, &[state(0, 0)]).expect("send");
+    match service.recv_states(&mut states) {
+        Ok(Incoming::Step(info)) => assert!(!info.interrupt),
+        other => panic!("service got {other:?}"),
+    }
+    adapter.transport().termination_handle().request();
+    assert!(matches!(
+        adapter.recv_forces(&mut forces),
+        Err(StepError::Transport(TransportError::TerminationRequested))
+    ));
+    let service = thread::spawn(move || {
+        thread::sleep(Duration::from_millis(30));
+        service.send_forces(0, 0.0, &[force(0, 0)]).expect("forces");
+        match service.recv_states(&mut states) {
+            Ok(Incoming::Step(info)) => assert!(info.interrupt && info.step == 1),
+            other => panic!("service got {other:?}"),
+        }
+        service
+            .stop(1, 1e-4, false, "interrupted (SIGINT/SIGTERM)")
+            .expect("stop");
+    });
+    let limit = Duration::from_secs(5);
+    let got = despite_termination(limit, || adapter.recv_forces(&mut forces));
+    assert!(
+        matches!(got, Ok(Incoming::Step(StepInfo { step: 0, .. }))),
+        "{got:?}"
+    );
+    adapter.send_states(1, 1e-4, &[state(0, 1)]).expect("send");
+    match despite_termination(limit, || adapter.recv_forces(&mut forces)) {
+        Ok(Incoming::Stopped(stop)) => assert!(!stop.error && stop.reason.contains("interrupted")),
+        other => panic!("adapter got {other:?}"),
+    }
+    service.join().expect("service thread");
+}
+
 #[test]
 fn out_of_order_and_misuse_are_errors() {
     let (_, _, mut service, mut adapter) =
@@ -477,7 +520,10 @@ fn dropped_peer_silent_peer_and_termination_are_reported() {
     );
     assert!(err.to_string().contains("LBM service"), "{err}");
 
-    // Termination requested while waiting.
+    // Termination requested while waiting (on a fresh pair: the silent run's hello is
+    // still queued for `s`, and a message already there is taken despite termination).
+    drop(s);
+    let (s, _a) = pair();
     let mut service = ServiceSide::new(s, timeouts());
     service.transport().termination_handle().request();
     assert!(service.termination_requested());

@@ -16,8 +16,9 @@ use iceoryx2::prelude::ZeroCopySend;
 /// of message layout or of the exchange, together with the `.vN` suffix of the changed
 /// type names. Version 2 added checkpoints: [`StepHeader::CHECKPOINT`] and
 /// [`Hello::capabilities`]; version 3 the particle data to the handshake:
-/// [`Hello::particles_hash`].
-pub const PROTOCOL_VERSION: u32 = 3;
+/// [`Hello::particles_hash`]; version 4 the adapter's interrupt:
+/// [`StepHeader::INTERRUPT`].
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// Length of the fixed byte array holding a backend name (UTF-8, NUL padded).
 pub const NAME_LEN: usize = 32;
@@ -83,7 +84,7 @@ pub struct HydroForce {
 /// id). A stop message sets [`StepHeader::STOP`] (and [`StepHeader::ERROR`] for a failure),
 /// carries no payload (`count == 0`), and says why in `reason`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("chimney.StepHeader.v2")]
+#[type_name("chimney.StepHeader.v3")]
 #[repr(C)]
 pub struct StepHeader {
     /// Coupling step `n` the payload belongs to (the state at `t_n`, or the force over
@@ -93,7 +94,8 @@ pub struct StepHeader {
     pub time: f64,
     /// Number of payload elements that follow (particles), 0 for a stop.
     pub count: u64,
-    /// Bit set of [`StepHeader::STOP`], [`StepHeader::ERROR`], [`StepHeader::CHECKPOINT`].
+    /// Bit set of [`StepHeader::STOP`], [`StepHeader::ERROR`], [`StepHeader::CHECKPOINT`],
+    /// [`StepHeader::INTERRUPT`].
     pub flags: u64,
     /// Why the sender stops (UTF-8, NUL padded); empty unless [`StepHeader::STOP`] is set.
     pub reason: [u8; REASON_LEN],
@@ -111,6 +113,13 @@ impl StepHeader {
     /// the states arrive (see [`crate::coupling`]). Only sent to an adapter that announced
     /// [`Hello::CAN_CHECKPOINT`].
     pub const CHECKPOINT: u64 = 4;
+    /// On states (DEM → LBM) only: SIGINT or SIGTERM reached the adapter. The service ends
+    /// the run as it does on its own interrupt (a checkpoint, if the run writes them, then
+    /// a stop without [`StepHeader::ERROR`]), so that a signal to the adapter alone, or to
+    /// both processes at once, ends the run as an interrupt and not as a failure. The
+    /// adapter sets it on every states message after the signal and goes on answering
+    /// until that stop.
+    pub const INTERRUPT: u64 = 8;
 
     /// Header of an ordinary step message with `count` payload elements.
     pub fn step(step: u64, time: f64, count: usize) -> Self {
@@ -147,6 +156,11 @@ impl StepHeader {
     /// Whether this step message asks for a checkpoint ([`StepHeader::CHECKPOINT`]).
     pub fn is_checkpoint(&self) -> bool {
         self.flags & Self::CHECKPOINT != 0
+    }
+
+    /// Whether these states say that the adapter was interrupted ([`StepHeader::INTERRUPT`]).
+    pub fn is_interrupt(&self) -> bool {
+        self.flags & Self::INTERRUPT != 0
     }
 
     /// The reason text (lossy UTF-8, NUL padding removed).
@@ -432,12 +446,17 @@ mod tests {
         );
         let h = StepHeader::step(3, 0.1, 10);
         assert!(!h.is_stop() && !h.is_error() && h.reason().is_empty());
-        assert!(!h.is_checkpoint());
+        assert!(!h.is_checkpoint() && !h.is_interrupt());
         let c = StepHeader {
             flags: StepHeader::CHECKPOINT,
             ..h
         };
-        assert!(c.is_checkpoint() && !c.is_stop());
+        assert!(c.is_checkpoint() && !c.is_stop() && !c.is_interrupt());
+        let i = StepHeader {
+            flags: StepHeader::INTERRUPT,
+            ..h
+        };
+        assert!(i.is_interrupt() && !i.is_stop() && !i.is_checkpoint());
         let hello = Hello::new("cell_list", 3, 7, 9);
         assert!(!hello.can_checkpoint());
         assert!(hello

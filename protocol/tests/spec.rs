@@ -209,6 +209,11 @@ fn constants_match_the_spec() {
             StepHeader::CHECKPOINT.to_string(),
         ),
         (
+            "StepHeader::INTERRUPT",
+            "u64",
+            StepHeader::INTERRUPT.to_string(),
+        ),
+        (
             "Hello::CAN_CHECKPOINT",
             "u32",
             Hello::CAN_CHECKPOINT.to_string(),

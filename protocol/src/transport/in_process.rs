@@ -88,22 +88,19 @@ impl<R: Role> InProcess<R> {
         })
     }
 
-    /// Waits for the next message of either kind and files it.
+    /// Waits for the next message of either kind and files it. After termination was
+    /// requested a message already sent is still taken, as the `ipc` end's first poll
+    /// does, and only an empty channel ends the wait at once.
     fn pump(&mut self, start: Instant, timeout: Duration) -> Result<(), TransportError> {
         loop {
-            if self.termination_requested() {
-                return Err(TransportError::TerminationRequested);
-            }
+            let terminated = self.termination_requested();
             let left = timeout.saturating_sub(start.elapsed());
-            if left.is_zero() {
-                let (peer, waited) = (R::SIDE.peer(), start.elapsed());
-                return Err(if self.heard {
-                    TransportError::Timeout { peer, waited }
-                } else {
-                    TransportError::NoPeer { peer, waited }
-                });
-            }
-            match self.rx.recv_timeout(left.min(TERMINATION_POLL)) {
+            let slice = if terminated {
+                Duration::ZERO
+            } else {
+                left.min(TERMINATION_POLL)
+            };
+            match self.rx.recv_timeout(slice) {
                 Ok(Msg::Handshake(h)) => {
                     self.heard = true;
                     self.pending_handshakes.push_back(h);
@@ -120,6 +117,17 @@ impl<R: Role> InProcess<R> {
                         peer: R::SIDE.peer(),
                     })
                 }
+            }
+            if terminated {
+                return Err(TransportError::TerminationRequested);
+            }
+            if left.is_zero() {
+                let (peer, waited) = (R::SIDE.peer(), start.elapsed());
+                return Err(if self.heard {
+                    TransportError::Timeout { peer, waited }
+                } else {
+                    TransportError::NoPeer { peer, waited }
+                });
             }
         }
     }
