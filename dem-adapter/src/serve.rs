@@ -12,10 +12,18 @@
 //! `CAN_CHECKPOINT`; when the forces of step `n − 1` carry `CHECKPOINT` it writes its state
 //! after step `n` there ([`crate::checkpoint`]) before it sends `ParticleState[n]`. A model
 //! restored from a checkpoint starts the exchange at the checkpoint's step.
+//!
+//! SIGINT/SIGTERM: the adapter does not stop the run itself, which the service would have
+//! to report as the adapter's failure, without its final fields. It keeps stepping, its
+//! states flagged `INTERRUPT` ([`AdapterSide::send_states`]), and the service ends the run
+//! as on its own interrupt: a checkpoint, whose half this adapter writes as usual, then a
+//! stop. The same holds when both processes get the signal at once.
 
 use std::path::Path;
 
-use protocol::coupling::{AdapterSide, HandshakeError, Incoming, PeerStop, StepError};
+use protocol::coupling::{
+    despite_termination, AdapterSide, HandshakeError, Incoming, PeerStop, StepError,
+};
 use protocol::messages::{particles_hash, Hello, HydroForce, ParticleState};
 use protocol::transport::{AdapterRole, Transport, TransportError};
 use scene::dem::DemBackend;
@@ -241,14 +249,18 @@ pub fn serve<T: Transport<Role = AdapterRole>>(
         let time = step as f64 * dt_lbm;
         fill_states(&dem, &mut states);
         adapter.send_states(step, time, &states)?;
-        adapter.set_timeouts(if checkpoint_asked { slow } else { timeouts });
-        match adapter.recv_forces(&mut forces) {
+        let wait = if checkpoint_asked { slow } else { timeouts };
+        adapter.set_timeouts(wait);
+        // After SIGINT/SIGTERM the service still answers the states just sent (flagged
+        // INTERRUPT), with forces or with its stop.
+        match despite_termination(wait.step, || adapter.recv_forces(&mut forces)) {
             Ok(Incoming::Step(info)) => checkpoint_asked = info.checkpoint,
             Ok(Incoming::Stopped(stop)) if stop.error => {
                 return Err(ServeError::ServiceFailed(stop))
             }
             Ok(Incoming::Stopped(stop)) => {
-                let interrupted = stop.reason.contains("interrupted");
+                let interrupted =
+                    stop.reason.contains("interrupted") || adapter.termination_requested();
                 return Ok(Served {
                     steps: step,
                     reason: stop.reason,
@@ -257,10 +269,12 @@ pub fn serve<T: Transport<Role = AdapterRole>>(
                 });
             }
             Err(StepError::Transport(TransportError::TerminationRequested)) => {
+                // Interrupted, and the service did not end the run within the step
+                // timeout: stop it without an error (the service keeps what it has).
                 adapter.stop(step, time, false, "interrupted (SIGINT/SIGTERM)")?;
                 return Ok(Served {
                     steps: step,
-                    reason: "interrupted".into(),
+                    reason: "interrupted, the LBM service did not end the run in time".into(),
                     interrupted: true,
                     substeps_median_s: median(times),
                 });

@@ -10,9 +10,11 @@
 //! the step under way and stop after its checkpoint. [`run_coupled_from`] continues a run
 //! from a checkpoint, appending to its files from where they were at the checkpoint.
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use protocol::coupling::{Expected, Incoming, ServiceSide, StepError, Timeouts};
+use protocol::coupling::{
+    despite_termination, Expected, Incoming, ServiceSide, StepError, Timeouts,
+};
 use protocol::messages::{HydroForce, ParticleState};
 use protocol::transport::{ServiceRole, Transport, TransportError};
 use scene::coupling::CouplingSection;
@@ -193,26 +195,6 @@ fn write_particles_csv(
         }
         Ok(())
     })
-}
-
-/// Receives the states after SIGINT/SIGTERM: a blocking receive then ends at once, so
-/// poll for them (up to `limit`) to finish the step under way.
-fn recv_despite_termination<T: Transport<Role = ServiceRole>>(
-    svc: &mut ServiceSide<T>,
-    states: &mut [ParticleState],
-    limit: Duration,
-) -> Result<Incoming, StepError> {
-    let t = Instant::now();
-    loop {
-        match svc.recv_states(states) {
-            Err(StepError::Transport(TransportError::TerminationRequested))
-                if t.elapsed() < limit =>
-            {
-                std::thread::sleep(Duration::from_millis(1));
-            }
-            r => return r,
-        }
-    }
 }
 
 /// Runs the coupled scene over `svc`, writing into `opts.out`. `scene_hash` is the hash
@@ -400,15 +382,25 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     let exchanged = (|| -> Result<(), CoupledError> {
         loop {
             let received = if interrupting {
-                recv_despite_termination(svc, &mut states, slow.step)
+                despite_termination(slow.step, || svc.recv_states(&mut states))
             } else {
                 svc.recv_states(&mut states)
             };
             svc.set_timeouts(timeouts);
             let info = match received {
                 Ok(Incoming::Step(s)) => s,
-                Ok(Incoming::Stopped(stop)) => {
+                Ok(Incoming::Stopped(stop)) if stop.error => {
                     failure = Some(CoupledError::AdapterStopped(stop));
+                    break;
+                }
+                // Without an error the adapter stops only when interrupted and this
+                // service did not end the run in time: an interrupt, without checkpoint.
+                Ok(Incoming::Stopped(stop)) => {
+                    eprintln!(
+                        "the DEM adapter stopped the run at step {}: {}",
+                        stop.step, stop.reason
+                    );
+                    status = Status::Interrupted;
                     break;
                 }
                 Err(StepError::Transport(TransportError::TerminationRequested))
@@ -473,7 +465,13 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                     }
                 }
             }
-            if schedule.is_none() && crate::interrupt::requested() {
+            if info.interrupt && !interrupting {
+                // SIGINT/SIGTERM reached the adapter (alone, or with this process): the
+                // same end as an interrupt of this process.
+                eprintln!("the DEM adapter was interrupted (SIGINT/SIGTERM): stopping the run");
+            }
+            interrupting |= info.interrupt && schedule.is_some();
+            if schedule.is_none() && (info.interrupt || crate::interrupt::requested()) {
                 let _ = svc.stop(done, info.time, false, "interrupted (SIGINT/SIGTERM)");
                 status = Status::Interrupted;
                 break;

@@ -3,7 +3,8 @@
 //! `lbm-service`. Its run of a fixed disk in a channel gives outputs byte-identical to the
 //! run with `dem-adapter`; a wrong particle count, a wrong scene and a killed Python peer
 //! are reported by the service as for the Rust adapter (the peer named by the backend it
-//! announced), and leave no service or node of the run behind.
+//! announced), a Python peer given SIGINT ends the run as an interrupt, and none leaves a
+//! service or node of the run behind.
 //!
 //! Needs the bindings pinned in `adapters/python/requirements.txt`, in
 //! `adapters/python/.venv` (what `.ci/run` installs, and these tests on first use when it
@@ -382,4 +383,53 @@ fn killed_python_adapter_is_reported_as_dem_adapter() {
         py, rust,
         "the service reports the killed Python adapter otherwise"
     );
+}
+
+/// SIGINT to the adapter alone mid-run (protocol version 4): both exit 0, the service's
+/// summary says `interrupted`, its final fields are written, and nothing of the run is
+/// left. Returns how the adapter reported its end.
+fn interrupt_adapter(peer: Peer) -> String {
+    let dir = Scratch::new("interop-int");
+    let scene = channel(&dir, "long", 10_000_000, &[DISK]);
+    let id = unique("interop-int");
+    let out = dir.join("out");
+    let mut svc = Proc::spawn(&mut service(&scene, &out, &id));
+    let mut dem = Proc::spawn(&mut adapter(peer, &scene, &id));
+    let t = Instant::now();
+    while !out.join("series.csv.partial").exists() && t.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        svc.wait_for(Duration::ZERO).is_none(),
+        "service ended early"
+    );
+    dem.interrupt();
+    let (st, text) = svc.wait_for(Duration::from_secs(10)).unwrap_or_else(|| {
+        panic!("service still running 10 s after SIGINT to the {peer:?} adapter")
+    });
+    assert!(
+        st.success(),
+        "service, its {peer:?} adapter interrupted: {text}"
+    );
+    let (st, said) = dem
+        .wait_for(Duration::from_secs(5))
+        .unwrap_or_else(|| panic!("{peer:?} adapter did not exit"));
+    assert!(st.success(), "{peer:?} adapter, interrupted: {said}");
+    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    assert!(summary.contains("\"status\": \"interrupted\""), "{summary}");
+    assert!(out.join("fluid_final.vti").is_file(), "{text}");
+    assert_nothing_left(&id, &format!("after SIGINT to the {peer:?} adapter"));
+    said
+}
+
+/// SIGINT to `fixed_dem.py` alone ends the run as an interrupt, as it does with
+/// `dem-adapter`: its states flagged INTERRUPT, the service stops the run.
+#[test]
+fn interrupted_python_adapter_ends_the_run_as_dem_adapter() {
+    let _ = python();
+    let py = interrupt_adapter(Peer::Python);
+    assert!(py.contains("interrupted (SIGINT/SIGTERM)"), "{py}");
+    let rust = interrupt_adapter(Peer::Rust);
+    assert!(rust.contains("interrupted (SIGINT/SIGTERM)"), "{rust}");
 }

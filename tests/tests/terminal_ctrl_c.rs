@@ -3,8 +3,9 @@
 //! its controlling one), spawns its DEM adapter as it always does, and the test writes the
 //! terminal's interrupt character (0x03) to the master side. The line discipline then
 //! sends SIGINT to the whole foreground process group, which a signal sent to the service
-//! alone (`coupling_processes.rs`) does not test: were the adapter in that group too, it
-//! would stop the run itself (reported as a failure, exit 1, no final fields).
+//! alone (`coupling_processes.rs`) does not test. The spawned adapter runs in a group of
+//! its own, so the signal reaches the service alone; a signal that reaches the adapter
+//! too is `adapter_interrupt.rs`'s case.
 //!
 //! The run executes in a private user and mount namespace (`unshare -rm`) with fresh tmpfs
 //! mounts on `/dev/shm` and `/tmp/iceoryx2`, so that every shared-memory file there is the
