@@ -31,7 +31,7 @@ use crate::fluidization::control::Injection;
 use crate::guard;
 use crate::momentum_balance::body_force_input;
 use crate::obstacle_loads;
-use crate::output::atomic::{self, Appender, WriteError};
+use crate::output::atomic::{self, Appender, Reserved, WriteError};
 use crate::output::pvd;
 use crate::output::vtp::{self, DiskRecord};
 use crate::psm::{Disk, ParticleMap, Weighting};
@@ -217,22 +217,61 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
 pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     scene: &Scene,
     scene_hash: u64,
-    (particle_count, particles_hash): (usize, u64),
+    particles: (usize, u64),
     svc: &mut ServiceSide<T>,
     opts: &RunOptions,
     restart: Option<Restart>,
 ) -> Result<CoupledSummary, CoupledError> {
-    let fl = scene.fluid.as_ref().ok_or(CoupledError::NotCoupled)?;
-    if scene.dem.is_none() {
+    if scene.fluid.is_none() || scene.dem.is_none() {
         return Err(CoupledError::NotCoupled);
     }
+    if restart.is_none() {
+        start_output(scene, &opts.out)?;
+    }
+    let mut summary_file = Some(reserve_summary(&opts.out)?);
+    let start = restart.as_ref().map_or(0, |r| r.state.step);
+    let result = run_reserved(
+        scene,
+        scene_hash,
+        particles,
+        svc,
+        opts,
+        restart,
+        &mut summary_file,
+    );
+    // A run that failed before its summary was written (a refused or vanished adapter at
+    // the handshake, a checkpoint that does not fit) still says so in summary.json.
+    if let (Err(e), Some(file), Some(summary)) = (
+        &result,
+        summary_file.take(),
+        Summary::of_run(scene, Status::Failed, start, 0.0),
+    ) {
+        let summary = Summary {
+            error: Some(e.to_string()),
+            ..summary
+        };
+        if let Err(w) = write_summary(file, &summary) {
+            eprintln!("warning: {w}");
+        }
+    }
+    result
+}
+
+/// [`run_coupled_from`] once `summary.json` is reserved; `summary_file` is taken when the
+/// summary is written.
+fn run_reserved<T: Transport<Role = ServiceRole>>(
+    scene: &Scene,
+    scene_hash: u64,
+    (particle_count, particles_hash): (usize, u64),
+    svc: &mut ServiceSide<T>,
+    opts: &RunOptions,
+    restart: Option<Restart>,
+    summary_file: &mut Option<Reserved>,
+) -> Result<CoupledSummary, CoupledError> {
+    let fl = scene.fluid.as_ref().ok_or(CoupledError::NotCoupled)?;
     let coupling = scene.coupling_or_default();
     let units = fl.units();
     let out = &opts.out;
-    if restart.is_none() {
-        start_output(scene, out)?;
-    }
-    let summary_file = reserve_summary(out)?;
     // Checkpoints record the run directory's scene file, which a resume loads.
     let run_scene_hash =
         protocol::messages::scene_file_hash(&out.join("scene.toml")).map_err(|source| {
@@ -790,7 +829,9 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         resumed_from_steps: resumed_from,
         last_checkpoint,
     };
-    let written = write_summary(summary_file, &summary);
+    let written = summary_file
+        .take()
+        .map_or(Ok(()), |file| write_summary(file, &summary));
     match failure {
         Some(e) => {
             if let Err(w) = written {

@@ -236,6 +236,7 @@ fn run(
         out: out.clone(),
         progress: !quiet,
     };
+    lbm::interrupt::install();
     let summary = pool(threads)?
         .install(|| lbm::run::run_fluid(&scene, &opts))
         .map_err(|e| e.to_string())?;

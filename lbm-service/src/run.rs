@@ -351,7 +351,9 @@ pub fn initial_states(
         .transpose()
 }
 
-/// Runs the fluid of `scene` and writes its outputs into `opts.out`.
+/// Runs the fluid of `scene` and writes its outputs into `opts.out`. SIGINT/SIGTERM, once
+/// [`crate::interrupt::install`] ran, stop it after the step under way with its outputs
+/// kept (status interrupted).
 pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> {
     let fl = scene.fluid.as_ref().ok_or(RunError::NoFluid)?;
     let units = fl.units();
@@ -434,6 +436,12 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
             }
             if steady_now {
                 status = Status::Converged;
+                break;
+            }
+            // SIGINT/SIGTERM (once `crate::interrupt::install` ran): stop after this step
+            // and keep the outputs, as a coupled run does.
+            if crate::interrupt::requested() {
+                status = Status::Interrupted;
                 break;
             }
         }
