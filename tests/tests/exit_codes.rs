@@ -1,0 +1,176 @@
+//! Rows of the exit-status table (README, "Exit status"): how a run ended, as
+//! `summary.json`'s `status` says it, and the exit code of each process. A fluid run that
+//! diverges, and one interrupted by SIGINT; a coupled run (`--dem connect`, so that both
+//! processes' codes are seen) whose fluid diverges; a spawned adapter that fails before it
+//! connects. Each run has its own run id and scratch directory, and its processes are
+//! ended however the test ends (`Proc`, `EndRun`).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use chimney_tests::{
+    binary, coupled_box, run_within, unique, wait_for_file, EndRun, Proc, Scratch,
+};
+
+/// A periodic fluid box of 32 × 32 nodes driven by a body force, `steps` steps, and
+/// `extra` tables after its `[output]`.
+fn fluid_box(dir: &Path, steps: u64, extra: &str) -> PathBuf {
+    let path = dir.join("fluid.toml");
+    let text = format!(
+        r#"title = "fluid box"
+[run]
+steps = {steps}
+[fluid]
+nodes_x = 32
+nodes_y = 32
+spacing_m = 1e-3
+lattice_speed_m_s = 1.0
+density_kg_m3 = 1000.0
+viscosity_m2_s = 1e-4
+body_force_n_m3 = [1.0e-4, 0.0]
+[fluid.boundaries]
+left = {{ kind = "periodic" }}
+right = {{ kind = "periodic" }}
+bottom = {{ kind = "periodic" }}
+top = {{ kind = "periodic" }}
+[output]
+series_every_steps = 100
+{extra}
+"#
+    );
+    std::fs::write(&path, text).expect("scene");
+    path
+}
+
+fn service(scene: &Path, out: &Path) -> Command {
+    let mut c = Command::new(binary("lbm-service"));
+    c.arg("run").arg(scene).arg("--out").arg(out).arg("--quiet");
+    c
+}
+
+fn summary(out: &Path, said: &str) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("summary.json"))
+        .unwrap_or_else(|e| panic!("summary.json: {e}: {said}"));
+    serde_json::from_str(&text).expect("summary.json parses")
+}
+
+fn no_partial(out: &Path) {
+    let left: Vec<_> = std::fs::read_dir(out)
+        .expect("out")
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| n.ends_with(".partial"))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+/// Diverged: a guard stops the fluid (a Mach limit that the driven flow passes at once),
+/// exit 1.
+#[test]
+fn diverged_fluid_run_exits_1_with_status_diverged() {
+    let dir = Scratch::new("exit-diverged");
+    let scene = fluid_box(&dir.0, 1000, "[fluid.guards]\nmax_mach = 1e-9");
+    let out = dir.join("out");
+    let (st, said) = run_within(&mut service(&scene, &out), Duration::from_secs(60));
+    assert_eq!(st.code(), Some(1), "{said}");
+    let s = summary(&out, &said);
+    assert_eq!(s["status"], "diverged", "{s}");
+    assert!(
+        s["error"].as_str().is_some_and(|e| e.contains("diverged")),
+        "{s}"
+    );
+    no_partial(&out);
+}
+
+/// Regression (issue 11): SIGINT killed a fluid run (no handler), leaving
+/// `summary.json.partial` and `series.csv.partial` and no summary. Now it stops after the
+/// step, keeps its outputs, and exits 0 with status interrupted, as a coupled run does.
+#[test]
+fn interrupted_fluid_run_exits_0_with_status_interrupted() {
+    let dir = Scratch::new("exit-interrupted");
+    let scene = fluid_box(&dir.0, 1_000_000_000, "");
+    let out = dir.join("out");
+    let mut svc = Proc::spawn(&mut service(&scene, &out));
+    assert!(
+        wait_for_file(&out.join("series.csv.partial"), Duration::from_secs(30)),
+        "the run did not start"
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    svc.interrupt();
+    let (st, said) = svc
+        .wait_for(Duration::from_secs(30))
+        .expect("the run ends after SIGINT");
+    assert_eq!(st.code(), Some(0), "{said}");
+    let s = summary(&out, &said);
+    assert_eq!(s["status"], "interrupted", "{s}");
+    assert!(out.join("fluid_final.vti").is_file(), "{said}");
+    no_partial(&out);
+}
+
+/// Diverged in a coupled run: the service exits 1 with status diverged; its adapter, sent
+/// the service's error stop, exits 1 too.
+#[test]
+fn diverged_coupled_run_exits_1_on_both_sides() {
+    let dir = Scratch::new("exit-coupled-diverged");
+    let scene = coupled_box(
+        &dir.0,
+        "box",
+        32,
+        1000,
+        "series_every_steps = 100\n[fluid.guards]\nmax_mach = 1e-6",
+    );
+    let out = dir.join("out");
+    let id = unique("exit-diverged");
+    let _end = EndRun(id.clone());
+    let mut svc = Proc::spawn(service(&scene, &out).args(["--dem", "connect", "--run-id", &id]));
+    let mut dem = Proc::spawn(
+        Command::new(binary("dem-adapter"))
+            .arg("serve")
+            .arg(&scene)
+            .args(["--run-id", &id, "--checkpoint-dir"])
+            .arg(out.join("checkpoints")),
+    );
+    let (st, said) = svc.wait_for(Duration::from_secs(60)).expect("service ends");
+    assert_eq!(st.code(), Some(1), "{said}");
+    let (ast, asaid) = dem.wait_for(Duration::from_secs(10)).expect("adapter ends");
+    assert_eq!(ast.code(), Some(1), "{asaid}");
+    assert!(
+        asaid.contains("the LBM service stopped the run at step"),
+        "{asaid}"
+    );
+    let s = summary(&out, &said);
+    assert_eq!(s["status"], "diverged", "{s}");
+    no_partial(&out);
+}
+
+/// Regression (issue 11): a spawned adapter that failed before it connected left
+/// `summary.json.partial` and no summary. Now the run exits 1 with status failed and the
+/// reason, naming the adapter (its exit status on stderr).
+#[test]
+fn failing_adapter_gives_status_failed_and_exit_1() {
+    let dir = Scratch::new("exit-failed");
+    let scene = coupled_box(&dir.0, "box", 32, 1000, "series_every_steps = 100");
+    let fake = dir.join("fake-adapter.sh");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\n[ \"$1\" = check ] && exit 0\necho 'fake adapter: giving up' >&2\nexit 7\n",
+    )
+    .expect("fake adapter");
+    let made_executable = Command::new("chmod").arg("+x").arg(&fake).status();
+    assert!(made_executable.is_ok_and(|s| s.success()));
+    let out = dir.join("out");
+    let (st, said) = run_within(
+        service(&scene, &out).arg("--dem-command").arg(&fake),
+        Duration::from_secs(60),
+    );
+    assert_eq!(st.code(), Some(1), "{said}");
+    let s = summary(&out, &said);
+    assert_eq!(s["status"], "failed", "{s}");
+    let error = s["error"].as_str().unwrap_or_default();
+    assert!(
+        error.contains("the DEM adapter exited before it connected"),
+        "the summary names the adapter and what it did: {s}"
+    );
+    assert!(said.contains("exit status: 7"), "{said}");
+    no_partial(&out);
+}
