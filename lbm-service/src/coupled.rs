@@ -15,9 +15,11 @@
 //! checkpoint's rest populations of solid nodes instead of the refill, so a resumed run
 //! is close to, not bit for bit, the uninterrupted one.
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use protocol::coupling::{Expected, Incoming, ServiceSide, StepError, Timeouts};
+use protocol::coupling::{
+    despite_termination, Expected, Incoming, ServiceSide, StepError, Timeouts,
+};
 use protocol::messages::{HydroForce, ParticleState};
 use protocol::transport::{ServiceRole, Transport, TransportError};
 use scene::coupling::CouplingSection;
@@ -35,7 +37,7 @@ use crate::guard;
 use crate::ibb::GrainWalls;
 use crate::momentum_balance::body_force_input;
 use crate::obstacle_loads;
-use crate::output::atomic::{self, Appender, WriteError};
+use crate::output::atomic::{self, Appender, Reserved, WriteError};
 use crate::output::pvd;
 use crate::output::vtp::{self, DiskRecord};
 use crate::psm::{Disk, ParticleMap, Weighting};
@@ -215,26 +217,6 @@ fn write_particles_csv(
     })
 }
 
-/// Receives the states after SIGINT/SIGTERM: a blocking receive then ends at once, so
-/// poll for them (up to `limit`) to finish the step under way.
-fn recv_despite_termination<T: Transport<Role = ServiceRole>>(
-    svc: &mut ServiceSide<T>,
-    states: &mut [ParticleState],
-    limit: Duration,
-) -> Result<Incoming, StepError> {
-    let t = Instant::now();
-    loop {
-        match svc.recv_states(states) {
-            Err(StepError::Transport(TransportError::TerminationRequested))
-                if t.elapsed() < limit =>
-            {
-                std::thread::sleep(Duration::from_millis(1));
-            }
-            r => return r,
-        }
-    }
-}
-
 /// Runs the coupled scene over `svc`, writing into `opts.out`. `scene_hash` is the hash
 /// of the scene file's bytes, `particles` the particle count and the particle hash
 /// ([`protocol::messages::particles_hash`] of the packing file's disks) the service
@@ -255,22 +237,61 @@ pub fn run_coupled<T: Transport<Role = ServiceRole>>(
 pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     scene: &Scene,
     scene_hash: u64,
-    (particle_count, particles_hash): (usize, u64),
+    particles: (usize, u64),
     svc: &mut ServiceSide<T>,
     opts: &RunOptions,
     restart: Option<Restart>,
 ) -> Result<CoupledSummary, CoupledError> {
-    let fl = scene.fluid.as_ref().ok_or(CoupledError::NotCoupled)?;
-    if scene.dem.is_none() {
+    if scene.fluid.is_none() || scene.dem.is_none() {
         return Err(CoupledError::NotCoupled);
     }
+    if restart.is_none() {
+        start_output(scene, &opts.out)?;
+    }
+    let mut summary_file = Some(reserve_summary(&opts.out)?);
+    let start = restart.as_ref().map_or(0, |r| r.state.step);
+    let result = run_reserved(
+        scene,
+        scene_hash,
+        particles,
+        svc,
+        opts,
+        restart,
+        &mut summary_file,
+    );
+    // A run that failed before its summary was written (a refused or vanished adapter at
+    // the handshake, a checkpoint that does not fit) still says so in summary.json.
+    if let (Err(e), Some(file), Some(summary)) = (
+        &result,
+        summary_file.take(),
+        Summary::of_run(scene, Status::Failed, start, 0.0),
+    ) {
+        let summary = Summary {
+            error: Some(e.to_string()),
+            ..summary
+        };
+        if let Err(w) = write_summary(file, &summary) {
+            eprintln!("warning: {w}");
+        }
+    }
+    result
+}
+
+/// [`run_coupled_from`] once `summary.json` is reserved; `summary_file` is taken when the
+/// summary is written.
+fn run_reserved<T: Transport<Role = ServiceRole>>(
+    scene: &Scene,
+    scene_hash: u64,
+    (particle_count, particles_hash): (usize, u64),
+    svc: &mut ServiceSide<T>,
+    opts: &RunOptions,
+    restart: Option<Restart>,
+    summary_file: &mut Option<Reserved>,
+) -> Result<CoupledSummary, CoupledError> {
+    let fl = scene.fluid.as_ref().ok_or(CoupledError::NotCoupled)?;
     let coupling = scene.coupling_or_default();
     let units = fl.units();
     let out = &opts.out;
-    if restart.is_none() {
-        start_output(scene, out)?;
-    }
-    let summary_file = reserve_summary(out)?;
     // Checkpoints record the run directory's scene file, which a resume loads.
     let run_scene_hash =
         protocol::messages::scene_file_hash(&out.join("scene.toml")).map_err(|source| {
@@ -424,15 +445,25 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
     let exchanged = (|| -> Result<(), CoupledError> {
         loop {
             let received = if interrupting {
-                recv_despite_termination(svc, &mut states, slow.step)
+                despite_termination(slow.step, || svc.recv_states(&mut states))
             } else {
                 svc.recv_states(&mut states)
             };
             svc.set_timeouts(timeouts);
             let info = match received {
                 Ok(Incoming::Step(s)) => s,
-                Ok(Incoming::Stopped(stop)) => {
+                Ok(Incoming::Stopped(stop)) if stop.error => {
                     failure = Some(CoupledError::AdapterStopped(stop));
+                    break;
+                }
+                // Without an error the adapter stops only when interrupted and this
+                // service did not end the run in time: an interrupt, without checkpoint.
+                Ok(Incoming::Stopped(stop)) => {
+                    eprintln!(
+                        "the DEM adapter stopped the run at step {}: {}",
+                        stop.step, stop.reason
+                    );
+                    status = Status::Interrupted;
                     break;
                 }
                 Err(StepError::Transport(TransportError::TerminationRequested))
@@ -497,7 +528,13 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
                     }
                 }
             }
-            if schedule.is_none() && crate::interrupt::requested() {
+            if info.interrupt && !interrupting {
+                // SIGINT/SIGTERM reached the adapter (alone, or with this process): the
+                // same end as an interrupt of this process.
+                eprintln!("the DEM adapter was interrupted (SIGINT/SIGTERM): stopping the run");
+            }
+            interrupting |= info.interrupt && schedule.is_some();
+            if schedule.is_none() && (info.interrupt || crate::interrupt::requested()) {
                 let _ = svc.stop(done, info.time, false, "interrupted (SIGINT/SIGTERM)");
                 status = Status::Interrupted;
                 break;
@@ -839,7 +876,9 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         resumed_from_steps: resumed_from,
         last_checkpoint,
     };
-    let written = write_summary(summary_file, &summary);
+    let written = summary_file
+        .take()
+        .map_or(Ok(()), |file| write_summary(file, &summary));
     match failure {
         Some(e) => {
             if let Err(w) = written {

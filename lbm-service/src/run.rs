@@ -351,7 +351,9 @@ pub fn initial_states(
         .transpose()
 }
 
-/// Runs the fluid of `scene` and writes its outputs into `opts.out`.
+/// Runs the fluid of `scene` and writes its outputs into `opts.out`. SIGINT/SIGTERM, once
+/// [`crate::interrupt::install`] ran, stop it after the step under way with its outputs
+/// kept (status interrupted).
 pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> {
     let fl = scene.fluid.as_ref().ok_or(RunError::NoFluid)?;
     let units = fl.units();
@@ -381,9 +383,6 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
     let t0 = Instant::now();
     let mut status = Status::Completed;
     let mut step = 0;
-    // Ctrl-C or SIGTERM ends the loop after the current step, and the run closes its files
-    // and writes its final fields and summary (`interrupted`) as an uninterrupted one does.
-    crate::interrupt::install();
     // The stepping loop; an error (a guard's stop, an output that cannot be written) ends
     // it, and the run still closes its files and writes its summary below.
     let stepped = (|| -> Result<(), RunError> {
