@@ -608,14 +608,14 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
             let t = Instant::now();
             match grain_walls.as_mut() {
                 None => {
-            map.update(
-                &fluid.geo,
-                &disks,
-                solid_fraction(coupling.solid_fraction),
-                coupling.remap_tolerance_cells,
-            );
-            samples.remapped.push(map.remapped);
-            samples.relisted.push(map.relisted);
+                    map.update(
+                        &fluid.geo,
+                        &disks,
+                        solid_fraction(coupling.solid_fraction),
+                        coupling.remap_tolerance_cells,
+                    );
+                    samples.remapped.push(map.remapped);
+                    samples.relisted.push(map.relisted);
                 }
                 Some(walls) => {
                     walls.update(&mut fluid, &disks);
@@ -631,7 +631,7 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
             // from the populations before it.
             let mut sum_s = 0.0;
             if let Some(walls) = grain_walls.as_mut() {
-            let t = Instant::now();
+                let t = Instant::now();
                 walls.forces(&fluid, &disks, &mut lattice_forces);
                 sum_s = t.elapsed().as_secs_f64();
             }
@@ -668,8 +668,8 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
                 svc.forces_soon()?;
             }
             if grain_walls.is_none() {
-            let t = Instant::now();
-            fluid.particle_forces(&map, &mut lattice_forces);
+                let t = Instant::now();
+                fluid.particle_forces(&map, &mut lattice_forces);
                 sum_s = t.elapsed().as_secs_f64();
             }
             samples.sum.push(sum_s);

@@ -172,7 +172,12 @@ fn a_closed_periodic_box_with_moving_grains_balances_momentum() {
         let (p0, m0) = (fluid.momentum(), mass(&fluid));
         walls.update(&mut fluid, &disks);
         walls.forces(&fluid, &disks, &mut out);
-        let input = body_force_input(&fluid.geo, g, &ParticleMap::default(), Weight::new(Weighting::NobleTorczynski, TAU));
+        let input = body_force_input(
+            &fluid.geo,
+            g,
+            &ParticleMap::default(),
+            Weight::new(Weighting::NobleTorczynski, TAU),
+        );
         fluid.step();
         let (p1, m1) = (fluid.momentum(), mass(&fluid));
         let rec = walls.record;
