@@ -25,8 +25,8 @@ pub enum SolidWeight {
     #[default]
     NobleTorczynski,
     /// `B = ε`, independent of τ: at τ near ½ the Noble–Torczynski weight of a partly
-    /// covered cell nearly vanishes (0.0037 at ε = ½ for τ = 0.50375), which shrinks the
-    /// grain the fluid sees (docs/fluidization.md, "A frozen bed").
+    /// covered cell tends to 0, which shrinks the grain the fluid sees; B = ε keeps such
+    /// cells as solid as their fraction (docs/fluidization.md, "A frozen bed", compares both).
     Fraction,
 }
 

@@ -79,8 +79,8 @@ fn prefetch_all(values: &[f64]) {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Weighting {
     /// `B = ε (τ − ½) / ((1 − ε) + (τ − ½))`, Noble & Torczynski (1998): the solid
-    /// term's share falls below ε as τ → ½ (B = 0.0037 at ε = ½, τ = 0.50375), so that a
-    /// partly covered cell's bounce-back does not dominate the weak viscous relaxation.
+    /// term's share falls below ε as τ → ½ (B → 0 for ε < 1), so that a partly covered
+    /// cell's bounce-back does not dominate the weak viscous relaxation.
     #[default]
     NobleTorczynski,
     /// `B = ε`, independent of τ, the linear weighting that the partially saturated
