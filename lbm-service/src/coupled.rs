@@ -33,6 +33,7 @@ pub use crate::coupled_summary::{CoupledSummary, StepBreakdown};
 use crate::coverage::SolidFraction;
 use crate::fluid::Fluid;
 use crate::fluidization::control::Injection;
+use crate::fluidization::roi::Solids;
 use crate::guard;
 use crate::ibb::GrainWalls;
 use crate::momentum_balance::body_force_input;
@@ -644,7 +645,14 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
             done += 1;
             if let Some(inj) = injection.as_mut() {
                 let t = Instant::now();
-                inj.observe(done, &map, &states, out)?;
+                let solids = match grain_walls {
+                    Some(_) => Solids::Nodes(&fluid.geo),
+                    None => Solids::Cells {
+                        map: &map,
+                        nx: fluid.geo.nx,
+                    },
+                };
+                inj.observe(done, solids, &states, out)?;
                 samples.analysis += t.elapsed().as_secs_f64();
             }
             if let Some(st) = scene

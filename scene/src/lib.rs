@@ -139,17 +139,6 @@ impl Scene {
                 ));
             }
         }
-        if let (Some(_), Some(c)) = (&self.fluidization, &self.coupling) {
-            if c.method == coupling::Method::Bouzidi {
-                return Err(SceneError::invalid(
-                    "coupling.method",
-                    "bouzidi",
-                    "the fluidization analysis reads the partially saturated cells' solid \
-                     fractions, which the interpolated coupling does not compute",
-                    "set `coupling.method = \"psm\"` (or remove it) in a fluidization scene",
-                ));
-            }
-        }
         if let Some(fz) = &self.fluidization {
             fz.validate()?;
             let fluid = match (&self.fluid, &self.dem) {

@@ -168,6 +168,12 @@ fn chimney_reaches_the_surface_well_above_the_threshold() {
     let hf = column(&dir.join("fluidized_height.csv"), "fluidized_height_m");
     assert_eq!(hf[0], 0.0);
     assert!(*hf.last().expect("samples") >= h0 - 0.5 * D);
+    last_profile_is_the_final_field(&dir.0);
+}
+
+/// The last profile of `space_time.csv` in `dir` is the ROI's void fraction in the solid
+/// fraction of `fluid_final.vti` (the run's last step is its last sample).
+fn last_profile_is_the_final_field(dir: &Path) {
     let text = std::fs::read_to_string(dir.join("space_time.csv")).expect("space_time.csv");
     let last: Vec<f64> = text
         .lines()
@@ -186,6 +192,35 @@ fn chimney_reaches_the_surface_well_above_the_threshold() {
             "row {y}: {eps} vs {from_field}"
         );
     }
+}
+
+/// The paper's own coupling, interpolated bounce-back (`method = "bouzidi"`), runs the
+/// fluidization scenes: its solid fraction is 1 on grain nodes, so the ROI finds the same
+/// bed surface as the partially saturated cells (within a grain) and its profiles are those
+/// of the 0 / 1 field.
+#[test]
+fn interpolated_coupling_measures_the_bed() {
+    let dir = Scratch::new("fz-bouzidi");
+    let path = scene(&dir.0, Closure::Periodic, 0.1, 0.02, "duration");
+    let text = std::fs::read_to_string(&path).expect("scene");
+    std::fs::write(
+        &path,
+        text.replace("[coupling]\n", "[coupling]\nmethod = \"bouzidi\"\n")
+            .replace(
+                "until = \"duration\"",
+                "until = \"duration\"\n\
+                 settle = { window_s = 0.01, min_duration_s = 0.01, max_duration_s = 0.02 }",
+            ),
+    )
+    .expect("scene");
+    let s = run(&dir.0, &path);
+    assert_eq!(s["stop_reason"], "duration", "{s:#}");
+    let h0 = s["h0_m"].as_f64().expect("h0");
+    assert!((h0 - 14.0e-3).abs() < 2.0 * D, "H_0 = {h0}");
+    let phi = vti_field(&dir.join("fluid_final.vti"), "solid_fraction");
+    assert!(phi.iter().all(|&v| v == 0.0 || v == 1.0));
+    assert!(phi.iter().any(|&v| v == 1.0));
+    last_profile_is_the_final_field(&dir.0);
 }
 
 #[test]

@@ -18,11 +18,10 @@ use serde::{Deserialize, Serialize};
 use super::detect::{analyze, is_steady, Analysis, Detector, Regime};
 use super::figure;
 use super::record::{self, SpaceTimeWriter};
-use super::roi::Roi;
+use super::roi::{Roi, Solids};
 use crate::fluid::Fluid;
 use crate::output::atomic::Appender;
 use crate::output::atomic::WriteError;
-use crate::psm::ParticleMap;
 use crate::run::Status;
 
 /// An output of the fluidization analysis could not be written.
@@ -200,7 +199,6 @@ pub struct Injection {
     aperture_m: [f64; 2],
     dt: f64,
     h: f64,
-    nx: usize,
     ny: usize,
     sample_steps: u64,
     duration_steps: u64,
@@ -238,7 +236,6 @@ impl Injection {
             source: aperture.source,
             dt: units.dt,
             h,
-            nx: fluid.nodes_x,
             ny: fluid.nodes_y,
             phase: Phase::Settling { window: None },
             settle_steps: 0,
@@ -389,12 +386,13 @@ impl Injection {
         self.stop
     }
 
-    /// Called after each coupling step with the map of that step and the particle states
-    /// it used; settles, switches on, samples the ROI and decides on the stop.
+    /// Called after each coupling step with the grains' solid fraction of that step and
+    /// the particle states it used; settles, switches on, samples the ROI and decides on
+    /// the stop.
     pub fn observe(
         &mut self,
         done: u64,
-        map: &ParticleMap,
+        solids: Solids,
         states: &[ParticleState],
         out: &Path,
     ) -> Result<(), WriteError> {
@@ -436,7 +434,7 @@ impl Injection {
                 let n = done - *switch_step;
                 if n.is_multiple_of(self.sample_steps) {
                     let t = n as f64 * self.dt;
-                    let p = roi.void_profile(map, self.nx);
+                    let p = roi.void_profile(solids);
                     writer.sample(t, &p)?;
                     let hf = detector.height(&p);
                     times.push(t);
@@ -461,20 +459,20 @@ impl Injection {
         };
         if let Some(settled) = switch {
             self.settled = settled;
-            self.switch_on(done, map, out)?;
+            self.switch_on(done, solids, out)?;
         }
         Ok(())
     }
 
     /// `t = 0`: measures the bed in the full-height column above the aperture, fixes the
     /// ROI, and records its first profile.
-    fn switch_on(&mut self, done: u64, map: &ParticleMap, out: &Path) -> Result<(), WriteError> {
+    fn switch_on(&mut self, done: u64, solids: Solids, out: &Path) -> Result<(), WriteError> {
         self.settle_steps = done;
         let full = Roi {
             columns: self.columns.clone(),
             rows: self.ny,
         }
-        .void_profile(map, self.nx);
+        .void_profile(solids);
         let fz = &self.section;
         let (d, rise) = (fz.mean_diameter_m, fz.void_fraction_rise);
         let rows = Detector::new(&full, self.h, d, rise).roi_rows(fz.roi_height_factor);

@@ -1,30 +1,35 @@
 //! The region of interest above the aperture (paper Fig. 13a) and its void-fraction
 //! profile: per lattice row, one minus the mean solid fraction of the ROI's cells, the
-//! solid fraction being that of the coupling (cells covered by the hydraulic disks, the
-//! paper's "pixel values given by the LBM calculation"), capped at 1 where disks overlap.
+//! solid fraction being that of the coupling (the paper's "pixel values given by the LBM
+//! calculation"), capped at 1 where disks overlap: the covered fraction of each cell for
+//! the partially saturated cells, 1 on a grain's solid nodes and 0 elsewhere for the
+//! interpolated bounce-back (the paper's own coupling).
 
 use std::ops::Range;
 
+use crate::geometry::Geometry;
 use crate::psm::ParticleMap;
 
-/// Columns and rows of the ROI: the aperture's columns, rows from the bottom up.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Roi {
-    /// Lattice columns.
-    pub columns: Range<usize>,
-    /// Number of rows from the bottom.
-    pub rows: usize,
+/// Where a coupling keeps its grains' solid fraction.
+#[derive(Debug, Clone, Copy)]
+pub enum Solids<'a> {
+    /// The partially saturated cells of the step.
+    Cells {
+        /// The step's map of covered cells.
+        map: &'a ParticleMap,
+        /// Nodes per lattice row.
+        nx: usize,
+    },
+    /// The interpolated coupling's grain nodes (`Geometry::grain`).
+    Nodes(&'a Geometry),
 }
 
-impl Roi {
-    /// The void fraction of each of the ROI's rows in `map`.
-    pub fn void_profile(&self, map: &ParticleMap, nx: usize) -> Vec<f64> {
-        let (x0, x1) = (self.columns.start, self.columns.end);
-        let width = (x1 - x0).max(1);
-        let mut row = vec![0.0; width];
-        (0..self.rows)
-            .map(|y| {
-                row.fill(0.0);
+impl Solids<'_> {
+    /// Adds the solid fraction of row `y`'s nodes `x0..x0 + row.len()` to `row`.
+    fn add_row(&self, y: usize, x0: usize, row: &mut [f64]) {
+        let x1 = x0 + row.len();
+        match *self {
+            Solids::Cells { map, nx } => {
                 for s in map.spans(y) {
                     let lo = s.x.max(x0);
                     let hi = (s.x + s.len).min(x1);
@@ -39,7 +44,37 @@ impl Roi {
                         row[x - x0] += c.eps;
                     }
                 }
-                1.0 - row.iter().map(|&p| p.min(1.0)).sum::<f64>() / width as f64
+            }
+            Solids::Nodes(geo) => {
+                for (x, r) in (x0..x1).zip(row.iter_mut()) {
+                    if geo.is_grain(y * geo.nx + x) {
+                        *r += 1.0;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Columns and rows of the ROI: the aperture's columns, rows from the bottom up.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Roi {
+    /// Lattice columns.
+    pub columns: Range<usize>,
+    /// Number of rows from the bottom.
+    pub rows: usize,
+}
+
+impl Roi {
+    /// The void fraction of each of the ROI's rows in `solids`.
+    pub fn void_profile(&self, solids: Solids) -> Vec<f64> {
+        let width = self.columns.len();
+        let mut row = vec![0.0; width];
+        (0..self.rows)
+            .map(|y| {
+                row.fill(0.0);
+                solids.add_row(y, self.columns.start, &mut row);
+                1.0 - row.iter().map(|&p| p.min(1.0)).sum::<f64>() / width.max(1) as f64
             })
             .collect()
     }
@@ -70,7 +105,7 @@ mod tests {
             columns: 30..70,
             rows: 40,
         };
-        let profile = roi.void_profile(&map, nx);
+        let profile = roi.void_profile(Solids::Cells { map: &map, nx });
         let phi = map.solid_fraction(nx, nx * ny);
         for (y, &v) in profile.iter().enumerate() {
             let solid: f64 = (30..70).map(|x| phi[y * nx + x].min(1.0)).sum();
