@@ -104,7 +104,20 @@ impl WallLinks {
         ny: usize,
         nodes: impl IntoIterator<Item = ((usize, usize), [Option<f64>; Q], [[f64; 2]; Q])>,
     ) -> Self {
-        Self::build(ny, nodes.into_iter().map(|(n, q, uw)| (n, q, Some(uw))))
+        let mut table = WallLinks::default();
+        table.refill_moving(ny, nodes);
+        table
+    }
+
+    /// Replaces the table by [`WallLinks::moving`]'s of `nodes`, in the storage it has: a
+    /// coupling that rebuilds its walls every step allocates nothing once the table has
+    /// reached its size.
+    pub fn refill_moving(
+        &mut self,
+        ny: usize,
+        nodes: impl IntoIterator<Item = ((usize, usize), [Option<f64>; Q], [[f64; 2]; Q])>,
+    ) {
+        self.fill(ny, nodes.into_iter().map(|(n, q, uw)| (n, q, Some(uw))));
     }
 
     fn build(
@@ -112,38 +125,48 @@ impl WallLinks {
         nodes: impl Iterator<Item = ((usize, usize), [Option<f64>; Q], Option<[[f64; 2]; Q]>)>,
     ) -> Self {
         let mut table = WallLinks::default();
+        table.fill(ny, nodes);
+        table
+    }
+
+    fn fill(
+        &mut self,
+        ny: usize,
+        nodes: impl Iterator<Item = ((usize, usize), [Option<f64>; Q], Option<[[f64; 2]; Q]>)>,
+    ) {
+        self.nodes.clear();
+        self.q.clear();
+        self.uw.clear();
+        self.row_start.clear();
         let mut counts = vec![0u32; ny];
         for ((x, y), q, uw) in nodes {
             if q.iter().all(Option::is_none) {
                 continue;
             }
             debug_assert!(
-                table
-                    .nodes
+                self.nodes
                     .last()
                     .is_none_or(|&[lx, ly]| (ly as usize, lx as usize) < (y, x)),
                 "nodes out of order"
             );
-            table.nodes.push([x as u32, y as u32]);
-            table.q.push(q);
+            self.nodes.push([x as u32, y as u32]);
+            self.q.push(q);
             if let Some(uw) = uw {
-                table.uw.resize(table.q.len() - 1, [[0.0; 2]; Q]);
-                table.uw.push(uw);
+                self.uw.resize(self.q.len() - 1, [[0.0; 2]; Q]);
+                self.uw.push(uw);
             }
             counts[y] += 1;
         }
-        if !table.uw.is_empty() {
-            table.uw.resize(table.q.len(), [[0.0; 2]; Q]);
+        if !self.uw.is_empty() {
+            self.uw.resize(self.q.len(), [[0.0; 2]; Q]);
         }
-        if !table.nodes.is_empty() {
-            table.row_start = std::iter::once(0)
-                .chain(counts.iter().scan(0, |sum, c| {
-                    *sum += c;
-                    Some(*sum)
-                }))
-                .collect();
+        if !self.nodes.is_empty() {
+            self.row_start.push(0);
+            self.row_start.extend(counts.iter().scan(0, |sum, c| {
+                *sum += c;
+                Some(*sum)
+            }));
         }
-        table
     }
 
     /// Whether some link's wall moves (the kernel then needs the nodes' densities).

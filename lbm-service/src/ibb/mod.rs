@@ -115,6 +115,8 @@ pub struct GrainWalls {
     /// The links of `Geometry::walls`' nodes that lead into a grain: its index, per link
     /// (`u32::MAX` for a static wall or no link).
     link_owner: Vec<[u32; Q]>,
+    /// Scratch: the rows of the wall table being built, kept for their storage.
+    rows: Vec<TableRow>,
     /// Momentum `[px, py, torque]` given to each grain by the last update's covered and
     /// uncovered nodes, part of its force of the step.
     impulse: Vec<[f64; 3]>,
@@ -136,6 +138,7 @@ impl GrainWalls {
             row_of: vec![u32::MAX; nodes],
             table_velocities: vec![[f64::NAN; 3]; n],
             link_owner: Vec::new(),
+            rows: Vec::new(),
             impulse: vec![[0.0; 3]; n],
             record: StepRecord::default(),
         }
@@ -277,14 +280,17 @@ impl GrainWalls {
                 self.mark[l.node as usize] = true;
             }
         }
-        let mut rows: Vec<TableRow> = Vec::new();
+        let rows = &mut self.rows;
+        rows.clear();
         for (n, m) in self.mark.iter_mut().enumerate() {
             if std::mem::take(m) {
                 self.row_of[n] = rows.len() as u32;
                 rows.push(((n % nx, n / nx), [None; Q], [[0.0; 2]; Q]));
             }
         }
-        let mut owners = vec![[u32::MAX; Q]; rows.len()];
+        let owners = &mut self.link_owner;
+        owners.clear();
+        owners.resize(rows.len(), [u32::MAX; Q]);
         for &k in &statics {
             let (x, y) = self.static_walls.node(k);
             rows[self.row_of[y * nx + x] as usize].1 = *self.static_walls.q(k);
@@ -302,11 +308,10 @@ impl GrainWalls {
                 owners[r][i] = g as u32;
             }
         }
-        for row in &rows {
+        for row in rows.iter() {
             self.row_of[row.0 .1 * nx + row.0 .0] = u32::MAX;
         }
-        geo.walls = WallLinks::moving(geo.ny, rows);
-        self.link_owner = owners;
+        geo.walls.refill_moving(geo.ny, rows.iter().copied());
     }
 
     /// `out` (one `[fx, fy, torque]` per grain, lattice units) receives the force and
