@@ -28,6 +28,9 @@ use scene::Scene;
 
 use crate::checkpoint::{Restart, Schedule, ServiceState, WallTimes};
 pub use crate::coupled_error::CoupledError;
+use crate::coupled_output::{
+    animate_frames, picture_clock, records, write_particles_csv, write_state_picture,
+};
 use crate::coupled_summary::Samples;
 pub use crate::coupled_summary::{CoupledSummary, StepBreakdown};
 use crate::coverage::SolidFraction;
@@ -38,13 +41,13 @@ use crate::guard;
 use crate::ibb::GrainWalls;
 use crate::momentum_balance::body_force_input;
 use crate::obstacle_loads;
-use crate::output::atomic::{self, Appender, Reserved, WriteError};
+use crate::output::atomic::{Appender, Reserved, WriteError};
 use crate::output::pvd;
-use crate::output::vtp::{self, DiskRecord};
+use crate::output::vtp;
 use crate::psm::{Disk, ParticleMap, Weighting};
 use crate::run::{
-    keep_first, progress_bar, reserve_summary, start_output, write_fields, write_picture,
-    write_probes, write_summary, RunOptions, Status, Summary,
+    keep_first, progress_bar, reserve_summary, start_output, write_fields, write_probes,
+    write_summary, RunOptions, Status, Summary,
 };
 
 /// The kernel's solid-fraction method for the scene's `[coupling] solid_fraction`.
@@ -95,9 +98,6 @@ fn solid_fraction_field(
     }
 }
 
-/// Delay between the frames of `animation.gif`.
-const ANIMATION_DELAY_MS: u16 = 100;
-
 /// The disks as the fluid sees them (lattice units, hydraulic radius).
 pub fn disks_of(
     states: &[ParticleState],
@@ -114,65 +114,6 @@ pub fn disks_of(
         omega: s.omega * units.dt,
         radius: coupling.hydraulic_radius_factor * s.radius / units.h,
     }));
-}
-
-/// The grains at their true radius, in mm, filled by their speed (paper Fig. 9), and the
-/// colour bar of that speed.
-fn grains(states: &[ParticleState]) -> (Vec<figures::Disk>, f64) {
-    let speed = |s: &ParticleState| s.vx.hypot(s.vy) * 1e3;
-    let max = states.iter().map(speed).fold(0.0, f64::max);
-    let disks = states
-        .iter()
-        .map(|s| figures::Disk {
-            x_mm: s.x * 1e3,
-            y_mm: s.y * 1e3,
-            r_mm: s.radius * 1e3,
-            value: Some(speed(s)),
-        })
-        .collect();
-    (disks, max)
-}
-
-/// Writes a picture of the fluid's speed with the grains filled by theirs.
-fn write_state_picture(
-    fluid: &Fluid,
-    units: &LatticeUnits,
-    states: &[ParticleState],
-    title: &str,
-    time_s: f64,
-    path: &std::path::Path,
-) -> Result<(), figures::FigureError> {
-    let (disks, max) = grains(states);
-    let bar = figures::ColourBar {
-        label: "grain speed (mm/s)",
-        min: 0.0,
-        max,
-    };
-    write_picture(fluid, units, &disks, Some(bar), title, time_s, path)
-}
-
-/// The title and simulated time of a picture after `done` steps: counted from the
-/// injection's switch-on in a fluidization run ([`Injection::picture_clock`]), from the
-/// start otherwise.
-fn picture_clock(injection: &Option<Injection>, title: &str, done: u64, dt: f64) -> (String, f64) {
-    match injection {
-        Some(inj) => inj.picture_clock(title, done),
-        None => (title.to_string(), done as f64 * dt),
-    }
-}
-
-fn records(states: &[ParticleState], forces: &[HydroForce]) -> Vec<DiskRecord> {
-    states
-        .iter()
-        .zip(forces)
-        .map(|(s, f)| DiskRecord {
-            position: [s.x, s.y],
-            radius: s.radius,
-            velocity: [s.vx, s.vy],
-            omega: s.omega,
-            force: [f.fx, f.fy],
-        })
-        .collect()
 }
 
 /// Total momentum per unit depth (kg·m/s per m) of the fluid, `ρ_f h² c Σ c_i f_i`, plus
@@ -192,30 +133,6 @@ pub fn total_momentum(
         p[1] += m * s.vy;
     }
     p
-}
-
-/// Writes the final particle states and forces, every value in the shortest decimal form
-/// that reads back to the same bits (for comparisons between runs).
-fn write_particles_csv(
-    path: &std::path::Path,
-    states: &[ParticleState],
-    forces: &[HydroForce],
-) -> Result<(), WriteError> {
-    atomic::write(path, |w| {
-        use std::io::Write;
-        writeln!(
-            w,
-            "id,x_m,y_m,vx_m_s,vy_m_s,omega_rad_s,radius_m,fx_n_m,fy_n_m,torque_n"
-        )?;
-        for (k, (s, f)) in states.iter().zip(forces).enumerate() {
-            writeln!(
-                w,
-                "{k},{},{},{},{},{},{},{},{},{}",
-                s.x, s.y, s.vx, s.vy, s.omega, s.radius, f.fx, f.fy, f.torque
-            )?;
-        }
-        Ok(())
-    })
 }
 
 /// Runs the coupled scene over `svc`, writing into `opts.out`. `scene_hash` is the hash
@@ -809,18 +726,9 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
     if let Some(tr) = tracks {
         keep_first(&mut failure, tr.finish());
     }
-    // Every frame of the run, those written before a resume included (names sort by step).
-    let mut frames: Vec<std::path::PathBuf> = std::fs::read_dir(out.join("frames"))
-        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
-        .unwrap_or_default();
-    frames.retain(|p| p.extension().is_some_and(|e| e == "png"));
-    frames.sort();
-    if !frames.is_empty() {
-        let t = Instant::now();
-        let animated = figures::animate(&frames, &out.join("animation.gif"), ANIMATION_DELAY_MS);
-        keep_first(&mut failure, animated);
-        samples.pictures += t.elapsed().as_secs_f64();
-    }
+    let t = Instant::now();
+    keep_first(&mut failure, animate_frames(out));
+    samples.pictures += t.elapsed().as_secs_f64();
     let analysis_wall_s = before.analysis_s + samples.analysis;
     let pictures_wall_s = before.pictures_s + samples.pictures;
     let checkpoints_wall_s = before.checkpoints_s + samples.checkpoints;

@@ -8,6 +8,7 @@ pub mod checkpoint;
 pub mod collision;
 pub mod coupled;
 pub mod coupled_error;
+pub mod coupled_output;
 pub mod coupled_summary;
 pub mod coverage;
 pub mod fluid;
