@@ -1,6 +1,7 @@
 //! The lattice's static description: its size, solid nodes and side conditions, and where
 //! the population arriving at a node along each direction comes from.
 
+use crate::boundary::bounce_back;
 use crate::boundary::bouzidi::WallLinks;
 use crate::boundary::Edge;
 use crate::lattice::{CX, CY, Q};
@@ -160,16 +161,22 @@ impl Geometry {
 
     /// Where the population arriving at fluid node `(x, y)` along `c_i` comes from: the
     /// node `x − c_i` (wrapped across periodic sides), a static solid node there, or the
-    /// side the link crosses (a link crossing two sides takes the rule of the top or
-    /// bottom side).
+    /// side the link crosses. A diagonal link of a corner node crosses two sides at the
+    /// corner point and takes [`bounce_back::corner`]'s rule: the top or bottom side's,
+    /// except that a wall at rest wins over a moving wall.
     #[inline]
     pub fn link(&self, x: usize, y: usize, i: usize) -> Link {
         let (nx, ny) = (self.nx as isize, self.ny as isize);
         let (sx, sy) = self.source(x, y, i);
-        if sy < 0 {
-            Link::Side(self.bottom[x])
-        } else if sy >= ny {
-            Link::Side(self.top[x])
+        if sy < 0 || sy >= ny {
+            let end = if sy < 0 { self.bottom[x] } else { self.top[x] };
+            Link::Side(if sx < 0 {
+                bounce_back::corner(end, self.left[y])
+            } else if sx >= nx {
+                bounce_back::corner(end, self.right[y])
+            } else {
+                end
+            })
         } else if sx < 0 {
             Link::Side(self.left[y])
         } else if sx >= nx {
