@@ -4,9 +4,9 @@
     python3 scripts/cavity_convergence.py run N U_LAT [--sq S]   # one case, results/<case>.json
     python3 scripts/cavity_convergence.py table                  # the table of docs/validation.md
 
-Each case is a unit square of N x N nodes (N odd, so that both centrelines pass through
-node centres), lid speed 1 m/s, viscosity 1e-3 m^2/s (Re 1000), lattice lid speed U_LAT
-(c = 1/U_LAT m/s), MRT defaults, run by `lbm-service run --threads 1` to
+Each case is scenarios/cavity/re1000.toml (unit square, lid speed 1 m/s, viscosity
+1e-3 m^2/s, MRT defaults) on N x N nodes (N odd, so that both centrelines pass through
+node centres) at lattice lid speed U_LAT (c = 1/U_LAT m/s), run by `lbm-service run --threads 1` to
 max|du|/max|u| < 1e-7 per 1000 steps. The probes sample the centrelines at the node
 centres, so every sample is a node value; an extremum is that of the quartic through the
 five nodes around the extreme node. References: Botella & Peyret (1998),
@@ -14,7 +14,7 @@ reference/botella_peyret1998_cavity_re1000.csv. Richardson extrapolation and the
 order follow Celik et al. (2008), J. Fluids Eng. 130:078001, doi:10.1115/1.2960953, for
 the three finest grids of a lid speed (refinement ratios N2/N1, N3/N2).
 """
-import argparse, csv, json, math, os, subprocess, sys
+import argparse, csv, json, math, os, re, subprocess
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS = os.path.join(ROOT, "out", "cavity_convergence")
@@ -22,39 +22,20 @@ QUANTITIES = ("u_min", "v_max", "v_min", "psi_min")
 
 
 def scene(n, ulat, sq=None):
+    """scenarios/cavity/re1000.toml on n x n nodes at lattice lid speed ulat, its probes at
+    the node centres of the two centrelines (as lbm-service/tests/cavity_botella.rs)."""
+    text = open(os.path.join(ROOT, "scenarios", "cavity", "re1000.toml")).read()
     h = 1.0 / n
-    mrt = f"\n[fluid.mrt]\ns_q = {sq!r}\n" if sq is not None else ""
-    return f"""title = "cavity Re 1000, {n}x{n}, lattice lid speed {ulat}"
-[run]
-steps = 20000000
-steady = {{ tolerance = 1e-7, check_every_steps = 1000 }}
-[fluid]
-nodes_x = {n}
-nodes_y = {n}
-spacing_m = {h!r}
-lattice_speed_m_s = {1.0 / ulat!r}
-density_kg_m3 = 1000.0
-viscosity_m2_s = 0.001
-collision = "mrt"
-[fluid.boundaries]
-left = {{ kind = "wall" }}
-right = {{ kind = "wall" }}
-bottom = {{ kind = "wall" }}
-top = {{ kind = "moving_wall", velocity_m_s = [1.0, 0.0] }}
-{mrt}
-[[probe]]
-name = "u_vertical"
-from_m = [0.5, {0.5 * h!r}]
-to_m = [0.5, {1 - 0.5 * h!r}]
-points = {n}
-[[probe]]
-name = "v_horizontal"
-from_m = [{0.5 * h!r}, 0.5]
-to_m = [{1 - 0.5 * h!r}, 0.5]
-points = {n}
-[output]
-series_every_steps = 1000
-"""
+    a, b = 0.5 * h, 1 - 0.5 * h
+    title = f'"lid-driven cavity, Re 1000, {n}x{n}, lattice lid speed {ulat}"'
+    for key, value in (("title", title), ("steps", "20000000"), ("nodes_x", n), ("nodes_y", n), ("spacing_m", repr(h)),
+                       ("lattice_speed_m_s", repr(1.0 / ulat)), ("points", n)):
+        text = re.sub(rf"^{key} = .*$", f"{key} = {value}", text, flags=re.M)
+    ends = iter([f"[0.5, {a!r}]", f"[0.5, {b!r}]", f"[{a!r}, 0.5]", f"[{b!r}, 0.5]"])
+    text = re.sub(r"^(from_m|to_m) = .*$", lambda m: f"{m.group(1)} = {next(ends)}", text, flags=re.M)
+    if sq is not None:
+        text = text.replace("[fluid.boundaries]", f"[fluid.mrt]\ns_q = {sq!r}\n\n[fluid.boundaries]")
+    return text
 
 
 def reference():

@@ -3,8 +3,8 @@
 //! centreline velocities and the stream-function minimum, from
 //! `reference/botella_peyret1998_cavity_re1000.csv`.
 //!
-//! The scene is that of `scripts/cavity_convergence.py` (which runs the grid and lid-speed
-//! study of docs/validation.md): N × N nodes with N odd, so that both centrelines pass
+//! The scene is `scenarios/cavity/re1000.toml` as `scripts/cavity_convergence.py` (which
+//! runs the grid and lid-speed study of docs/validation.md) resizes it: N × N nodes, N odd, so that both centrelines pass
 //! through node centres, and probes at those centres; an extremum is that of the quartic
 //! through the five nodes around the extreme node. Bounds: the measured error plus about
 //! half (docs/validation.md), far below what the first-order corner error gave
@@ -12,43 +12,29 @@
 
 mod common;
 
-use common::{scene_from, scratch, Table};
+use common::{scenario, scratch, Table};
 use lbm::run::{run_fluid, RunOptions, Status};
+use scene::Scene;
 
-fn cavity_scene(n: usize, u_lat: f64) -> String {
+/// `scenarios/cavity/re1000.toml` on `n × n` nodes at lattice lid speed `u_lat`, its
+/// probes at the node centres of the two centrelines.
+fn cavity_scene(n: usize, u_lat: f64) -> Scene {
+    let mut scene = scenario("cavity/re1000.toml");
     let h = 1.0 / n as f64;
+    let fluid = scene.fluid.as_mut().expect("fluid");
+    (fluid.nodes_x, fluid.nodes_y, fluid.spacing_m) = (n, n, h);
+    fluid.lattice_speed_m_s = 1.0 / u_lat;
+    scene.run.steps = Some(20_000_000);
+    scene.title = format!("lid-driven cavity, Re 1000, {n}x{n}, lattice lid speed {u_lat}");
     let (a, b) = (0.5 * h, 1.0 - 0.5 * h);
-    format!(
-        r#"title = "cavity Re 1000, {n}x{n}, lattice lid speed {u_lat}"
-[run]
-steps = 20000000
-steady = {{ tolerance = 1e-7, check_every_steps = 1000 }}
-[fluid]
-nodes_x = {n}
-nodes_y = {n}
-spacing_m = {h:?}
-lattice_speed_m_s = {c:?}
-density_kg_m3 = 1000.0
-viscosity_m2_s = 0.001
-collision = "mrt"
-[fluid.boundaries]
-left = {{ kind = "wall" }}
-right = {{ kind = "wall" }}
-bottom = {{ kind = "wall" }}
-top = {{ kind = "moving_wall", velocity_m_s = [1.0, 0.0] }}
-[[probe]]
-name = "u_vertical"
-from_m = [0.5, {a:?}]
-to_m = [0.5, {b:?}]
-points = {n}
-[[probe]]
-name = "v_horizontal"
-from_m = [{a:?}, 0.5]
-to_m = [{b:?}, 0.5]
-points = {n}
-"#,
-        c = 1.0 / u_lat
-    )
+    for p in &mut scene.probe {
+        (p.from_m, p.to_m) = match p.name.as_str() {
+            "u_vertical" => ([0.5, a], [0.5, b]),
+            _ => ([a, 0.5], [b, 0.5]),
+        };
+        p.points = n;
+    }
+    scene
 }
 
 /// The extreme value (`sign` +1 maximum, −1 minimum) of the quartic through the five
@@ -84,7 +70,7 @@ fn extremum(s: &[f64], v: &[f64], sign: f64) -> f64 {
 fn relative_errors(n: usize, u_lat: f64) -> [f64; 4] {
     let out = scratch(&format!("botella{n}"));
     let summary = run_fluid(
-        &scene_from(&cavity_scene(n, u_lat)),
+        &cavity_scene(n, u_lat),
         &RunOptions {
             out: out.clone(),
             progress: false,
