@@ -134,7 +134,10 @@ def table(args):
     for fn in sorted(os.listdir(RESULTS)):
         if fn.endswith(".json") and "_sq" not in fn:
             n, u = fn[1:-5].split("_u")
-            cases.setdefault(float(u), {})[int(n)] = json.load(open(os.path.join(RESULTS, fn)))
+            case = json.load(open(os.path.join(RESULTS, fn)))
+            if case["status"] == "converged":
+                cases.setdefault(float(u), {})[int(n)] = case
+    limits = {}
     for u in sorted(cases, reverse=True):
         grids = sorted(cases[u])
         print(f"\nlattice lid speed {u} (Ma {u * math.sqrt(3):.3f})")
@@ -157,6 +160,15 @@ def table(args):
             print("| observed order | | | " + " | ".join(f"{extra[q][0]:.2f}" for q in QUANTITIES) + " |")
             print("| extrapolated | | | " + " | ".join(
                 f"{extra[q][1]:.5f} ({100 * (extra[q][1] / ref[q] - 1):+.3f} %)" for q in QUANTITIES) + " |")
+            limits[u] = {q: extra[q][1] for q in QUANTITIES}
+    if len(limits) >= 2:
+        # The grid limits of the two slowest lid speeds, extrapolated to Ma -> 0 assuming an
+        # error proportional to Ma^2.
+        u1, u2 = sorted(limits)[:2]
+        k = (u2 / u1) ** 2 - 1
+        mach = {q: limits[u1][q] + (limits[u1][q] - limits[u2][q]) / k for q in QUANTITIES}
+        print(f"\ngrid limits of lid speeds {u2} and {u1} extrapolated as Ma^2 to Ma -> 0: " + ", ".join(
+            f"{q} {mach[q]:.5f} ({100 * (mach[q] / ref[q] - 1):+.3f} %)" for q in QUANTITIES))
 
 
 if __name__ == "__main__":
