@@ -40,6 +40,8 @@
 
 mod exchange;
 
+use rayon::prelude::*;
+
 use crate::boundary::bouzidi::WallLinks;
 use crate::fluid::Fluid;
 use crate::geometry::Geometry;
@@ -102,6 +104,8 @@ pub struct GrainWalls {
     /// The static solid nodes.
     static_solid: Vec<bool>,
     grains: Vec<Grain>,
+    /// Each grain's solid nodes before its last remapping (storage reused by the next).
+    previous: Vec<Vec<u32>>,
     /// How many grains cover each node.
     cover: Vec<u16>,
     /// The grain that last covered each node.
@@ -132,6 +136,7 @@ impl GrainWalls {
             static_walls: geo.walls.clone(),
             static_solid: geo.solid.clone(),
             grains: vec![Grain::default(); n],
+            previous: vec![Vec::new(); n],
             cover: vec![0; nodes],
             owner: vec![u32::MAX; nodes],
             mark: vec![false; nodes],
@@ -159,19 +164,30 @@ impl GrainWalls {
                 touched.push(n);
             }
         };
-        for (g, d) in disks.iter().enumerate() {
-            let at = [d.x, d.y, d.radius];
-            let grain = &mut self.grains[g];
-            if grain.at == Some(at) {
-                continue;
-            }
+        // Each grain maps itself, in parallel, keeping its last nodes in `previous`; the
+        // counts and owners then change in grain order, as one thread would change them.
+        let static_solid = &self.static_solid;
+        let moved: Vec<bool> = self
+            .grains
+            .par_iter_mut()
+            .zip(self.previous.par_iter_mut())
+            .zip(disks.par_iter())
+            .map(|((grain, previous), d)| {
+                if grain.at == Some([d.x, d.y, d.radius]) {
+                    return false;
+                }
+                std::mem::swap(previous, &mut grain.cells);
+                map_grain(geo, static_solid, d, grain);
+                true
+            })
+            .collect();
+        for (g, _) in moved.iter().enumerate().filter(|m| *m.1) {
             record.remapped += 1;
-            for &n in &grain.cells {
+            for &n in &self.previous[g] {
                 self.cover[n as usize] -= 1;
                 touch(n);
             }
-            map_grain(geo, &self.static_solid, d, grain);
-            for &n in &grain.cells {
+            for &n in &self.grains[g].cells {
                 self.cover[n as usize] += 1;
                 self.owner[n as usize] = g as u32;
                 touch(n);
