@@ -135,15 +135,23 @@ fn coefficients_follow_the_loads() {
 
 /// Schäfer & Turek's benchmark 2D-1 (`scenarios/channel/cylinder_re20.toml`, D/h = 20)
 /// with `obstacle_boundary = boundary`, refined `refine` times (nodes × refine, spacing /
-/// refine, lattice speed kept, so τ and the steps grow with it; 60 000 steps × refine, 60
-/// s of flow). Returns `(c_D, c_L, Δp)` and the reference intervals `[lower, upper]` of
-/// `reference/schafer_turek1996_cylinder_2d1.csv` in the same order.
+/// refine, lattice speed kept, so τ and the steps grow with it) and its lattice speed
+/// `lattice_speed_m_s` multiplied by `slow` (the lattice velocities, hence the Mach number,
+/// divided by `slow`, τ − ½ too; the time step divided by `slow`): 60 000 × refine × slow
+/// steps, 60 s of flow. Returns `(c_D, c_L, Δp)` and the reference intervals `[lower,
+/// upper]` of `reference/schafer_turek1996_cylinder_2d1.csv` in the same order. `s_q`, if
+/// given, replaces the MRT energy-flux rate (`[fluid.mrt] s_q`).
 ///
 /// `Δp = p(0.15, 0.2) − p(0.25, 0.2)`, the pressures at the cylinder's front and back: each
 /// extrapolated linearly along x to the surface point from the two nearest fluid columns
 /// (the solid nodes carry no pressure), averaged over the two rows either side of y = 0.2
 /// (the point lies half-way between them), an error of second order in h.
-fn cylinder(boundary: &str, refine: usize) -> ([f64; 3], [[f64; 2]; 3]) {
+fn cylinder(
+    boundary: &str,
+    refine: usize,
+    slow: usize,
+    s_q: Option<f64>,
+) -> ([f64; 3], [[f64; 2]; 3]) {
     let root = common::workspace();
     let mut scene = common::scenario("channel/cylinder_re20.toml");
     let section = scene.fluid.as_mut().expect("[fluid]");
@@ -154,10 +162,20 @@ fn cylinder(boundary: &str, refine: usize) -> ([f64; 3], [[f64; 2]; 3]) {
     section.nodes_x *= refine;
     section.nodes_y *= refine;
     section.spacing_m /= refine as f64;
+    section.lattice_speed_m_s *= slow as f64;
+    section.mrt.s_q = s_q.or(section.mrt.s_q);
     let section = &*section;
     let mut fluid = Fluid::from_scene(section);
-    for _ in 0..60_000 * refine {
+    let steps = 60_000 * refine * slow;
+    // c_D 5 s of flow before the end: how steady the loads read at the end are.
+    let mut cd_before = f64::NAN;
+    for step in 1..=steps {
         fluid.step();
+        if step == steps - steps / 12 {
+            cd_before = lbm::obstacle_loads::loads(&fluid, section)[0]
+                .cd
+                .expect("c_D");
+        }
     }
     let load = lbm::obstacle_loads::loads(&fluid, section)[0];
     let (cd, cl) = (load.cd.expect("c_D"), load.cl.expect("c_L"));
@@ -215,12 +233,15 @@ fn cylinder(boundary: &str, refine: usize) -> ([f64; 3], [[f64; 2]; 3]) {
         }
     };
     println!(
-        "{boundary}, D/h = {}: c_D = {cd:.4} ({:+.2} %), c_L = {cl:.5} ({:+.2} %), Δp = {dp:.4} \
-         Pa ({:+.2} %) against the intervals {reference:?}",
+        "{boundary}, D/h = {}, lattice speed × {slow} (τ = {:.4}, s_q = {s_q:?}): c_D = {cd:.4} ({:+.2} %), \
+         c_L = {cl:.5} ({:+.2} %), Δp = {dp:.4} Pa ({:+.2} %) against the intervals \
+         {reference:?}; c_D changed by {:.1e} (relative) over the last 5 s",
         20 * refine,
+        fluid.tau(),
         100.0 * rel(cd, reference[0]),
         100.0 * rel(cl, reference[1]),
         100.0 * rel(dp, reference[2]),
+        cd / cd_before - 1.0,
     );
     ([cd, cl, dp], reference)
 }
@@ -233,7 +254,7 @@ fn cylinder(boundary: &str, refine: usize) -> ([f64; 3], [[f64; 2]; 3]) {
 #[test]
 #[ignore]
 fn cylinder_in_a_channel_at_re_20_against_schafer_turek() {
-    let ([cd, cl, _], [d, l, _]) = cylinder("staircase", 1);
+    let ([cd, cl, _], [d, l, _]) = cylinder("staircase", 1, 1, None);
     assert!(cd > 0.95 * d[0] && cd < 1.05 * d[1], "c_D = {cd}");
     assert!(cl > 0.85 * l[0] && cl < 1.15 * l[1], "c_L = {cl}");
 }
@@ -245,7 +266,7 @@ fn cylinder_in_a_channel_at_re_20_against_schafer_turek() {
 #[test]
 #[ignore]
 fn cylinder_with_bouzidi_walls_at_20_nodes_per_diameter() {
-    let ([cd, cl, dp], [d, l, p]) = cylinder("bouzidi", 1);
+    let ([cd, cl, dp], [d, l, p]) = cylinder("bouzidi", 1, 1, None);
     assert!(cd > 0.975 * d[0] && cd < 1.025 * d[1], "c_D = {cd}");
     assert!(cl > 0.95 * l[0] && cl < 1.05 * l[1], "c_L = {cl}");
     assert!(dp > 0.97 * p[0] && dp < 1.03 * p[1], "Δp = {dp}");
@@ -258,8 +279,23 @@ fn cylinder_with_bouzidi_walls_at_20_nodes_per_diameter() {
 #[test]
 #[ignore]
 fn cylinder_with_bouzidi_walls_at_40_nodes_per_diameter() {
-    let ([cd, cl, dp], [d, l, p]) = cylinder("bouzidi", 2);
+    let ([cd, cl, dp], [d, l, p]) = cylinder("bouzidi", 2, 1, None);
     assert!(cd > 0.9825 * d[0] && cd < 1.0175 * d[1], "c_D = {cd}");
     assert!(cl > 0.98 * l[0] && cl < 1.02 * l[1], "c_L = {cl}");
     assert!(dp > 0.98 * p[0] && dp < 1.02 * p[1], "Δp = {dp}");
+}
+
+/// D/h = 20 at half the lattice velocity (lattice speed 10 m/s: peak Ma 0.052, τ = 0.56,
+/// 120 000 steps for the same 60 s of flow): with [`cylinder_with_bouzidi_walls_at_20_nodes_per_diameter`]
+/// it separates the compressibility error (of order Ma², a quarter of it left here) from
+/// what does not depend on the Mach number (docs/validation.md). About 10 minutes on the
+/// loaded host: `cargo test --release -p lbm-service --test obstacle_loads -- --ignored
+/// --nocapture bouzidi_walls_at_half_the_lattice_velocity`.
+#[test]
+#[ignore]
+fn cylinder_with_bouzidi_walls_at_half_the_lattice_velocity() {
+    let ([cd, cl, dp], [d, l, p]) = cylinder("bouzidi", 1, 2, None);
+    assert!(cd > 0.975 * d[0] && cd < 1.025 * d[1], "c_D = {cd}");
+    assert!(cl > 0.95 * l[0] && cl < 1.05 * l[1], "c_L = {cl}");
+    assert!(dp > 0.97 * p[0] && dp < 1.03 * p[1], "Δp = {dp}");
 }
