@@ -137,8 +137,8 @@ fn coefficients_follow_the_loads() {
 /// with `obstacle_boundary = boundary`, refined `refine` times (nodes × refine, spacing /
 /// refine, lattice speed kept, so τ and the steps grow with it) and its lattice speed
 /// `lattice_speed_m_s` multiplied by `slow` (the lattice velocities, hence the Mach number,
-/// divided by `slow`, τ − ½ too; the time step divided by `slow`): 60 000 × refine × slow
-/// steps, 60 s of flow. Returns `(c_D, c_L, Δp)` and the reference intervals `[lower,
+/// divided by `slow`, τ − ½ too; the time step divided by `slow`), run for `seconds` of
+/// flow (1000 × refine × slow steps a second). Returns `(c_D, c_L, Δp)` and the reference intervals `[lower,
 /// upper]` of `reference/schafer_turek1996_cylinder_2d1.csv` in the same order. `s_q`, if
 /// given, replaces the MRT energy-flux rate (`[fluid.mrt] s_q`).
 ///
@@ -151,6 +151,7 @@ fn cylinder(
     refine: usize,
     slow: usize,
     s_q: Option<f64>,
+    seconds: usize,
 ) -> ([f64; 3], [[f64; 2]; 3]) {
     let root = common::workspace();
     let mut scene = common::scenario("channel/cylinder_re20.toml");
@@ -166,12 +167,12 @@ fn cylinder(
     section.mrt.s_q = s_q.or(section.mrt.s_q);
     let section = &*section;
     let mut fluid = Fluid::from_scene(section);
-    let steps = 60_000 * refine * slow;
+    let steps = 1000 * refine * slow * seconds;
     // c_D 5 s of flow before the end: how steady the loads read at the end are.
     let mut cd_before = f64::NAN;
     for step in 1..=steps {
         fluid.step();
-        if step == steps - steps / 12 {
+        if step == steps - 5000 * refine * slow {
             cd_before = lbm::obstacle_loads::loads(&fluid, section)[0]
                 .cd
                 .expect("c_D");
@@ -235,7 +236,7 @@ fn cylinder(
     println!(
         "{boundary}, D/h = {}, lattice speed × {slow} (τ = {:.4}, s_q = {s_q:?}): c_D = {cd:.4} ({:+.2} %), \
          c_L = {cl:.5} ({:+.2} %), Δp = {dp:.4} Pa ({:+.2} %) against the intervals \
-         {reference:?}; c_D changed by {:.1e} (relative) over the last 5 s",
+         {reference:?}; c_D changed by {:.1e} (relative) over the last 5 s of {seconds} s",
         20 * refine,
         fluid.tau(),
         100.0 * rel(cd, reference[0]),
@@ -246,6 +247,21 @@ fn cylinder(
     ([cd, cl, dp], reference)
 }
 
+/// Asserts that each of `(c_D, c_L, Δp)` lies within `bounds[k]` (relative) outside its
+/// reference interval.
+fn assert_within(([cd, cl, dp], [d, l, p]): ([f64; 3], [[f64; 2]; 3]), bounds: [f64; 3]) {
+    for (name, v, [lo, hi], b) in [
+        ("c_D", cd, d, bounds[0]),
+        ("c_L", cl, l, bounds[1]),
+        ("Δp", dp, p, bounds[2]),
+    ] {
+        assert!(
+            v > (1.0 - b) * lo && v < (1.0 + b) * hi,
+            "{name} = {v} outside [{lo}, {hi}] by more than {b}"
+        );
+    }
+}
+
 /// The staircase cylinder at D/h = 20: the drag within 5 % of the interval and the lift
 /// within 15 %, the size of the error a staircase boundary leaves at 20 nodes per diameter
 /// (its effective diameter is off by a fraction of a node, first order in h). About 3
@@ -254,7 +270,7 @@ fn cylinder(
 #[test]
 #[ignore]
 fn cylinder_in_a_channel_at_re_20_against_schafer_turek() {
-    let ([cd, cl, _], [d, l, _]) = cylinder("staircase", 1, 1, None);
+    let ([cd, cl, _], [d, l, _]) = cylinder("staircase", 1, 1, None, 60);
     assert!(cd > 0.95 * d[0] && cd < 1.05 * d[1], "c_D = {cd}");
     assert!(cl > 0.85 * l[0] && cl < 1.15 * l[1], "c_L = {cl}");
 }
@@ -262,14 +278,11 @@ fn cylinder_in_a_channel_at_re_20_against_schafer_turek() {
 /// The same with interpolated bounce-back (`obstacle_boundary = "bouzidi"`), D/h = 20.
 /// Measured (docs/validation.md): c_D +1.70 %, c_L −1.68 %, Δp +1.92 % outside the
 /// intervals; bounds 2.5 %, 5 % and 3 %. About 5 minutes on the loaded host: `cargo test
-/// --release -p lbm-service --test obstacle_loads -- --ignored --nocapture bouzidi_walls_at_20`.
+/// --release -p lbm-service --test obstacle_loads -- --ignored --nocapture bouzidi_walls_at_20_nodes`.
 #[test]
 #[ignore]
 fn cylinder_with_bouzidi_walls_at_20_nodes_per_diameter() {
-    let ([cd, cl, dp], [d, l, p]) = cylinder("bouzidi", 1, 1, None);
-    assert!(cd > 0.975 * d[0] && cd < 1.025 * d[1], "c_D = {cd}");
-    assert!(cl > 0.95 * l[0] && cl < 1.05 * l[1], "c_L = {cl}");
-    assert!(dp > 0.97 * p[0] && dp < 1.03 * p[1], "Δp = {dp}");
+    assert_within(cylinder("bouzidi", 1, 1, None, 60), [0.025, 0.05, 0.03]);
 }
 
 /// The same at D/h = 40 (8 times the work of D/h = 20). Measured (docs/validation.md):
@@ -279,23 +292,49 @@ fn cylinder_with_bouzidi_walls_at_20_nodes_per_diameter() {
 #[test]
 #[ignore]
 fn cylinder_with_bouzidi_walls_at_40_nodes_per_diameter() {
-    let ([cd, cl, dp], [d, l, p]) = cylinder("bouzidi", 2, 1, None);
-    assert!(cd > 0.9825 * d[0] && cd < 1.0175 * d[1], "c_D = {cd}");
-    assert!(cl > 0.98 * l[0] && cl < 1.02 * l[1], "c_L = {cl}");
-    assert!(dp > 0.98 * p[0] && dp < 1.02 * p[1], "Δp = {dp}");
+    assert_within(cylinder("bouzidi", 2, 1, None, 60), [0.0175, 0.02, 0.02]);
+}
+
+/// The D/h = 20 Bouzidi cylinder run for 150 s of flow instead of 60: the loads still move
+/// by 0.08 % between 60 and 100 s (a slow settling after the start), so the comparison at
+/// half the lattice velocity is made on runs of 150 s. Measured (docs/validation.md): c_D
+/// +1.79 %, c_L −1.22 %, Δp +2.01 % outside the intervals; the bounds of the 60 s test.
+/// About 2 minutes on the loaded host: `cargo test --release -p lbm-service --test obstacle_loads --
+/// --ignored --nocapture bouzidi_walls_at_20_for_150_s`.
+#[test]
+#[ignore]
+fn cylinder_with_bouzidi_walls_at_20_for_150_s() {
+    assert_within(cylinder("bouzidi", 1, 1, None, 150), [0.025, 0.05, 0.03]);
 }
 
 /// D/h = 20 at half the lattice velocity (lattice speed 10 m/s: peak Ma 0.052, τ = 0.56,
-/// 120 000 steps for the same 60 s of flow): with [`cylinder_with_bouzidi_walls_at_20_nodes_per_diameter`]
+/// 300 000 steps for 150 s of flow): with [`cylinder_with_bouzidi_walls_at_20_for_150_s`]
 /// it separates the compressibility error (of order Ma², a quarter of it left here) from
-/// what does not depend on the Mach number (docs/validation.md). About 10 minutes on the
-/// loaded host: `cargo test --release -p lbm-service --test obstacle_loads -- --ignored
+/// what does not depend on the Mach number (docs/validation.md). Measured: c_D +0.94 %, c_L
+/// within its interval, Δp +1.27 %; bounds 1.5 %, 5 %, 2 %. About 3 minutes on the loaded
+/// host: `cargo test --release -p lbm-service --test obstacle_loads -- --ignored
 /// --nocapture bouzidi_walls_at_half_the_lattice_velocity`.
 #[test]
 #[ignore]
 fn cylinder_with_bouzidi_walls_at_half_the_lattice_velocity() {
-    let ([cd, cl, dp], [d, l, p]) = cylinder("bouzidi", 1, 2, None);
-    assert!(cd > 0.975 * d[0] && cd < 1.025 * d[1], "c_D = {cd}");
-    assert!(cl > 0.95 * l[0] && cl < 1.05 * l[1], "c_L = {cl}");
-    assert!(dp > 0.97 * p[0] && dp < 1.03 * p[1], "Δp = {dp}");
+    assert_within(cylinder("bouzidi", 1, 2, None, 150), [0.015, 0.05, 0.02]);
+}
+
+/// The same at half the lattice velocity with `s_q = 0.5`, which keeps Λ = (τ − ½)(1/s_q −
+/// ½) at the D/h = 20 run's 0.09 (τ = 0.62 there with the default `s_q` = 0.8): a steady
+/// solution of the lattice Boltzmann equation at fixed Λ, Re and grid differs through
+/// the Mach number to leading order, so this run's change against the D/h = 20 run of 150
+/// s is the compressibility error, where
+/// [`cylinder_with_bouzidi_walls_at_half_the_lattice_velocity`] also moves Λ (to 0.045)
+/// and with it the walls. Measured: c_D +0.84 %, c_L −0.86 %, Δp +0.50 %; bounds 1.25 %, 2
+/// %, 1 %. About 3 minutes on the loaded host: `cargo test
+/// --release -p lbm-service --test obstacle_loads -- --ignored --nocapture
+/// bouzidi_walls_at_fixed_lambda_and_half_the_lattice_velocity`.
+#[test]
+#[ignore]
+fn cylinder_with_bouzidi_walls_at_fixed_lambda_and_half_the_lattice_velocity() {
+    assert_within(
+        cylinder("bouzidi", 1, 2, Some(0.5), 150),
+        [0.0125, 0.02, 0.01],
+    );
 }
