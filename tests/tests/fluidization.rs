@@ -219,7 +219,7 @@ fn interpolated_coupling_measures_the_bed() {
     assert!((h0 - 14.0e-3).abs() < 2.0 * D, "H_0 = {h0}");
     let phi = vti_field(&dir.join("fluid_final.vti"), "solid_fraction");
     assert!(phi.iter().all(|&v| v == 0.0 || v == 1.0));
-    assert!(phi.iter().any(|&v| v == 1.0));
+    assert!(phi.contains(&1.0));
     last_profile_is_the_final_field(&dir.0);
 }
 
