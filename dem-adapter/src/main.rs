@@ -281,7 +281,8 @@ fn deposit_cmd(
             &packing.disks,
             Colouring::Radius,
             [width, h],
-        )?;
+        )
+        .map_err(|e| picture::failure(&e, "--png a path"))?;
     }
     println!(
         "{}: N = {}, H_0 = {:.2} mm, Φ_0 = {:.4}, settled after {} steps ({:.3} s simulated, {:.1} s wall, {})",
@@ -372,7 +373,8 @@ fn run_cmd(scene: &Path, out: &Path, backend: &Option<String>) -> Result<(), Any
             &disks,
             colouring,
             [width, h],
-        )?;
+        )
+        .map_err(|e| picture::failure(&e, "--out a directory"))?;
     }
     let st = dem.stats();
     let summary = serde_json::json!({

@@ -128,7 +128,7 @@ pub fn run(args: &NetworkArgs) -> Result<(), String> {
             width_px: 1600,
         },
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| dem::output::picture::failure(&e, "--out a path"))?;
     eprintln!(
         "{} contacts, largest normal force {max:.3e} N/m → {}",
         segments.len(),

@@ -103,6 +103,27 @@ impl FigureError {
             _ => None,
         }
     }
+
+    /// [`full_disk_advice`] for this failure: `None` for a figure that could not be drawn,
+    /// or written for another reason than a full disk.
+    pub fn full_disk_advice(&self, elsewhere: &str) -> Option<String> {
+        self.io_error().and_then(|e| full_disk_advice(e, elsewhere))
+    }
+}
+
+/// What to do about a file that could not be written because the disk (or the quota) is
+/// full, the one write failure a user can mend: "the disk is full: free some space on it,
+/// or give `elsewhere` on another disk" (`elsewhere` names the option that moves the
+/// output, e.g. "--out a directory"); `None` for other failures. Both programs append it to
+/// their messages about every output they write, pictures included, so that they give the
+/// same advice in the same words.
+pub fn full_disk_advice(e: &std::io::Error, elsewhere: &str) -> Option<String> {
+    match e.kind() {
+        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => Some(format!(
+            "the disk is full: free some space on it, or give {elsewhere} on another disk"
+        )),
+        _ => None,
+    }
 }
 
 #[cfg(test)]
@@ -126,5 +147,30 @@ mod tests {
         let encoding = FigureError::png(path, png::EncodingError::LimitsExceeded);
         assert!(matches!(encoding, FigureError::Encode { .. }), "{encoding}");
         assert!(encoding.io_error().is_none());
+    }
+
+    /// The advice names the full disk and the option that moves the output, for a full
+    /// disk or quota alone.
+    #[test]
+    fn full_disk_advice_is_given_for_a_full_disk_alone() {
+        let path = Path::new("a.png");
+        for kind in [
+            std::io::ErrorKind::StorageFull,
+            std::io::ErrorKind::QuotaExceeded,
+        ] {
+            let e = FigureError::png(path, png::EncodingError::IoError(kind.into()));
+            let advice = e.full_disk_advice("--out a directory").expect("advice");
+            assert_eq!(
+                advice,
+                "the disk is full: free some space on it, or give --out a directory on another disk"
+            );
+        }
+        let denied = FigureError::png(
+            path,
+            png::EncodingError::IoError(std::io::ErrorKind::PermissionDenied.into()),
+        );
+        assert_eq!(denied.full_disk_advice("--out a directory"), None);
+        let encoding = FigureError::png(path, png::EncodingError::LimitsExceeded);
+        assert_eq!(encoding.full_disk_advice("--out a directory"), None);
     }
 }

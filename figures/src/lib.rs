@@ -29,7 +29,7 @@ mod testing;
 
 pub use animate::animate;
 pub use colormap::viridis;
-pub use error::FigureError;
+pub use error::{full_disk_advice, FigureError};
 pub use field_map::{field_map, FieldMap};
 pub use force_network::{force_network, ForceNetwork};
 pub use packing::{packing, Packing};

@@ -347,3 +347,57 @@ fn coupled_checkpoint_on_a_filling_disk_leaves_no_partial_directory() {
     );
     assert_nothing_left(&f, &id);
 }
+
+/// Runs `dem-adapter network` in the namespace, its picture on a tmpfs of 4 KB.
+const NETWORK_SCRIPT: &str = r#"
+set -u
+mkdir -p "$DIR/disk" && mount -t tmpfs -o size=4k tmpfs "$DIR/disk" || exit 92
+"$DEM" network "$SCENE" --states "$STATES" --out "$DIR/disk/network.png" > "$DIR/log" 2>&1
+echo $? > "$DIR/rc"
+ls -A "$DIR/disk" > "$DIR/left"
+"#;
+
+/// Regression (issue 11): a picture of `dem-adapter` on a full disk said only "cannot
+/// write …: No space left on device", without the advice `lbm-service` gives for its
+/// pictures; it now gives the same advice, from the same function, and leaves no file.
+#[test]
+fn adapter_picture_on_a_full_disk_says_what_to_do() {
+    if !private_mounts_or_skip("adapter_picture_on_a_full_disk_says_what_to_do") {
+        return;
+    }
+    let dir = Scratch::new("full-disk-picture");
+    let scene = coupled_box(&dir.0, "box", 32, 100, "series_every_steps = 100");
+    let states = dir.join("particles_final.csv");
+    std::fs::write(
+        &states,
+        "id,x_m,y_m,vx_m_s,vy_m_s,omega_rad_s,radius_m,fx_n_m,fy_n_m,torque_n\n\
+         0,0.016,0.016,0,0,0,0.004,0,0,0\n",
+    )
+    .expect("states");
+    let mut sh = Command::new("unshare");
+    sh.args(["-rm", "sh", "-c", NETWORK_SCRIPT])
+        .env("DEM", binary("dem-adapter"))
+        .env("SCENE", &scene)
+        .env("STATES", &states)
+        .env("DIR", &dir.0);
+    let (st, text) = Proc::spawn(&mut sh)
+        .wait_for(Duration::from_secs(60))
+        .expect("the picture's command ends");
+    let log = std::fs::read_to_string(dir.join("log")).unwrap_or_default();
+    assert!(
+        st.success(),
+        "the namespace script failed ({st}): {text}{log}"
+    );
+    let rc: i32 = lines(&dir.join("rc"))[0].trim().parse().expect("exit code");
+    assert_eq!(rc, 1, "{log}");
+    assert!(
+        log.contains("network.png")
+            && log.contains("No space left on device")
+            && log.contains(
+                "(the disk is full: free some space on it, or give --out a path on another disk)"
+            ),
+        "the error does not say what to do: {log}"
+    );
+    let left = lines(&dir.join("left"));
+    assert!(left.is_empty(), "left on the full disk: {left:?}");
+}

@@ -14,6 +14,16 @@ pub enum Colouring<'a> {
     Speed(&'a [[f64; 2]]),
 }
 
+/// The message of a picture that could not be written, with the advice both programs give
+/// for a full disk ([`figures::full_disk_advice`]; `elsewhere` names the option that moves
+/// the picture, e.g. "--png a path").
+pub fn failure(e: &FigureError, elsewhere: &str) -> String {
+    match e.full_disk_advice(elsewhere) {
+        Some(advice) => format!("{e} ({advice})"),
+        None => e.to_string(),
+    }
+}
+
 /// Picture width (pixels).
 pub const WIDTH_PX: u32 = 1600;
 
@@ -63,4 +73,32 @@ pub fn write_png(
             width_px: WIDTH_PX,
         },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression (issue 11): a picture on a full disk said only "cannot write …: No space
+    /// left on device"; it now gives the advice lbm-service gives, in the same words.
+    #[test]
+    fn a_picture_on_a_full_disk_gives_the_advice() {
+        let e = FigureError::Write {
+            path: "out/packing.png".into(),
+            source: std::io::ErrorKind::StorageFull.into(),
+        };
+        let said = failure(&e, "--out a directory");
+        assert!(said.starts_with("cannot write out/packing.png: "), "{said}");
+        assert!(
+            said.ends_with(
+                "(the disk is full: free some space on it, or give --out a directory on another disk)"
+            ),
+            "{said}"
+        );
+        let other = FigureError::Write {
+            path: "out/packing.png".into(),
+            source: std::io::ErrorKind::PermissionDenied.into(),
+        };
+        assert_eq!(failure(&other, "--out a directory"), other.to_string());
+    }
 }

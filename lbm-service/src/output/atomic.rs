@@ -26,22 +26,27 @@ pub struct WriteError {
     pub source: std::io::Error,
 }
 
-/// What to do about `e`, for the failures a user can mend: a full disk or quota. Every
-/// output writer of the run appends it to its message ([`figure_remedy`] for pictures).
-pub(crate) fn remedy(e: &std::io::Error) -> &'static str {
-    match e.kind() {
-        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => {
-            " (the disk is full: free some space on it, or give --out a directory on another \
-             disk; what the run wrote before is kept)"
-        }
-        _ => "",
-    }
+/// What to do about `e`, for the failures a user can mend: a full disk or quota
+/// ([`figures::full_disk_advice`], the advice `dem-adapter` gives too), empty for others.
+/// Every output writer of the run appends it to its message ([`figure_remedy`] for
+/// pictures).
+pub(crate) fn remedy(e: &std::io::Error) -> String {
+    in_parentheses(figures::full_disk_advice(e, OUT_ELSEWHERE))
 }
 
 /// [`remedy`] for a picture that could not be written (empty for one that could not be
 /// drawn).
-pub(crate) fn figure_remedy(e: &figures::FigureError) -> &'static str {
-    e.io_error().map_or("", remedy)
+pub(crate) fn figure_remedy(e: &figures::FigureError) -> String {
+    in_parentheses(e.full_disk_advice(OUT_ELSEWHERE))
+}
+
+/// Where a run's outputs go instead, for [`figures::full_disk_advice`].
+const OUT_ELSEWHERE: &str = "--out a directory";
+
+fn in_parentheses(advice: Option<String>) -> String {
+    advice.map_or(String::new(), |a| {
+        format!(" ({a}; what the run wrote before is kept)")
+    })
 }
 
 fn partial(path: &Path) -> PathBuf {
