@@ -36,14 +36,17 @@ pub fn disk_area_below(y: f64, r: f64, h: f64) -> f64 {
 pub fn measure(disks: &[[f64; 3]], width: f64, column_width: f64) -> BedMeasure {
     let ncol = ((width / column_width).floor() as usize).max(1);
     let cw = width / ncol as f64;
-    let mut top = vec![f64::NAN; ncol];
+    // The highest centre of each column that holds a disk, in column order: memory grows
+    // with the disks, not with the container (a wide one has billions of columns).
+    let mut top = std::collections::BTreeMap::<usize, f64>::new();
     for d in disks {
         let c = ((d[0] / cw).floor().max(0.0) as usize).min(ncol - 1);
-        if top[c].is_nan() || d[1] > top[c] {
-            top[c] = d[1];
+        let t = top.entry(c).or_insert(d[1]);
+        if t.is_nan() || d[1] > *t {
+            *t = d[1];
         }
     }
-    let used: Vec<f64> = top.into_iter().filter(|t| !t.is_nan()).collect();
+    let used: Vec<f64> = top.into_values().filter(|t| !t.is_nan()).collect();
     let h = if used.is_empty() {
         0.0
     } else {
@@ -67,6 +70,20 @@ mod tests {
         assert!((disk_area_below(0.0, 1.0, 2.0) - a).abs() < 1e-15);
         assert_eq!(disk_area_below(0.0, 1.0, -2.0), 0.0);
         assert!((disk_area_below(0.0, 1.0, 0.0) - a / 2.0).abs() < 1e-15);
+    }
+
+    /// Regression (issue 11): a container of 1e7 m asked for 5e9 columns (a 40 GB
+    /// allocation, aborted); the columns that hold no disk now take no memory, and the
+    /// measure is that of the same bed in a narrow container.
+    #[test]
+    fn a_wide_container_measures_its_bed_without_a_column_per_grain_width() {
+        let disks: Vec<[f64; 3]> = (0..10)
+            .map(|k| [0.001 + 0.002 * k as f64, 0.001, 0.001])
+            .collect();
+        let wide = measure(&disks, 1e7 * 0.002, 0.002);
+        let narrow = measure(&disks, 0.02, 0.002);
+        assert_eq!(wide.bed_height, narrow.bed_height);
+        assert_eq!(wide.columns, narrow.columns);
     }
 
     #[test]

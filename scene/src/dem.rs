@@ -255,6 +255,11 @@ fn default_max_overlap() -> f64 {
     0.2
 }
 
+/// The largest container side, m: a granular bed of a kilometre is far beyond what a 2D
+/// DEM of grains runs, so a larger value is a units error (and the engines' grids over the
+/// container, e.g. the bed's columns one grain wide, grow with it).
+pub const MAX_CONTAINER_M: f64 = 1000.0;
+
 fn in_range(
     key: &str,
     v: f64,
@@ -348,8 +353,19 @@ impl DemSection {
         if let Some(kt) = c.tangential_regularization_n_s_m2 {
             positive("dem.contact.tangential_regularization_n_s_m2", kt)?;
         }
-        positive("dem.container.width_m", self.container.width_m)?;
-        positive("dem.container.height_m", self.container.height_m)?;
+        for (key, v) in [
+            ("dem.container.width_m", self.container.width_m),
+            ("dem.container.height_m", self.container.height_m),
+        ] {
+            in_range(
+                key,
+                v,
+                0.0,
+                MAX_CONTAINER_M,
+                true,
+                "to the container's size in metres, e.g. 0.2216",
+            )?;
+        }
         if let Some(skin) = self.neighbor_skin_m {
             positive("dem.neighbor_skin_m", skin)?;
         }
@@ -492,6 +508,32 @@ mod tests {
             Err(SceneError::Invalid { key, .. }) => assert_eq!(key, "dem.contact.restitution"),
             other => panic!("expected an Invalid error, got {other:?}"),
         }
+    }
+
+    /// Regression (issue 11): a container of 1e100 m passed `check`, then the cell list
+    /// panicked (index out of bounds) and one of 1e7 m aborted on a 40 GB allocation (the
+    /// bed's columns one grain wide).
+    #[test]
+    fn refuses_a_container_beyond_a_kilometre() {
+        for (width, height) in [
+            (1e100, 0.25),
+            (1e7, 0.25),
+            (0.2216, 1e4),
+            (0.2216, f64::NAN),
+        ] {
+            let mut s = section();
+            s.container.width_m = width;
+            s.container.height_m = height;
+            match s.validate(Path::new(".")) {
+                Err(SceneError::Invalid { key, .. }) => {
+                    assert!(key.starts_with("dem.container."), "{key}")
+                }
+                other => panic!("{width} × {height}: expected an Invalid error, got {other:?}"),
+            }
+        }
+        let mut s = section();
+        s.container.width_m = MAX_CONTAINER_M;
+        assert!(s.validate(Path::new(".")).is_ok());
     }
 
     #[test]

@@ -8,7 +8,8 @@
 //!
 //! Both `lbm-service check` and `dem-adapter check` must end within a time limit with exit
 //! code 0 or 1, print no panic, and on a refusal print an error line that says something.
-//! A few accepted mutants of the cavity then run five steps, under the same rules.
+//! A few accepted mutants of the cavity then run five steps, and a few of the deposition
+//! (DEM-only, shortened to 0.5 ms) run with `dem-adapter run`, under the same rules.
 //!
 //! The generator is a fixed-seed SplitMix64, so a failure reproduces; the message gives the
 //! seed, the mutant's number, its mutations and its text. `CHIMNEY_FUZZ_SEED` and
@@ -25,7 +26,7 @@ use chimney_tests::{binary, workspace, Scratch};
 const SEED: u64 = 0x5CE4_E0F2_2024_0001;
 /// Mutants per seed scene in the default run; each is checked by both binaries.
 const MUTANTS_PER_SEED: usize = 150;
-/// Accepted cavity mutants that are also run.
+/// Accepted cavity mutants that are also run, and as many deposition mutants.
 const RUNS: usize = 5;
 /// Longest a `check` may take; far beyond the few milliseconds one needs.
 const CHECK_LIMIT: Duration = Duration::from_secs(20);
@@ -470,7 +471,12 @@ fn mutated_scenes_never_panic_hang_or_abort_in_check_and_short_runs() {
             "sedimentation/quick_re0_5.toml",
             seed("sedimentation/quick_re0_5.toml", |t| t),
         ),
-        ("packings/S1.toml", seed("packings/S1.toml", |t| t)),
+        (
+            "packings/S1.toml (0.5 ms)",
+            seed("packings/S1.toml", |t| {
+                t.replace("duration_s = 1.5", "duration_s = 0.0005")
+            }),
+        ),
     ];
     let lbm = binary("lbm-service");
     let dem = binary("dem-adapter");
@@ -478,7 +484,7 @@ fn mutated_scenes_never_panic_hang_or_abort_in_check_and_short_runs() {
     let scene = scratch.join("scene.toml");
     let mut rng = Rng(seed_value);
     let mut faults = Vec::new();
-    let (mut checks, mut accepted, mut runs) = (0, 0, 0);
+    let (mut checks, mut accepted, mut runs, mut dem_runs) = (0, 0, 0, 0);
     let t0 = Instant::now();
     let mut slowest = Duration::ZERO;
     for (name, text) in &seeds {
@@ -488,6 +494,7 @@ fn mutated_scenes_never_panic_hang_or_abort_in_check_and_short_runs() {
             std::fs::write(&scene, &m.text).expect("write the mutant");
             let mut lbm_ok = false;
             let mut lbm_out = String::new();
+            let mut dem_out = None;
             for (bin, what) in [(&lbm, "lbm-service check"), (&dem, "dem-adapter check")] {
                 let ended = bounded(
                     Command::new(bin).arg("check").arg(&scene),
@@ -504,6 +511,8 @@ fn mutated_scenes_never_panic_hang_or_abort_in_check_and_short_runs() {
                         if what.starts_with("lbm") {
                             lbm_ok = true;
                             lbm_out = e.output.clone();
+                        } else {
+                            dem_out = Some(e.output.clone());
                         }
                     }
                 }
@@ -542,18 +551,44 @@ fn mutated_scenes_never_panic_hang_or_abort_in_check_and_short_runs() {
                     let _ = std::fs::remove_dir_all(&out);
                 }
             }
+            // A few accepted deposition mutants run (regression, issue 11: a container of
+            // 1e100 m passed `check`, then `dem-adapter run` panicked in the cell list), if
+            // small: at most 1e5 DEM steps (the seed runs 80) of at most 10 000 disks.
+            let small_dem = dem_out.as_deref().is_some_and(|o| {
+                let steps = reported(o, "Δt_D").map(|dt| 0.0005 / dt);
+                steps.is_some_and(|s| s <= 1e5)
+                    && reported(o, "particles").is_some_and(|n| n <= 1e4)
+            });
+            if small_dem && name.starts_with("packings") && dem_runs < max_runs {
+                let out = scratch.join(&format!("dem-run-{index}"));
+                let ended = bounded(
+                    Command::new(&dem)
+                        .arg("run")
+                        .arg(&scene)
+                        .arg("--out")
+                        .arg(&out),
+                    &scratch.0,
+                    RUN_LIMIT,
+                );
+                dem_runs += 1;
+                if let Some(f) = fault(&ended, RUN_LIMIT) {
+                    faults.push(report(&m, seed_value, "dem-adapter run", &f));
+                }
+                let _ = std::fs::remove_dir_all(&out);
+            }
         }
     }
     eprintln!(
-        "{} mutants, {checks} checks ({accepted} accepted), {runs} runs, {:.1} s, slowest check {slowest:?}",
+        "{} mutants, {checks} checks ({accepted} accepted), {runs} fluid runs, {dem_runs} DEM runs, {:.1} s, slowest check {slowest:?}",
         seeds.len() * per_seed,
         t0.elapsed().as_secs_f64()
     );
     let heads: Vec<&str> = faults.iter().filter_map(|f| f.lines().next()).collect();
     assert!(
         faults.is_empty(),
-        "{} of {checks} checks and {runs} runs failed:\n{}\n\nthe first ones in full:\n{}",
+        "{} of {checks} checks and {} runs failed:\n{}\n\nthe first ones in full:\n{}",
         faults.len(),
+        runs + dem_runs,
         heads.join("\n"),
         faults
             .iter()
@@ -565,5 +600,9 @@ fn mutated_scenes_never_panic_hang_or_abort_in_check_and_short_runs() {
     assert!(
         runs > 0,
         "no accepted cavity mutant was small enough to run"
+    );
+    assert!(
+        dem_runs > 0,
+        "no accepted deposition mutant was small enough to run"
     );
 }
