@@ -67,6 +67,10 @@ pub enum ServeError {
         /// Particles in the run.
         count: usize,
     },
+    /// The scene does not fit the particles (`output.track_particles` lists one the
+    /// packing lacks).
+    #[error(transparent)]
+    Scene(#[from] scene::SceneError),
     /// The handshake failed (the service died, hung or did not connect).
     #[error("handshake with the LBM service failed: {0}")]
     Handshake(HandshakeError),
@@ -173,6 +177,8 @@ pub fn coupled_model(
             });
         }
     }
+    // The service writes the tracks; both sides' `check` refuse an id the run lacks.
+    scene.output.validate_particles(model.len())?;
     Ok(model)
 }
 

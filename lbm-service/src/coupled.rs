@@ -305,17 +305,7 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
         None => crate::run::initial_states(fl)?,
         Some(_) => None,
     };
-    if let Some(&id) = scene
-        .output
-        .track_particles
-        .iter()
-        .find(|&&id| id >= particle_count)
-    {
-        return Err(CoupledError::UnknownTrackedParticle {
-            id,
-            count: particle_count,
-        });
-    }
+    scene.output.validate_particles(particle_count)?;
     let peer = svc.handshake(&Expected {
         particle_count,
         scene_hash,

@@ -110,6 +110,17 @@ fn scene_particles(scene: &Scene, scene_path: &Path) -> Result<SceneParticles, S
     }
 }
 
+/// The particle count of a coupled scene, after checking what depends on it
+/// ([`scene::output::OutputSection::validate_particles`]: `check` refuses what `run` would).
+pub fn check_particles(scene: &Scene, scene_path: &Path) -> Result<usize, String> {
+    let count = scene_particles(scene, scene_path)?.count;
+    scene
+        .output
+        .validate_particles(count)
+        .map_err(|e| format!("scene file {}: {e}", scene_path.display()))?;
+    Ok(count)
+}
+
 fn adapter_program(args: &CoupledArgs) -> Result<PathBuf, String> {
     if let Some(p) = &args.dem_command {
         return Ok(p.clone());

@@ -69,14 +69,10 @@ pub enum CoupledError {
         /// The adapter's first step.
         found: u64,
     },
-    /// `output.track_particles` names a particle the packing lacks.
-    #[error("scene key `output.track_particles` lists particle {id}, but the run has {count} particles (ids 0..{count})")]
-    UnknownTrackedParticle {
-        /// The listed id.
-        id: usize,
-        /// Particles in the run.
-        count: usize,
-    },
+    /// The scene does not fit the particles (`output.track_particles` names a particle
+    /// the packing lacks).
+    #[error(transparent)]
+    Scene(#[from] scene::SceneError),
 }
 
 impl From<HandshakeError> for CoupledError {

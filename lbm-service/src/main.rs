@@ -196,6 +196,8 @@ fn check(path: &Path) -> Result<(), String> {
                 "  coupling         {method}, R_h = {} R",
                 c.hydraulic_radius_factor
             );
+            let count = coupled_cli::check_particles(&scene, path)?;
+            println!("  particles        {count}");
         }
     }
     Ok(())

@@ -107,6 +107,21 @@ impl OutputSection {
         Ok(())
     }
 
+    /// Checks what depends on the run's particle count, known once the packing is loaded:
+    /// `track_particles` must list particles the run has (ids `0..count`). Both programs'
+    /// `check` call it, so that they refuse what the run would.
+    pub fn validate_particles(&self, count: usize) -> Result<(), SceneError> {
+        match self.track_particles.iter().find(|&&id| id >= count) {
+            Some(id) => Err(SceneError::invalid(
+                "output.track_particles",
+                id,
+                format!("the run has {count} particles (ids 0..{count})"),
+                "list ids of the packing's particles in `output.track_particles`",
+            )),
+            None => Ok(()),
+        }
+    }
+
     /// Coupling steps between checkpoints, if checkpoints are made by step count.
     pub fn checkpoint_steps(&self) -> Option<u64> {
         self.checkpoint_every_steps.filter(|&n| n > 0)

@@ -343,7 +343,8 @@ fn low_re_with_interpolated_walls_matches_faxen_confined_drag() {
     );
 }
 
-/// A tracked id beyond the packing is refused before anything runs.
+/// A tracked id beyond the packing is refused before anything runs, and by `check` of
+/// both programs (regression, issue 11: `check` accepted it, `run` refused it).
 #[test]
 fn unknown_tracked_particle_is_refused() {
     let dir = Scratch::new("sed-bad-track");
@@ -366,6 +367,17 @@ fn unknown_tracked_particle_is_refused() {
     let (status, out) = run_within(&mut cmd, Duration::from_secs(60));
     assert!(!status.success());
     assert!(out.contains("output.track_particles"), "{out}");
+    for program in ["lbm-service", "dem-adapter"] {
+        let (status, out) = run_within(
+            Command::new(binary(program)).arg("check").arg(&bad),
+            Duration::from_secs(60),
+        );
+        assert_eq!(status.code(), Some(1), "{program} check: {out}");
+        assert!(
+            out.contains("output.track_particles") && out.contains("has 1 particles"),
+            "{program} check: {out}"
+        );
+    }
     let dup = text.replace("track_particles = [3]", "track_particles = [0, 0]");
     let err = Scene::from_toml_str(&dup, &dir.join("dup.toml")).unwrap_err();
     assert!(err.to_string().contains("output.track_particles"), "{err}");
