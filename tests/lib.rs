@@ -357,3 +357,100 @@ pub fn max_or_nan(values: impl IntoIterator<Item = f64>) -> f64 {
         }
     })
 }
+
+/// `summary.json` of the run directory `out`; `log` (what the run said) is shown if it is
+/// missing or does not parse.
+pub fn read_summary(out: &Path, log: &str) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("summary.json"))
+        .unwrap_or_else(|e| panic!("summary.json: {e}: {log}"));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("summary.json: {e}: {text}"))
+}
+
+/// Every file and directory under `dir` whose name ends in `.partial`, recursively (a
+/// checkpoint's partial directory as well as a file's temporary).
+pub fn partials(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        if p.to_string_lossy().ends_with(".partial") {
+            out.push(p.clone());
+        }
+        if p.is_dir() {
+            out.extend(partials(&p));
+        }
+    }
+    out
+}
+
+/// Whether `path` is a whole file of its kind: VTK closed by its end tag, PNG by IEND,
+/// anything else not empty.
+pub fn complete(path: &Path) -> bool {
+    let Ok(bytes) = std::fs::read(path) else {
+        return false;
+    };
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("vti" | "vtp") => bytes.ends_with(b"</VTKFile>\n"),
+        // The IEND chunk (its length, type and CRC) closes every PNG.
+        Some("png") => bytes.len() > 12 && &bytes[bytes.len() - 8..bytes.len() - 4] == b"IEND",
+        _ => !bytes.is_empty(),
+    }
+}
+
+/// The outputs an interrupted coupled run with pictures writes at its end, besides
+/// `summary.json`.
+pub const INTERRUPT_FINALS: [&str; 6] = [
+    "series.csv",
+    "fluid_final.vti",
+    "particles_final.vtp",
+    "particles_final.csv",
+    "velocity.png",
+    "force_network.png",
+];
+
+/// What a coupled run interrupted by SIGINT/SIGTERM keeps (README, "Exit status"): its
+/// `summary` says `interrupted` without an error, [`INTERRUPT_FINALS`] are whole in
+/// `finals` (the run directory, or a copy of its finals), and the run directory `out` holds
+/// the checkpoint of the step it stopped at, both halves and the manifest. `log` is shown
+/// when a check fails.
+pub fn assert_kept_after_interrupt(
+    summary: &serde_json::Value,
+    finals: &Path,
+    out: &Path,
+    log: &str,
+) {
+    assert_eq!(summary["status"], "interrupted", "{summary}\n{log}");
+    assert!(summary["error"].is_null(), "{summary}");
+    for name in INTERRUPT_FINALS {
+        assert!(
+            complete(&finals.join(name)),
+            "{name} missing or cut off: {log}"
+        );
+    }
+    let steps = summary["steps"].as_u64().expect("steps");
+    let checkpoint = summary["last_checkpoint"]
+        .as_str()
+        .unwrap_or_else(|| panic!("no checkpoint at the interrupt: {summary}"));
+    assert_eq!(checkpoint, format!("checkpoints/step_{steps}"), "{summary}");
+    for name in ["fluid.bin", "dem.bin", "manifest.json"] {
+        assert!(
+            out.join(checkpoint).join(name).is_file(),
+            "{checkpoint} lacks {name}"
+        );
+    }
+}
+
+/// Whether process `pid` has installed a handler for SIGINT (`SigCgt` in
+/// `/proc/PID/status`): from then on SIGINT cannot kill it before it decides what to do,
+/// so that a test signalling a program that has just started tests the program, not the
+/// moment before its `main` runs.
+pub fn catches_sigint(pid: u32) -> bool {
+    let Ok(status) = std::fs::read_to_string(format!("/proc/{pid}/status")) else {
+        return false;
+    };
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("SigCgt:"))
+        .and_then(|mask| u64::from_str_radix(mask.trim(), 16).ok())
+        // Signal n is bit n − 1; SIGINT is 2.
+        .is_some_and(|mask| mask & (1 << 1) != 0)
+}

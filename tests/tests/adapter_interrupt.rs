@@ -13,13 +13,13 @@
 //! they are skipped and why. Each run has its own run id and scratch directory; whatever a
 //! test does, it ends every process of its runs (`EndRun`, `Proc`).
 
-use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
 use chimney_tests::{
-    binary, coupled_box, lines, pids_with, private_mounts_or_skip, run_files, unique, EndRun, Proc,
-    Scratch,
+    assert_kept_after_interrupt, binary, coupled_box, lines, partials, pids_with,
+    private_mounts_or_skip, read_summary, run_files, unique, EndRun, Proc, Scratch,
+    INTERRUPT_FINALS,
 };
 
 /// The shell run inside the namespace: starts the service, waits for two rows of
@@ -70,49 +70,6 @@ find /dev/shm /tmp/iceoryx2 -type f > "$DIR/resume.after"
 "#
 );
 
-/// The outputs an interrupted run writes at its end, besides `summary.json`.
-const FINALS: [&str; 6] = [
-    "series.csv",
-    "fluid_final.vti",
-    "particles_final.vtp",
-    "particles_final.csv",
-    "velocity.png",
-    "force_network.png",
-];
-
-/// Whether `path` is a whole file of its kind: VTK closed by its end tag, PNG by IEND.
-fn complete(path: &Path) -> bool {
-    let Ok(bytes) = std::fs::read(path) else {
-        return false;
-    };
-    match path.extension().and_then(|e| e.to_str()) {
-        Some("vti" | "vtp") => bytes.ends_with(b"</VTKFile>\n"),
-        // The IEND chunk (its length, type and CRC) closes every PNG.
-        Some("png") => bytes.len() > 12 && &bytes[bytes.len() - 8..bytes.len() - 4] == b"IEND",
-        _ => !bytes.is_empty(),
-    }
-}
-
-fn summary(out: &Path, log: &str) -> serde_json::Value {
-    let text = std::fs::read_to_string(out.join("summary.json"))
-        .unwrap_or_else(|e| panic!("summary.json: {e}: {log}"));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("summary.json: {e}: {text}"))
-}
-
-/// Files and directories under `dir` whose name ends in `.partial`.
-fn partials(dir: &Path) -> Vec<String> {
-    let mut found = Vec::new();
-    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if name.ends_with(".partial") {
-            found.push(e.path().display().to_string());
-        } else if e.path().is_dir() {
-            found.extend(partials(&e.path()));
-        }
-    }
-    found
-}
-
 /// SIGKILLs, on drop, the resumed run's processes (`lbm-service resume OUT` and the adapter
 /// it spawns with `--checkpoint-dir OUT/checkpoints`), which carry another run id.
 struct EndResume(std::path::PathBuf);
@@ -155,7 +112,10 @@ fn interrupted_run(how: &str, order: &str) {
         .env("DIR", &dir.0)
         .env("HOW", how)
         .env("ORDER", order)
-        .env("FINALS", format!("summary.json {}", FINALS.join(" ")));
+        .env(
+            "FINALS",
+            format!("summary.json {}", INTERRUPT_FINALS.join(" ")),
+        );
     let t = Instant::now();
     let mut sh = Proc::spawn(&mut cmd);
     let (st, said) = sh
@@ -179,32 +139,15 @@ fn interrupted_run(how: &str, order: &str) {
     let rc: i32 = lines(&dir.join("rc"))[0].trim().parse().expect("exit code");
     assert_eq!(rc, 0, "an interrupted run exits 0 ({how}, {order}): {log}");
     let first = dir.join("first");
-    let s = summary(&first, &log);
-    assert_eq!(s["status"], "interrupted", "{how} {order}: {s}\n{log}");
-    assert!(s["error"].is_null(), "{s}");
+    let s = read_summary(&first, &log);
+    assert_kept_after_interrupt(&s, &first, &out, &format!("{how} {order}: {log}"));
     assert!(
         log.contains("dem-adapter: served") && log.contains("interrupted"),
         "the adapter ended on the service's stop, with status 0: {log}"
     );
-    for name in FINALS {
-        assert!(
-            complete(&first.join(name)),
-            "{name} missing or cut off: {log}"
-        );
-    }
     let partial = lines(&dir.join("partials"));
     assert!(partial.is_empty(), "left behind: {partial:?}");
     let steps = s["steps"].as_u64().expect("steps");
-    let checkpoint = s["last_checkpoint"]
-        .as_str()
-        .unwrap_or_else(|| panic!("no checkpoint at the interrupt: {s}"));
-    assert_eq!(checkpoint, format!("checkpoints/step_{steps}"), "{s}");
-    for name in ["fluid.bin", "dem.bin", "manifest.json"] {
-        assert!(
-            out.join(checkpoint).join(name).is_file(),
-            "{checkpoint} lacks {name}"
-        );
-    }
     let after = run_files(&dir.join("after"));
     assert!(
         after.is_empty(),
@@ -219,7 +162,7 @@ fn interrupted_run(how: &str, order: &str) {
         .parse()
         .expect("exit code");
     assert_eq!(rc, 0, "the resumed run, interrupted: {resumed_log}");
-    let r = summary(&out, &resumed_log);
+    let r = read_summary(&out, &resumed_log);
     assert_eq!(r["status"], "interrupted", "{r}");
     assert_eq!(r["resumed_from_steps"][0], steps, "{r}");
     assert!(

@@ -14,8 +14,8 @@ use std::process::Command;
 use std::time::Duration;
 
 use chimney_tests::{
-    binary, coupled_box, lines, pids_with, private_mounts_or_skip, run_files, unique, workspace,
-    EndRun, Proc, Scratch,
+    binary, coupled_box, lines, partials, pids_with, private_mounts_or_skip, run_files, unique,
+    workspace, EndRun, Proc, Scratch,
 };
 
 /// Runs the service in the namespace on a tmpfs of `$SIZE` at `$DIR/disk`, then copies the
@@ -107,22 +107,6 @@ fn files(dir: &Path) -> Vec<PathBuf> {
             out.extend(files(&p));
         } else {
             out.push(p);
-        }
-    }
-    out
-}
-
-/// Every file and directory under `dir` whose name ends in `.partial`, recursively (a
-/// checkpoint's partial directory as well as a file's temporary).
-fn partials(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
-        let p = e.path();
-        if p.to_string_lossy().ends_with(".partial") {
-            out.push(p.clone());
-        }
-        if p.is_dir() {
-            out.extend(partials(&p));
         }
     }
     out

@@ -16,14 +16,13 @@
 
 use std::fs::File;
 use std::io::{Read, Write};
-use std::path::Path;
 use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use chimney_tests::{
-    binary, coupled_box, lines, pids_with, private_mounts_or_skip, run_files, unique,
-    wait_for_file, EndRun, Proc, Scratch,
+    assert_kept_after_interrupt, binary, coupled_box, lines, partials, pids_with,
+    private_mounts_or_skip, read_summary, run_files, unique, wait_for_file, EndRun, Proc, Scratch,
 };
 use rustix::pty::{ioctl_tiocgptpeer, openpt, unlockpt, OpenptFlags};
 
@@ -90,19 +89,6 @@ fn capture(mut master: File) -> Arc<Mutex<Vec<u8>>> {
 
 fn text(shown: &Mutex<Vec<u8>>) -> String {
     String::from_utf8_lossy(&shown.lock().expect("terminal buffer")).into_owned()
-}
-
-/// Whether `path` is a whole file of its kind: VTK closed by its end tag, PNG by IEND.
-fn complete(path: &Path) -> bool {
-    let Ok(bytes) = std::fs::read(path) else {
-        return false;
-    };
-    match path.extension().and_then(|e| e.to_str()) {
-        Some("vti" | "vtp") => bytes.ends_with(b"</VTKFile>\n"),
-        // The IEND chunk (its length, type and CRC) closes every PNG.
-        Some("png") => bytes.len() > 12 && &bytes[bytes.len() - 8..bytes.len() - 4] == b"IEND",
-        _ => !bytes.is_empty(),
-    }
 }
 
 /// Regression (issue 11): Ctrl-C at the terminal ended 9 runs in 10 with exit 1, "the DEM
@@ -174,47 +160,15 @@ fn ctrl_c_at_the_terminal_stops_the_coupled_run_and_keeps_its_outputs() {
 
     let rc: i32 = lines(&dir.join("rc"))[0].trim().parse().expect("exit code");
     assert_eq!(rc, 0, "an interrupted run exits 0: {shown}");
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("summary.json"))
-            .unwrap_or_else(|e| panic!("summary.json: {e}: {shown}")),
-    )
-    .expect("summary.json parses");
-    assert_eq!(summary["status"], "interrupted", "{summary}");
+    let summary = read_summary(&out, &shown);
+    assert_kept_after_interrupt(&summary, &out, &out, &shown);
     // The service's stop, not a SIGINT of the adapter's own ("served N coupling steps
     // (interrupted)"), ended the adapter.
     assert!(
         shown.contains("(interrupted (SIGINT/SIGTERM), checkpoint written)"),
         "the adapter was not stopped by the service after its checkpoint: {shown}"
     );
-    for name in [
-        "series.csv",
-        "fluid_final.vti",
-        "particles_final.vtp",
-        "particles_final.csv",
-        "velocity.png",
-        "force_network.png",
-    ] {
-        assert!(
-            complete(&out.join(name)),
-            "{name} missing or cut off: {shown}"
-        );
-    }
-    let checkpoint = summary["last_checkpoint"]
-        .as_str()
-        .unwrap_or_else(|| panic!("no checkpoint at the interrupt: {summary}"));
-    let steps = summary["steps"].as_u64().expect("steps");
-    assert_eq!(checkpoint, format!("checkpoints/step_{steps}"), "{summary}");
-    for name in ["fluid.bin", "dem.bin", "manifest.json"] {
-        assert!(
-            out.join(checkpoint).join(name).is_file(),
-            "{checkpoint} lacks {name}"
-        );
-    }
-    let partial: Vec<_> = std::fs::read_dir(&out)
-        .expect("out")
-        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
-        .filter(|n| n.ends_with(".partial"))
-        .collect();
+    let partial = partials(&out);
     assert!(partial.is_empty(), "left behind: {partial:?}");
 
     assert!(
