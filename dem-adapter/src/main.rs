@@ -437,6 +437,9 @@ fn serve_cmd(
     use protocol::coupling::{AdapterSide, Timeouts};
     use protocol::transport::ipc::{IpcAdapter, IpcConfig};
     use protocol::transport::RunId;
+    // SIGINT/SIGTERM from here on set the interrupt flag instead of killing this process
+    // (the run then ends as an interrupt, whenever the signal came).
+    protocol::interrupt::install();
     // Open our end first: if the scene is refused below, this process exits and the
     // service sees a peer that died at once instead of waiting out the handshake timeout.
     let end = IpcAdapter::open(&RunId::new(run_id)?, &IpcConfig::default())?;

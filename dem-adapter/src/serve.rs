@@ -17,7 +17,9 @@
 //! to report as the adapter's failure, without its final fields. It keeps stepping, its
 //! states flagged `INTERRUPT` ([`AdapterSide::send_states`]), and the service ends the run
 //! as on its own interrupt: a checkpoint, whose half this adapter writes as usual, then a
-//! stop. The same holds when both processes get the signal at once.
+//! stop. The same holds when both processes get the signal at once, and when the signal
+//! comes during the start-up, once the hello is sent; before the service is there, the
+//! adapter ends at once, interrupted (exit status 0).
 
 use std::path::Path;
 
@@ -235,9 +237,24 @@ pub fn serve<T: Transport<Role = AdapterRole>>(
     } else {
         0
     };
-    adapter.announce(
-        &Hello::new(dem.backend_name(), n, scene_hash, particles_hash).with_capabilities(caps),
-    )?;
+    let hello = Hello::new(dem.backend_name(), n, scene_hash, particles_hash);
+    match adapter.announce(&hello.with_capabilities(caps)) {
+        Ok(_) => {}
+        // SIGINT/SIGTERM before the service answered (it was not there yet, or did not
+        // answer the hello within the step timeout): the run is interrupted before it
+        // started, which is no failure of this adapter.
+        Err(HandshakeError::Transport(TransportError::TerminationRequested)) => {
+            return Ok(Served {
+                steps: checkpoints.first_step,
+                reason: "interrupted (SIGINT/SIGTERM) before the LBM service answered the \
+                         handshake: the run did not start"
+                    .into(),
+                interrupted: true,
+                substeps_median_s: 0.0,
+            })
+        }
+        Err(e) => return Err(e.into()),
+    }
     let mut states = vec![ParticleState::default(); n];
     let mut forces = vec![HydroForce::default(); n];
     let mut ext = vec![[0.0; 3]; n];

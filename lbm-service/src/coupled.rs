@@ -260,21 +260,25 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         &mut summary_file,
     );
     // A run that failed before its summary was written (a refused or vanished adapter at
-    // the handshake, a checkpoint that does not fit) still says so in summary.json.
-    if let (Err(e), Some(file), Some(summary)) = (
-        &result,
-        summary_file.take(),
-        Summary::of_run(scene, Status::Failed, start, 0.0),
-    ) {
-        let summary = Summary {
-            error: Some(e.to_string()),
-            ..summary
-        };
+    // the handshake, a checkpoint that does not fit) still says so in summary.json, and so
+    // does one interrupted before the exchange started (status interrupted, no error).
+    let before_start = match &result {
+        Err(CoupledError::Interrupted) => interrupted_before_start(scene, start),
+        Err(e) => Summary::of_run(scene, Status::Failed, start, 0.0).map(|s| s.failing(Some(e))),
+        Ok(_) => None,
+    };
+    if let (Some(file), Some(summary)) = (summary_file.take(), before_start) {
         if let Err(w) = write_summary(file, &summary) {
             eprintln!("warning: {w}");
         }
     }
     result
+}
+
+/// The summary of a run of `scene` from step `start` interrupted before its exchange
+/// started ([`CoupledError::Interrupted`]): status `interrupted`, no step run, no error.
+pub fn interrupted_before_start(scene: &Scene, start: u64) -> Option<Summary> {
+    Summary::of_run(scene, Status::Interrupted, start, 0.0)
 }
 
 /// [`run_coupled_from`] once `summary.json` is reserved; `summary_file` is taken when the
@@ -434,7 +438,10 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
     // send) still lets the run close its files and write its summary below.
     let exchanged = (|| -> Result<(), CoupledError> {
         loop {
-            let received = if interrupting {
+            // The first states follow the accepted hello at once: an interrupt that came
+            // during the handshake waits for them, so that the run ends with the adapter's
+            // particles, not with none.
+            let received = if interrupting || done == start {
                 despite_termination(slow.step, || svc.recv_states(&mut states))
             } else {
                 svc.recv_states(&mut states)
@@ -848,13 +855,13 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
     };
     let summary = CoupledSummary {
         fluid: Summary {
-            error: failure.as_ref().map(|e| e.to_string()),
             // Throughput over this part's steps and wall time.
             mlups: (n_nodes as f64) * (done - start) as f64 / wall.max(1e-12) / 1e6,
             final_residual: last_residual,
             obstacles: obstacle_loads::loads(&fluid, fl),
             ..Summary::of_run(scene, status, done, before.run_s + wall)
                 .ok_or(CoupledError::NotCoupled)?
+                .failing(failure.as_ref())
         },
         particles: particle_count,
         dem_backend: peer.backend,

@@ -11,7 +11,7 @@ use clap::{Args, ValueEnum};
 use lbm::checkpoint::{load_newest, Restart};
 use lbm::coupled::{run_coupled_from, CoupledSummary};
 use lbm::coupled_error::CoupledError;
-use lbm::run::RunOptions;
+use lbm::run::{FailedSide, Failure, FailureReason, RunOptions};
 use protocol::coupling::{HandshakeError, Refusal, ServiceSide, Timeouts};
 use protocol::messages::{particles_hash, scene_hash};
 use protocol::transport::ipc::{IpcConfig, IpcService};
@@ -152,6 +152,29 @@ fn adapter_hung(e: &CoupledError) -> bool {
     matches!(transport, Some(TransportError::Timeout { .. }))
 }
 
+/// Whether the spawned adapter that exited before it connected was ended by SIGINT or
+/// SIGTERM: in the moment after its start, before its handler is installed, they still
+/// end it. That is an interrupt of the run before it started, not a failure.
+fn interrupted_before_connecting(
+    e: &CoupledError,
+    status: Option<&std::process::ExitStatus>,
+) -> bool {
+    #[cfg(unix)]
+    let by_interrupt = status.is_some_and(|st| {
+        use std::os::unix::process::ExitStatusExt;
+        matches!(st.signal(), Some(libc::SIGINT | libc::SIGTERM))
+    });
+    #[cfg(not(unix))]
+    let by_interrupt = false;
+    by_interrupt
+        && matches!(
+            e,
+            CoupledError::Handshake(HandshakeError::Transport(
+                TransportError::PeerExitedEarly { .. }
+            ))
+        )
+}
+
 /// Ends the child: waits up to `grace` for it to exit on its own, then kills it.
 fn reap(mut child: Child, grace: Duration) -> Option<std::process::ExitStatus> {
     let t = Instant::now();
@@ -200,14 +223,103 @@ fn draw_force_network(args: &CoupledArgs, scene_path: &Path, out: &Path) {
     }
 }
 
-/// Runs a coupled scene; returns its summary.
+/// A spawned adapter that exited with a failure status after the run had ended well.
+struct LateExit(std::process::ExitStatus);
+
+impl std::fmt::Display for LateExit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the DEM adapter exited with {} after the run (the run's results are written; its \
+             own messages, if any, are above)",
+            self.0
+        )
+    }
+}
+
+impl Failure for LateExit {
+    fn failure(&self) -> (FailedSide, FailureReason) {
+        (FailedSide::DemAdapter, FailureReason::ExitStatus)
+    }
+}
+
+/// What the spawned adapter is started with.
+struct Launch<'a> {
+    scene_path: &'a Path,
+    run_id: &'a RunId,
+    /// The run's checkpoint folder, where the run writes checkpoints.
+    checkpoint_dir: Option<&'a Path>,
+    /// The checkpoint's `dem.bin` a resumed run starts from.
+    dem_file: Option<&'a Path>,
+}
+
+/// Lets the adapter check the scene, then starts `dem-adapter serve` in a process group of
+/// its own. `None` where SIGINT/SIGTERM came first (a Ctrl-C reaches the check too, in
+/// this process group, and may have cut it short: that is no refusal): the handshake then
+/// reports the run as interrupted before it started.
+fn spawn_adapter(args: &CoupledArgs, launch: &Launch) -> Result<Option<Child>, String> {
+    if lbm::interrupt::requested() {
+        return Ok(None);
+    }
+    let program = adapter_program(args)?;
+    // Let the adapter check the scene first, so a refusal is reported at once with its
+    // reason rather than as a handshake timeout.
+    let mut check = Command::new(&program);
+    check.arg("check").arg(launch.scene_path);
+    if let Some(b) = &args.backend {
+        check.arg("--backend").arg(b);
+    }
+    let verdict = check
+        .output()
+        .map_err(|e| format!("cannot start the DEM adapter {}: {e}", program.display()))?;
+    if lbm::interrupt::requested() {
+        return Ok(None);
+    }
+    if !verdict.status.success() {
+        let said = String::from_utf8_lossy(&verdict.stderr);
+        return Err(format!(
+            "the DEM adapter refused the scene (`{} check` failed, {}): {}",
+            program.display(),
+            verdict.status,
+            if said.trim().is_empty() {
+                "it printed no reason"
+            } else {
+                said.trim()
+            }
+        ));
+    }
+    let mut cmd = Command::new(&program);
+    cmd.arg("serve")
+        .arg(launch.scene_path)
+        .arg("--run-id")
+        .arg(launch.run_id.as_str());
+    if let Some(b) = &args.backend {
+        cmd.arg("--backend").arg(b);
+    }
+    if let Some(dir) = launch.checkpoint_dir {
+        cmd.arg("--checkpoint-dir").arg(dir);
+    }
+    if let Some(f) = launch.dem_file {
+        cmd.arg("--resume").arg(f);
+    }
+    // Its own process group: Ctrl-C at the terminal reaches the service alone, which then
+    // finishes the step, checkpoints and stops the adapter.
+    #[cfg(unix)]
+    std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+    cmd.spawn()
+        .map(Some)
+        .map_err(|e| format!("cannot start the DEM adapter {}: {e}", program.display()))
+}
+
+/// Runs a coupled scene; returns its summary, or `None` when SIGINT/SIGTERM came before
+/// the exchange started (`summary.json` says `interrupted`; nothing was computed).
 pub fn run(
     scene: &Scene,
     scene_path: &Path,
     out: PathBuf,
     quiet: bool,
     args: &CoupledArgs,
-) -> Result<CoupledSummary, String> {
+) -> Result<Option<CoupledSummary>, String> {
     run_from(scene, scene_path, out, quiet, args, None)
 }
 
@@ -254,13 +366,14 @@ pub fn load_resume(dir: &Path) -> Result<(Scene, PathBuf, Restart), String> {
     Ok((scene, scene_path, restart))
 }
 
-/// Continues the coupled run in `args.dir` from its newest checkpoint.
+/// Continues the coupled run in `args.dir` from its newest checkpoint; `None` as for
+/// [`run`].
 pub fn resume(
     scene: &Scene,
     scene_path: &Path,
     restart: Restart,
     args: &ResumeArgs,
-) -> Result<CoupledSummary, String> {
+) -> Result<Option<CoupledSummary>, String> {
     eprintln!(
         "resuming {} from {} (step {})",
         args.dir.display(),
@@ -290,7 +403,7 @@ fn run_from(
     quiet: bool,
     args: &CoupledArgs,
     restart: Option<Restart>,
-) -> Result<CoupledSummary, String> {
+) -> Result<Option<CoupledSummary>, String> {
     let checkpoint_dir = out.join(protocol::checkpoint::FOLDER);
     let dem_file = restart.as_ref().map(Restart::dem_file);
     let bytes = std::fs::read(scene_path)
@@ -313,57 +426,24 @@ fn run_from(
         spin: SERVICE_SPIN,
         ..IpcConfig::default()
     };
+    // Opening the end puts the interrupt flag in front of iceoryx2's signal handler.
     let mut end = IpcService::open(&run_id, &config).map_err(|e| e.to_string())?;
-    lbm::interrupt::install();
     let child = match args.dem {
         DemMode::Spawn => {
-            let program = adapter_program(args)?;
-            // Let the adapter check the scene first, so a refusal is reported at once
-            // with its reason rather than as a handshake timeout.
-            let mut check = Command::new(&program);
-            check.arg("check").arg(scene_path);
-            if let Some(b) = &args.backend {
-                check.arg("--backend").arg(b);
+            let launch = Launch {
+                scene_path,
+                run_id: &run_id,
+                checkpoint_dir: scene
+                    .output
+                    .checkpoints_enabled()
+                    .then_some(&*checkpoint_dir),
+                dem_file: dem_file.as_deref(),
+            };
+            let child = spawn_adapter(args, &launch)?;
+            if let Some(c) = &child {
+                end.watch_peer_process(c.id() as i32);
             }
-            let verdict = check
-                .output()
-                .map_err(|e| format!("cannot start the DEM adapter {}: {e}", program.display()))?;
-            if !verdict.status.success() {
-                let said = String::from_utf8_lossy(&verdict.stderr);
-                return Err(format!(
-                    "the DEM adapter refused the scene (`{} check` failed, {}): {}",
-                    program.display(),
-                    verdict.status,
-                    if said.trim().is_empty() {
-                        "it printed no reason"
-                    } else {
-                        said.trim()
-                    }
-                ));
-            }
-            let mut cmd = Command::new(&program);
-            cmd.arg("serve")
-                .arg(scene_path)
-                .arg("--run-id")
-                .arg(run_id.as_str());
-            if let Some(b) = &args.backend {
-                cmd.arg("--backend").arg(b);
-            }
-            if scene.output.checkpoints_enabled() {
-                cmd.arg("--checkpoint-dir").arg(&checkpoint_dir);
-            }
-            if let Some(f) = &dem_file {
-                cmd.arg("--resume").arg(f);
-            }
-            // Its own process group: Ctrl-C at the terminal reaches the service alone,
-            // which then finishes the step, checkpoints and stops the adapter.
-            #[cfg(unix)]
-            std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
-            let child = cmd
-                .spawn()
-                .map_err(|e| format!("cannot start the DEM adapter {}: {e}", program.display()))?;
-            end.watch_peer_process(child.id() as i32);
-            Some(child)
+            child
         }
         DemMode::Connect => {
             eprintln!(
@@ -386,6 +466,7 @@ fn run_from(
         progress: !quiet,
     };
     let out_dir = opts.out.clone();
+    let start = restart.as_ref().map_or(0, |r| r.state.step);
     let resolved = resolved_for(scene, scene_path, &opts.out);
     let result = run_coupled_from(
         &resolved,
@@ -396,9 +477,11 @@ fn run_from(
         restart,
     );
     drop(svc);
-    // A hung adapter is killed at once: waiting for it would only delay the report.
+    // A hung adapter is killed at once: waiting for it would only delay the report; so is
+    // one still starting when the run was interrupted before it started.
     let grace = match &result {
         Err(e) if adapter_hung(e) => Duration::ZERO,
+        Err(CoupledError::Interrupted) => Duration::ZERO,
         _ => CHILD_GRACE,
     };
     let child_status = child.map(|c| reap(c, grace));
@@ -408,17 +491,33 @@ fn run_from(
         protocol::transport::ipc::remove_ended_ends(&run_id);
     }
     let child_status = child_status.flatten();
+    let result = match result {
+        Err(e) if interrupted_before_connecting(&e, child_status.as_ref()) => {
+            let summary = lbm::coupled::interrupted_before_start(scene, start);
+            if let Some(Err(w)) = summary.map(|s| lbm::run::rewrite_summary(&out_dir, &s)) {
+                eprintln!("warning: {w}");
+            }
+            Err(CoupledError::Interrupted)
+        }
+        r => r,
+    };
     match result {
-        Ok(s) => {
-            if let Some(st) = child_status {
-                if !st.success() {
-                    return Err(format!("the DEM adapter exited with {st} after the run"));
+        Ok(mut s) => {
+            if let Some(st) = child_status.filter(|st| !st.success()) {
+                let late = LateExit(st);
+                if let Err(w) = s.fail_after(&out_dir, &late) {
+                    eprintln!("warning: {w}");
                 }
+                return Err(late.to_string());
             }
             if scene.output.png && args.dem == DemMode::Spawn {
                 draw_force_network(args, scene_path, &out_dir);
             }
-            Ok(s)
+            Ok(Some(s))
+        }
+        Err(e @ CoupledError::Interrupted) => {
+            eprintln!("{e}; summary.json says interrupted");
+            Ok(None)
         }
         // The adapter's reason names no file: say which one the service read.
         Err(e @ CoupledError::Refused(Refusal::Particles { .. })) => {

@@ -1,12 +1,13 @@
 //! Why a coupled run failed: one variant per cause, each naming the side and the fix.
 
 use protocol::coupling::{HandshakeError, PeerStop, Refusal, StepError};
-use protocol::transport::TransportError;
+use protocol::transport::{Side, TransportError};
 
 use crate::checkpoint::NotWritten;
 use crate::fluidization::control;
 use crate::guard::Divergence;
 use crate::output::atomic::WriteError;
+use crate::run::{FailedSide, Failure, FailureReason};
 
 /// Why a coupled run failed.
 #[derive(Debug, thiserror::Error)]
@@ -14,6 +15,12 @@ pub enum CoupledError {
     /// `[fluid.initial_field]` cannot be used.
     #[error(transparent)]
     InitialField(#[from] crate::initial_field::InitialFieldError),
+    /// SIGINT/SIGTERM came before the DEM adapter's hello: the run is interrupted before
+    /// it started (status `interrupted`, not a failure; nothing was computed).
+    #[error(
+        "interrupted (SIGINT/SIGTERM) before the DEM adapter's hello came: the run did not start"
+    )]
+    Interrupted,
     /// The handshake failed (the DEM adapter died, hung or did not connect).
     #[error("handshake with the DEM adapter failed: {0}")]
     Handshake(HandshakeError),
@@ -77,11 +84,75 @@ pub enum CoupledError {
 
 impl From<HandshakeError> for CoupledError {
     /// A refusal is [`CoupledError::Refused`], so that its message says once what was
-    /// refused and why.
+    /// refused and why; SIGINT/SIGTERM before the hello is [`CoupledError::Interrupted`].
     fn from(e: HandshakeError) -> Self {
         match e {
             HandshakeError::Refused(r) => CoupledError::Refused(r),
+            HandshakeError::Transport(TransportError::TerminationRequested) => {
+                CoupledError::Interrupted
+            }
             e => CoupledError::Handshake(e),
+        }
+    }
+}
+
+/// The side a transport failure is the peer's, or this one's own.
+fn side_of(side: Option<Side>) -> FailedSide {
+    match side {
+        Some(Side::Adapter) => FailedSide::DemAdapter,
+        Some(Side::Service) | None => FailedSide::FluidService,
+    }
+}
+
+/// The side and reason of a transport failure.
+fn transport_failure(e: &TransportError) -> (FailedSide, FailureReason) {
+    let reason = match e {
+        TransportError::PeerDied { .. } => FailureReason::Died,
+        TransportError::PeerGone { .. } => FailureReason::Disconnected,
+        TransportError::Timeout { .. } => FailureReason::Hung,
+        TransportError::NoPeer { .. } => FailureReason::DidNotConnect,
+        TransportError::PeerExitedEarly { .. } => FailureReason::ExitedBeforeConnecting,
+        TransportError::PayloadLength { .. } | TransportError::Malformed { .. } => {
+            FailureReason::Protocol
+        }
+        TransportError::TerminationRequested | TransportError::Ipc { .. } => {
+            FailureReason::Transport
+        }
+    };
+    (side_of(e.peer()), reason)
+}
+
+impl Failure for CoupledError {
+    fn failure(&self) -> (FailedSide, FailureReason) {
+        use FailedSide::{DemAdapter, FluidService};
+        match self {
+            CoupledError::Handshake(HandshakeError::Transport(e)) | CoupledError::Transport(e) => {
+                transport_failure(e)
+            }
+            CoupledError::Exchange(e) => match (e, e.transport()) {
+                (_, Some(t)) => transport_failure(t),
+                (StepError::OutOfOrder { from, .. }, None) => {
+                    (side_of(Some(*from)), FailureReason::Protocol)
+                }
+                _ => (FluidService, FailureReason::Protocol),
+            },
+            CoupledError::Handshake(_) => (FluidService, FailureReason::Protocol),
+            CoupledError::Refused(_) => (DemAdapter, FailureReason::Refused),
+            CoupledError::AdapterStopped(_) => (DemAdapter, FailureReason::Stopped),
+            CoupledError::StartStep { .. } => (DemAdapter, FailureReason::Resume),
+            CoupledError::Diverged(_) => (FluidService, FailureReason::Diverged),
+            CoupledError::Write(_) | CoupledError::Figure(_) | CoupledError::Fluidization(_) => {
+                (FluidService, FailureReason::Output)
+            }
+            CoupledError::Checkpoint(_) => (FluidService, FailureReason::Checkpoint),
+            CoupledError::Populations { .. } | CoupledError::Restore(_) => {
+                (FluidService, FailureReason::Resume)
+            }
+            CoupledError::InitialField(_) | CoupledError::NotCoupled | CoupledError::Scene(_) => {
+                (FluidService, FailureReason::Scene)
+            }
+            // Not a failure: the run's summary says `interrupted`, without a side.
+            CoupledError::Interrupted => (FluidService, FailureReason::Transport),
         }
     }
 }

@@ -4,7 +4,8 @@
 use serde::Serialize;
 
 use crate::fluidization::control::FluidizationSummary;
-use crate::run::Summary;
+use crate::output::atomic::WriteError;
+use crate::run::{rewrite_summary, Failure, Status, Summary};
 
 /// Median time per coupling step of each part, in seconds.
 #[derive(Debug, Clone, Serialize)]
@@ -70,6 +71,22 @@ pub struct CoupledSummary {
     /// The newest checkpoint written, relative to the run directory.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub last_checkpoint: Option<String>,
+}
+
+impl CoupledSummary {
+    /// Records in `out/summary.json` a failure that came after the run had ended well (the
+    /// DEM adapter exited with a failure status): the status becomes `failed`, with the
+    /// failure's message, side and reason, so that the summary says what the exit code
+    /// says.
+    pub fn fail_after(
+        &mut self,
+        out: &std::path::Path,
+        failure: &impl Failure,
+    ) -> Result<(), WriteError> {
+        self.fluid.status = Status::Failed;
+        self.fluid = self.fluid.clone().failing(Some(failure));
+        rewrite_summary(out, self)
+    }
 }
 
 /// Per-step samples of the parts of a coupling step, seconds.

@@ -254,7 +254,6 @@ fn run(
         out: out.clone(),
         progress: !quiet,
     };
-    lbm::interrupt::install();
     let summary = pool(threads)?
         .install(|| lbm::run::run_fluid(&scene, &opts))
         .map_err(|e| e.to_string())?;
@@ -275,8 +274,11 @@ fn run_coupled_scene(
     quiet: bool,
     coupled: &coupled_cli::CoupledArgs,
 ) -> Result<(), String> {
-    let summary =
-        pool(threads)?.install(|| coupled_cli::run(scene, path, out.clone(), quiet, coupled))?;
+    let Some(summary) =
+        pool(threads)?.install(|| coupled_cli::run(scene, path, out.clone(), quiet, coupled))?
+    else {
+        return Ok(());
+    };
     eprintln!("{}", coupled_cli::describe(&summary));
     print_results(scene, &out, true);
     if let Some(f) = &summary.fluidization {
@@ -288,8 +290,11 @@ fn run_coupled_scene(
 /// `lbm-service resume DIR`.
 fn resume(args: &coupled_cli::ResumeArgs) -> Result<(), String> {
     let (scene, path, restart) = coupled_cli::load_resume(&args.dir)?;
-    let summary =
-        pool(args.threads)?.install(|| coupled_cli::resume(&scene, &path, restart, args))?;
+    let Some(summary) =
+        pool(args.threads)?.install(|| coupled_cli::resume(&scene, &path, restart, args))?
+    else {
+        return Ok(());
+    };
     eprintln!("{}", coupled_cli::describe(&summary));
     print_results(&scene, &args.dir, true);
     if let Some(f) = &summary.fluidization {
@@ -373,6 +378,15 @@ fn main() -> ExitCode {
         Command::Run { .. } | Command::Resume(_) | Command::Fluidize(_)
     ) {
         end_quietly_on_closed_pipe();
+    }
+    if matches!(
+        cli.command,
+        Command::Run { .. } | Command::Resume(_) | Command::Fluidize(_)
+    ) {
+        // From here on SIGINT/SIGTERM set the interrupt flag instead of killing the run,
+        // whenever they come: the run then ends as interrupted (before it started, if the
+        // signal came during its start-up).
+        lbm::interrupt::install();
     }
     let result = match cli.command {
         Command::Run {

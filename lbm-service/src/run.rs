@@ -38,6 +38,18 @@ pub enum RunError {
     InitialField(#[from] crate::initial_field::InitialFieldError),
 }
 
+impl Failure for RunError {
+    /// A fluid-only run fails on the fluid service alone.
+    fn failure(&self) -> (FailedSide, FailureReason) {
+        let reason = match self {
+            RunError::Diverged(_) => FailureReason::Diverged,
+            RunError::Write(_) | RunError::Figure(_) => FailureReason::Output,
+            RunError::NoFluid | RunError::InitialField(_) => FailureReason::Scene,
+        };
+        (FailedSide::FluidService, reason)
+    }
+}
+
 /// What ended the run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -53,6 +65,54 @@ pub enum Status {
     /// Another failure stopped the run (a peer died or hung, an output could not be
     /// written): `error` says which; the outputs so far are kept.
     Failed,
+}
+
+/// Which program a failed (or diverged) run failed on, `summary.json`'s `failed_side`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailedSide {
+    /// `lbm-service`: the fluid, its outputs, its scene or checkpoint.
+    FluidService,
+    /// The DEM adapter (`dem-adapter serve`, or another program speaking the protocol).
+    DemAdapter,
+}
+
+/// Why a run failed, in one word of a fixed set: `summary.json`'s `reason` (its `error`
+/// says it in a sentence, with the file or the peer it names).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureReason {
+    /// A guard stopped the fluid (status `diverged`).
+    Diverged,
+    /// An output file or picture could not be written (a full disk, a removed directory).
+    Output,
+    /// A checkpoint could not be written.
+    Checkpoint,
+    /// The checkpoint a run resumes from does not fit it (or the adapter was not given it).
+    Resume,
+    /// The scene cannot be run as it is (found only once the run started).
+    Scene,
+    /// The adapter's process ended without a stop (killed, crashed).
+    Died,
+    /// The spawned adapter exited before it connected.
+    ExitedBeforeConnecting,
+    /// Nothing connected within the handshake timeout.
+    DidNotConnect,
+    /// The peer's process is alive but sent nothing within `peer_timeout_s`.
+    Hung,
+    /// The peer closed its end without a stop.
+    Disconnected,
+    /// The handshake refused the adapter (another scene, other particles, version, …).
+    Refused,
+    /// The adapter stopped the run because of a failure on its side (a DEM blow-up, an
+    /// unusable force, a checkpoint it could not write).
+    Stopped,
+    /// A message broke the protocol (out of order, wrong length, malformed).
+    Protocol,
+    /// The shared-memory transport itself failed.
+    Transport,
+    /// The adapter exited with a failure status after the run had ended.
+    ExitStatus,
 }
 
 /// Contents of `summary.json`.
@@ -98,6 +158,12 @@ pub struct Summary {
     /// (with the file or the peer it names) when it failed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// For a failed or diverged run: the program it failed on.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failed_side: Option<FailedSide>,
+    /// For a failed or diverged run: why, in one word ([`FailureReason`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<FailureReason>,
     /// The loads on the scene's obstacles in the last step, in their order.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub obstacles: Vec<ObstacleLoad>,
@@ -128,9 +194,34 @@ impl Summary {
             vortex_center_m: None,
             vortex_psi_m2_s: None,
             error: None,
+            failed_side: None,
+            reason: None,
             obstacles: Vec::new(),
         })
     }
+
+    /// This summary with `failure`'s message, side and reason (as it was for none).
+    pub fn failing<E: Failure>(self, failure: Option<&E>) -> Self {
+        match failure {
+            Some(e) => {
+                let (side, reason) = e.failure();
+                Summary {
+                    error: Some(e.to_string()),
+                    failed_side: Some(side),
+                    reason: Some(reason),
+                    ..self
+                }
+            }
+            None => self,
+        }
+    }
+}
+
+/// A failure that `summary.json` records: its message (`error`), the side it happened on
+/// (`failed_side`) and its reason in one word (`reason`).
+pub trait Failure: std::fmt::Display {
+    /// The side and the reason.
+    fn failure(&self) -> (FailedSide, FailureReason);
 }
 
 /// Options of a run.
@@ -494,9 +585,10 @@ pub fn run_fluid(scene: &Scene, opts: &RunOptions) -> Result<Summary, RunError> 
         length_si: cav.map(|c| c.1),
         vortex_center_m: vortex.map(|v| [v.x * units.h, v.y * units.h]),
         vortex_psi_m2_s: vortex.map(|v| units.velocity_to_si(v.psi) * units.h),
-        error: failure.as_ref().map(|d| d.to_string()),
         obstacles: obstacle_loads::loads(&fluid, fl),
-        ..Summary::of_run(scene, status, step, wall).ok_or(RunError::NoFluid)?
+        ..Summary::of_run(scene, status, step, wall)
+            .ok_or(RunError::NoFluid)?
+            .failing(failure.as_ref())
     };
     let written = write_summary(summary_file, &summary);
     match failure {
@@ -532,6 +624,15 @@ pub fn reserve_summary(out: &Path) -> Result<Reserved, WriteError> {
 pub fn write_summary(file: Reserved, summary: &impl Serialize) -> Result<(), WriteError> {
     let json = serde_json::to_string_pretty(summary).unwrap_or_default();
     file.write(json.as_bytes())
+}
+
+/// Replaces `out/summary.json` of a run that has ended with `summary`, when what ended it
+/// is known only afterwards (the spawned adapter's exit status).
+pub fn rewrite_summary(out: &Path, summary: &impl Serialize) -> Result<(), WriteError> {
+    let json = serde_json::to_string_pretty(summary).unwrap_or_default();
+    atomic::write(&out.join("summary.json"), |w| {
+        std::io::Write::write_all(w, json.as_bytes())
+    })
 }
 
 pub(crate) fn progress_bar(enabled: bool, total: u64) -> Option<indicatif::ProgressBar> {

@@ -72,6 +72,12 @@
 //!   stop (see [`ServiceSide::stop`]); the adapter goes on stepping, its states flagged
 //!   [`StepHeader::INTERRUPT`] ([`AdapterSide::send_states`]), until the service's stop.
 //!   Either keeps receiving with [`despite_termination`].
+//! - SIGINT/SIGTERM before the exchange starts: an adapter whose hello is sent still waits
+//!   for the answer (up to [`Timeouts::step`]) and starts the exchange, its states flagged
+//!   `INTERRUPT`; an adapter that has not found its service yet, and a service that has
+//!   no hello yet, get [`TransportError::TerminationRequested`] from the handshake at once:
+//!   the run is interrupted before it started (the programs report it as an interrupt,
+//!   not a failure).
 //!
 //! # Fields and units
 //!
@@ -741,7 +747,20 @@ impl<T: Transport<Role = AdapterRole>> AdapterSide<T> {
         self.state = AdapterState::Ended;
         self.transport.wait_for_peer(self.timeouts.handshake)?;
         self.transport.send_handshake(hello)?;
-        let reply = self.transport.recv_handshake(self.timeouts.handshake)?;
+        // The service answers a hello at once: once it is sent, SIGINT/SIGTERM does not cut
+        // the handshake short (for up to the step timeout), so that the run starts and the
+        // first states carry INTERRUPT, which the service ends as its own interrupt.
+        let start = std::time::Instant::now();
+        let reply = loop {
+            match self.transport.recv_handshake(self.timeouts.handshake) {
+                Err(TransportError::TerminationRequested)
+                    if start.elapsed() < self.timeouts.step =>
+                {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                r => break r?,
+            }
+        };
         if !reply.is_accepted() {
             return Err(HandshakeError::RefusedByService {
                 reason: reply.reason(),

@@ -11,5 +11,6 @@
 
 pub mod checkpoint;
 pub mod coupling;
+pub mod interrupt;
 pub mod messages;
 pub mod transport;

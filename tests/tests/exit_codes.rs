@@ -2,7 +2,8 @@
 //! `summary.json`'s `status` says it, and the exit code of each process. A fluid run that
 //! diverges, and one interrupted by SIGINT; a coupled run (`--dem connect`, so that both
 //! processes' codes are seen) whose fluid diverges; a spawned adapter that fails before it
-//! connects. Each run has its own run id and scratch directory, and its processes are
+//! connects, and one that fails after the run; each failure with its side and reason
+//! (`failed_side`, `reason`). Each run has its own run id and scratch directory, and its processes are
 //! ended however the test ends (`Proc`, `EndRun`).
 
 use std::path::{Path, PathBuf};
@@ -10,7 +11,8 @@ use std::process::Command;
 use std::time::Duration;
 
 use chimney_tests::{
-    binary, coupled_box, run_within, unique, wait_for_file, EndRun, Proc, Scratch,
+    binary, coupled_box, partials, read_summary, run_within, unique, wait_for_file, EndRun, Proc,
+    Scratch,
 };
 
 /// A periodic fluid box of 32 × 32 nodes driven by a body force, `steps` steps, and
@@ -49,18 +51,15 @@ fn service(scene: &Path, out: &Path) -> Command {
     c
 }
 
-fn summary(out: &Path, said: &str) -> serde_json::Value {
-    let text = std::fs::read_to_string(out.join("summary.json"))
-        .unwrap_or_else(|e| panic!("summary.json: {e}: {said}"));
-    serde_json::from_str(&text).expect("summary.json parses")
+/// Regression (issue 11): the failing side was only in the `error` text; `summary.json`
+/// says it, and why, in `failed_side` and `reason`.
+fn assert_failed_on(s: &serde_json::Value, side: &str, reason: &str) {
+    assert_eq!(s["failed_side"], side, "{s}");
+    assert_eq!(s["reason"], reason, "{s}");
 }
 
 fn no_partial(out: &Path) {
-    let left: Vec<_> = std::fs::read_dir(out)
-        .expect("out")
-        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
-        .filter(|n| n.ends_with(".partial"))
-        .collect();
+    let left = partials(out);
     assert!(left.is_empty(), "left behind: {left:?}");
 }
 
@@ -73,12 +72,13 @@ fn diverged_fluid_run_exits_1_with_status_diverged() {
     let out = dir.join("out");
     let (st, said) = run_within(&mut service(&scene, &out), Duration::from_secs(60));
     assert_eq!(st.code(), Some(1), "{said}");
-    let s = summary(&out, &said);
+    let s = read_summary(&out, &said);
     assert_eq!(s["status"], "diverged", "{s}");
     assert!(
         s["error"].as_str().is_some_and(|e| e.contains("diverged")),
         "{s}"
     );
+    assert_failed_on(&s, "fluid_service", "diverged");
     no_partial(&out);
 }
 
@@ -101,7 +101,7 @@ fn interrupted_fluid_run_exits_0_with_status_interrupted() {
         .wait_for(Duration::from_secs(30))
         .expect("the run ends after SIGINT");
     assert_eq!(st.code(), Some(0), "{said}");
-    let s = summary(&out, &said);
+    let s = read_summary(&out, &said);
     assert_eq!(s["status"], "interrupted", "{s}");
     assert!(out.join("fluid_final.vti").is_file(), "{said}");
     no_partial(&out);
@@ -138,8 +138,9 @@ fn diverged_coupled_run_exits_1_on_both_sides() {
         asaid.contains("the LBM service stopped the run at step"),
         "{asaid}"
     );
-    let s = summary(&out, &said);
+    let s = read_summary(&out, &said);
     assert_eq!(s["status"], "diverged", "{s}");
+    assert_failed_on(&s, "fluid_service", "diverged");
     no_partial(&out);
 }
 
@@ -164,7 +165,7 @@ fn failing_adapter_gives_status_failed_and_exit_1() {
         Duration::from_secs(60),
     );
     assert_eq!(st.code(), Some(1), "{said}");
-    let s = summary(&out, &said);
+    let s = read_summary(&out, &said);
     assert_eq!(s["status"], "failed", "{s}");
     let error = s["error"].as_str().unwrap_or_default();
     assert!(
@@ -172,5 +173,43 @@ fn failing_adapter_gives_status_failed_and_exit_1() {
         "the summary names the adapter and what it did: {s}"
     );
     assert!(said.contains("exit status: 7"), "{said}");
+    assert_failed_on(&s, "dem_adapter", "exited_before_connecting");
+    no_partial(&out);
+}
+
+/// Regression (issue 11): a spawned adapter that exited with a failure status after the
+/// run had ended well made the service exit 1 while `summary.json` said `completed`. The
+/// summary now says what the exit code says: `failed`, on the DEM adapter's side, reason
+/// `exit_status`, the run's results all written.
+#[test]
+fn adapter_failing_after_the_run_gives_status_failed_and_exit_1() {
+    let dir = Scratch::new("exit-late");
+    let scene = coupled_box(&dir.0, "box", 32, 200, "series_every_steps = 100");
+    let wrapper = dir.join("late-failing-adapter.sh");
+    std::fs::write(
+        &wrapper,
+        format!(
+            "#!/bin/sh\n[ \"$1\" = serve ] || exec {0:?} \"$@\"\n{0:?} \"$@\" || exit $?\nexit 3\n",
+            binary("dem-adapter").display().to_string()
+        ),
+    )
+    .expect("wrapper");
+    let made_executable = Command::new("chmod").arg("+x").arg(&wrapper).status();
+    assert!(made_executable.is_ok_and(|s| s.success()));
+    let out = dir.join("out");
+    let (st, said) = run_within(
+        service(&scene, &out).arg("--dem-command").arg(&wrapper),
+        Duration::from_secs(60),
+    );
+    assert_eq!(st.code(), Some(1), "{said}");
+    assert!(
+        said.contains("the DEM adapter exited with exit status: 3 after the run"),
+        "{said}"
+    );
+    let s = read_summary(&out, &said);
+    assert_eq!(s["status"], "failed", "{s}");
+    assert_eq!(s["steps"], 200, "{s}");
+    assert_failed_on(&s, "dem_adapter", "exit_status");
+    assert!(out.join("fluid_final.vti").is_file(), "{said}");
     no_partial(&out);
 }

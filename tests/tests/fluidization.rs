@@ -264,6 +264,9 @@ fn summary_says_failed_when_the_adapter_dies() {
         s["error"].as_str().is_some_and(|e| e.contains("died")),
         "{s:#}"
     );
+    // Which side failed, and why, as fields (issue 11).
+    assert_eq!(s["failed_side"], "dem_adapter", "{s:#}");
+    assert_eq!(s["reason"], "died", "{s:#}");
 }
 
 #[test]

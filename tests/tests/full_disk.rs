@@ -115,8 +115,9 @@ fn files(dir: &Path) -> Vec<PathBuf> {
 /// The checks all runs share: exit 1 naming a file of the output directory and the full
 /// disk, no `.partial` file or directory, `summary.json` saying `failed` and why,
 /// `series.csv` of the header and complete rows every `every` steps, every field and frame
-/// complete. Returns the last step of the series.
-fn assert_kept(f: &Filled, every: u64) -> u64 {
+/// complete; `summary.json`'s `failed_side` the fluid service, its `reason` `reason`.
+/// Returns the last step of the series.
+fn assert_kept(f: &Filled, every: u64, reason: &str) -> u64 {
     let log = f.log.to_lowercase();
     assert_eq!(f.rc, 1, "exit code: {}", f.log);
     assert!(
@@ -134,6 +135,8 @@ fn assert_kept(f: &Filled, every: u64) -> u64 {
     assert_eq!(summary["status"], "failed", "{summary}");
     let error = summary["error"].as_str().unwrap_or_default().to_lowercase();
     assert!(error.contains("no space left"), "{summary}");
+    assert_eq!(summary["failed_side"], "fluid_service", "{summary}");
+    assert_eq!(summary["reason"], reason, "{summary}");
 
     let text = std::fs::read_to_string(f.kept.join("series.csv")).expect("series.csv kept");
     assert!(text.ends_with('\n'), "series.csv ends in a cut row");
@@ -216,7 +219,7 @@ vtk_every_steps = 2000
     .expect("scene");
     let id = unique("full-disk-fluid");
     let f = run_on_full_disk(&dir, &scene, "100k", &id, "");
-    let last = assert_kept(&f, 20);
+    let last = assert_kept(&f, 20, "output");
     assert!(
         last < 40000,
         "the disk did not fill: the test proves nothing"
@@ -252,7 +255,7 @@ fn coupled_run_on_a_filling_disk_keeps_its_outputs_and_says_why() {
     let id = unique("full-disk-coupled");
     // A frame is about 350 KB: 1200 KB fill at the third or fourth of the run's eight.
     let f = run_on_full_disk(&dir, &scene, "1200k", &id, &format!("--run-id {id}"));
-    let last = assert_kept(&f, 625);
+    let last = assert_kept(&f, 625, "output");
     assert!(
         last < 10000,
         "the disk did not fill: the test proves nothing"
@@ -296,7 +299,7 @@ fn coupled_checkpoint_on_a_filling_disk_leaves_no_partial_directory() {
     // manifest a page each), the scene, the rows and the held summary.json about 24 KB:
     // 230 KB hold two checkpoints, not a third.
     let f = run_on_full_disk(&dir, &scene, "230k", &id, &format!("--run-id {id}"));
-    assert_kept(&f, 100);
+    assert_kept(&f, 100, "checkpoint");
     let error = f.error();
     let failed: u64 = error
         .split("the checkpoint of step ")

@@ -66,10 +66,12 @@ pub(super) fn process_running(pid: i32) -> bool {
 
 static TERMINATION: AtomicBool = AtomicBool::new(false);
 
-/// Whether SIGINT or SIGTERM reached this process since an [`Ipc`] end was first opened.
-/// Once true it stays true (iceoryx2's own flag is cleared when read; this one is not).
+/// Whether SIGINT or SIGTERM reached this process since an [`Ipc`] end was first opened
+/// (or since [`crate::interrupt::install`], which opening an end calls). Once true it stays
+/// true (iceoryx2's own flag is cleared when read, and by its shared-memory set-up; this
+/// one is not).
 pub fn termination_requested() -> bool {
-    if TERMINATION.load(Ordering::SeqCst) {
+    if TERMINATION.load(Ordering::SeqCst) || crate::interrupt::requested() {
         return true;
     }
     if SignalHandler::termination_requested() {

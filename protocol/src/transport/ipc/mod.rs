@@ -74,8 +74,9 @@
 //!
 //! # Termination
 //!
-//! Opening an end installs iceoryx2's handler for SIGINT and SIGTERM: from then on these
-//! signals no longer end the process, they set a flag. [`termination_requested`] (or
+//! Opening an end installs iceoryx2's handler for SIGINT and SIGTERM, and
+//! [`crate::interrupt`]'s in front of it: from then on these signals no longer end the
+//! process, they set a flag that nothing clears. [`termination_requested`] (or
 //! [`Transport::termination_requested`]) reads it, and a blocked receive returns
 //! [`TransportError::TerminationRequested`] within one liveness interval. The caller is
 //! expected to send a stop to the peer, keep its outputs and exit.

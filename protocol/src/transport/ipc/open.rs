@@ -31,8 +31,10 @@ impl<R: IpcRole> Ipc<R> {
     pub fn open(run_id: &RunId, config: &IpcConfig) -> Result<Self, OpenError> {
         // iceoryx2 installs its signal handler on first use: do it before the node exists,
         // so that SIGINT from here on sets the flag instead of killing the process while it
-        // writes its node's files or later mid-exchange.
+        // writes its node's files or later mid-exchange; then our flag in front of it,
+        // which iceoryx2's set-up of the node's shared memory cannot clear.
         let _ = termination_requested();
+        crate::interrupt::install();
         let in_use = |holders| OpenError::RunIdInUse {
             run_id: run_id.to_string(),
             side: R::SIDE,
