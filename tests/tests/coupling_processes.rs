@@ -527,13 +527,17 @@ fn kill_while_opening(victim_side: Side, stage: OpenStage) {
         .wait_for(Duration::from_secs(10))
         .unwrap_or_else(|| panic!("{survivor_name} still running 10 s after SIGINT"));
     println!("{survivor_name} after {victim_name} was killed ({stage:?}): {text}");
-    // It stopped without a run: an error exit that says why (the dead peer, or the SIGINT
-    // that ended its wait for one).
-    assert!(!status.success(), "{survivor_name} exited 0: {text}");
-    assert!(
-        text.contains("died") || text.contains("termination requested"),
-        "{survivor_name} does not say why it stopped: {text}"
-    );
+    // It stopped without a run, saying why: the dead peer (a failure, exit 1), or the
+    // SIGINT that ended its wait for one (an interrupt before the run started, exit 0;
+    // until issue 11 an error exit too, "termination requested").
+    if text.contains("died") {
+        assert!(!status.success(), "{survivor_name} exited 0: {text}");
+    } else {
+        assert!(
+            status.success() && text.contains("interrupted (SIGINT/SIGTERM) before"),
+            "{survivor_name} does not say why it stopped ({status}): {text}"
+        );
+    }
     assert_nothing_left(&run, &format!("after a kill while opening ({stage:?})"));
     assert!(
         !node_entry_exists(victim_node.id),
