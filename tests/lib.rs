@@ -454,3 +454,15 @@ pub fn catches_sigint(pid: u32) -> bool {
         // Signal n is bit n − 1; SIGINT is 2.
         .is_some_and(|mask| mask & (1 << 1) != 0)
 }
+
+/// Writes an executable shell script (a stand-in for a program, e.g. a DEM adapter that
+/// fails in a given way) at `path`.
+pub fn write_script(path: &Path, text: &str) {
+    std::fs::write(path, text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let made_executable = Command::new("chmod").arg("+x").arg(path).status();
+    assert!(
+        made_executable.is_ok_and(|s| s.success()),
+        "chmod +x {}",
+        path.display()
+    );
+}

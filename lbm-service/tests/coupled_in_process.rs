@@ -175,6 +175,28 @@ fn fixed_disk(dir: &std::path::Path) -> (scene::Scene, u64, u64, ParticleState) 
     )
 }
 
+/// The service's side of a run of `scene` over `svc_end`, into `dir/run`: that directory
+/// and what the run returned.
+fn service_run(
+    dir: &std::path::Path,
+    svc_end: in_process::InProcess<protocol::transport::ServiceRole>,
+    scene: &scene::Scene,
+    hash: u64,
+    particles: u64,
+) -> (
+    std::path::PathBuf,
+    Result<lbm::coupled::CoupledSummary, lbm::coupled::CoupledError>,
+) {
+    let mut svc = ServiceSide::new(svc_end, Timeouts::default());
+    let out = dir.join("run");
+    let opts = RunOptions {
+        out: out.clone(),
+        progress: false,
+    };
+    let run = run_coupled(scene, hash, (1, particles), &mut svc, &opts);
+    (out, run)
+}
+
 fn summary_json(out: &std::path::Path) -> serde_json::Value {
     let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
     serde_json::from_str(&text).expect("summary.json parses")
@@ -201,13 +223,8 @@ fn an_adapter_that_stops_the_run_gives_failed_on_its_side() {
         a.stop(50, 0.05, true, "the DEM blew up (test)")
             .expect("stop");
     });
-    let mut svc = ServiceSide::new(svc_end, Timeouts::default());
-    let out = dir.join("run");
-    let opts = RunOptions {
-        out: out.clone(),
-        progress: false,
-    };
-    let e = run_coupled(&scene, hash, (1, particles), &mut svc, &opts).expect_err("failed");
+    let (out, run) = service_run(&dir, svc_end, &scene, hash, particles);
+    let e = run.expect_err("failed");
     adapter.join().expect("adapter thread");
     assert!(e.to_string().contains("the DEM blew up (test)"), "{e}");
     let s = summary_json(&out);
@@ -228,13 +245,8 @@ fn termination_before_the_hello_is_an_interrupt() {
     let (scene, hash, particles, _) = fixed_disk(&dir);
     let (svc_end, dem_end) = in_process::pair();
     svc_end.termination_handle().request();
-    let mut svc = ServiceSide::new(svc_end, Timeouts::default());
-    let out = dir.join("run");
-    let opts = RunOptions {
-        out: out.clone(),
-        progress: false,
-    };
-    let e = run_coupled(&scene, hash, (1, particles), &mut svc, &opts).expect_err("not run");
+    let (out, run) = service_run(&dir, svc_end, &scene, hash, particles);
+    let e = run.expect_err("not run");
     drop(dem_end);
     assert!(
         matches!(e, lbm::coupled::CoupledError::Interrupted),
@@ -277,13 +289,8 @@ fn an_adapter_interrupted_before_its_hello_still_starts_and_interrupts_the_run()
             }
         }
     });
-    let mut svc = ServiceSide::new(svc_end, Timeouts::default());
-    let out = dir.join("run");
-    let opts = RunOptions {
-        out: out.clone(),
-        progress: false,
-    };
-    let summary = run_coupled(&scene, hash, (1, particles), &mut svc, &opts).expect("run");
+    let (out, run) = service_run(&dir, svc_end, &scene, hash, particles);
+    let summary = run.expect("run");
     let stop = adapter.join().expect("adapter thread");
     assert!(
         !stop.error && stop.reason.contains("interrupted"),

@@ -11,8 +11,8 @@ use std::process::Command;
 use std::time::Duration;
 
 use chimney_tests::{
-    binary, coupled_box, partials, read_summary, run_within, unique, wait_for_file, EndRun, Proc,
-    Scratch,
+    binary, coupled_box, partials, read_summary, run_within, unique, wait_for_file, write_script,
+    EndRun, Proc, Scratch,
 };
 
 /// A periodic fluid box of 32 × 32 nodes driven by a body force, `steps` steps, and
@@ -152,13 +152,10 @@ fn failing_adapter_gives_status_failed_and_exit_1() {
     let dir = Scratch::new("exit-failed");
     let scene = coupled_box(&dir.0, "box", 32, 1000, "series_every_steps = 100");
     let fake = dir.join("fake-adapter.sh");
-    std::fs::write(
+    write_script(
         &fake,
         "#!/bin/sh\n[ \"$1\" = check ] && exit 0\necho 'fake adapter: giving up' >&2\nexit 7\n",
-    )
-    .expect("fake adapter");
-    let made_executable = Command::new("chmod").arg("+x").arg(&fake).status();
-    assert!(made_executable.is_ok_and(|s| s.success()));
+    );
     let out = dir.join("out");
     let (st, said) = run_within(
         service(&scene, &out).arg("--dem-command").arg(&fake),
@@ -186,16 +183,13 @@ fn adapter_failing_after_the_run_gives_status_failed_and_exit_1() {
     let dir = Scratch::new("exit-late");
     let scene = coupled_box(&dir.0, "box", 32, 200, "series_every_steps = 100");
     let wrapper = dir.join("late-failing-adapter.sh");
-    std::fs::write(
+    write_script(
         &wrapper,
-        format!(
+        &format!(
             "#!/bin/sh\n[ \"$1\" = serve ] || exec {0:?} \"$@\"\n{0:?} \"$@\" || exit $?\nexit 3\n",
             binary("dem-adapter").display().to_string()
         ),
-    )
-    .expect("wrapper");
-    let made_executable = Command::new("chmod").arg("+x").arg(&wrapper).status();
-    assert!(made_executable.is_ok_and(|s| s.success()));
+    );
     let out = dir.join("out");
     let (st, said) = run_within(
         service(&scene, &out).arg("--dem-command").arg(&wrapper),

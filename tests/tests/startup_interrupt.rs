@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use chimney_tests::{
     binary, catches_sigint, coupled_box, partials, pids_with, read_summary, signal, unique,
-    wait_for_file, EndRun, Proc, Scratch,
+    wait_for_file, write_script, EndRun, Proc, Scratch,
 };
 
 /// `lbm-service run SCENE --out OUT --quiet --run-id ID`.
@@ -214,13 +214,10 @@ fn a_spawned_adapter_ended_by_sigint_before_it_connects_interrupts_the_run() {
     let dir = Scratch::new("startup-dem-killed");
     let scene = coupled_box(&dir.0, "box", 32, 1000, "series_every_steps = 100");
     let fake = dir.join("interrupted-adapter.sh");
-    std::fs::write(
+    write_script(
         &fake,
         "#!/bin/sh\n[ \"$1\" = check ] && exit 0\nkill -INT $$\nsleep 5\nexit 9\n",
-    )
-    .expect("fake adapter");
-    let made_executable = Command::new("chmod").arg("+x").arg(&fake).status();
-    assert!(made_executable.is_ok_and(|s| s.success()));
+    );
     let out = dir.join("out");
     let id = unique("startup-dem-killed");
     let _end = EndRun(id.clone());
