@@ -250,7 +250,7 @@ fn a_container_wider_than_the_lattice_is_refused() {
         .replace("\"../packings/", &format!("\"{root}/packings/"));
     let (ok, msg) = check(&demo);
     assert!(ok, "{msg}");
-    for width in ["1e7", "1e100"] {
+    for width in ["1.0", "100.0"] {
         refused(
             &demo.replace("width_m = 0.064", &format!("width_m = {width}")),
             &[
@@ -258,6 +258,13 @@ fn a_container_wider_than_the_lattice_is_refused() {
                 "exceeds the fluid domain's width",
                 "6.4e-2",
             ],
+        );
+    }
+    // Beyond a kilometre the container's own range refuses it first (issue 11).
+    for width in ["1e7", "1e100"] {
+        refused(
+            &demo.replace("width_m = 0.064", &format!("width_m = {width}")),
+            &["dem.container.width_m", "must lie in (0, 1000]"],
         );
     }
 }
