@@ -9,7 +9,7 @@ mod stability;
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand};
 use scene::dem::DemBackend;
@@ -441,19 +441,36 @@ fn serve_cmd(
     // (the run then ends as an interrupt, whenever the signal came).
     protocol::interrupt::install();
     // Open our end first: if the scene is refused below, this process exits and the
-    // service sees a peer that died at once instead of waiting out the handshake timeout.
-    let end = IpcAdapter::open(&RunId::new(run_id)?, &IpcConfig::default())?;
-    let scene = Scene::load(scene_path)?;
-    let hash = protocol::messages::scene_file_hash(scene_path)?;
+    // service sees a peer that came and went (ipc's liveness check) instead of waiting out
+    // the handshake timeout.
+    let config = IpcConfig::default();
+    let end = IpcAdapter::open(&RunId::new(run_id)?, &config)?;
+    let loaded = (|| -> Result<_, AnyError> {
+        let scene = Scene::load(scene_path)?;
+        let hash = protocol::messages::scene_file_hash(scene_path)?;
+        let base = scene_path.parent().unwrap_or(Path::new("."));
+        let mut model = dem::serve::coupled_model(&scene, base, backend_arg(backend)?)?;
+        let particles = dem::serve::loaded_particles_hash(&scene, &model);
+        let substeps = scene.dem.as_ref().map(|d| d.substeps).unwrap_or(1);
+        let first_step = match resume {
+            Some(path) => dem::checkpoint::restore(path, substeps, &mut model)?,
+            None => 0,
+        };
+        Ok((scene, hash, model, particles, first_step))
+    })();
+    let (scene, hash, model, particles, first_step) = match loaded {
+        Ok(l) => l,
+        Err(e) => {
+            // Stay visible for two of a waiting service's liveness checks, so that it sees
+            // this end come and go and reports the exit at once (a `--dem connect` service
+            // does not watch this process).
+            std::thread::sleep(2 * config.liveness_interval + Duration::from_millis(100));
+            return Err(e);
+        }
+    };
     let base = scene_path.parent().unwrap_or(Path::new("."));
-    let mut model = dem::serve::coupled_model(&scene, base, backend_arg(backend)?)?;
-    let particles = dem::serve::loaded_particles_hash(&scene, &model);
     let (Some(fluid), Some(d)) = (&scene.fluid, &scene.dem) else {
         return Err(dem::serve::ServeError::NotCoupled.into());
-    };
-    let first_step = match resume {
-        Some(path) => dem::checkpoint::restore(path, d.substeps, &mut model)?,
-        None => 0,
     };
     let checkpoints = dem::serve::Checkpoints {
         root: checkpoint_dir.clone(),

@@ -1,7 +1,8 @@
-//! A spawned DEM adapter that cannot start is reported at once, with what it said and how
-//! it ended, instead of as a handshake timeout (30 s): one whose `check` refuses the scene,
-//! and one that passes `check` and then exits before connecting. Each run picks a fresh
-//! run id; the adapters end by themselves and the test waits for the service.
+//! A DEM adapter that cannot start is reported at once, with what it said and how it ended,
+//! instead of as a handshake timeout (30 s): a spawned one whose `check` refuses the scene,
+//! one that passes `check` and then exits before connecting, and a `--dem connect` one
+//! whose scene is refused once its end is open. Each run picks a fresh run id; the adapters
+//! end by themselves and the test waits for the service.
 
 use std::os::unix::fs::PermissionsExt;
 use std::process::Command;
@@ -77,4 +78,62 @@ fn an_adapter_that_exits_before_connecting_is_reported_before_the_handshake_time
         took < Duration::from_secs(15),
         "reported only after {took:?}"
     );
+}
+
+/// Regression (issue 11): with `--dem connect`, an adapter whose scene is refused after its
+/// end is open (here a restitution of 5) said so at once and exited 1, but the service
+/// waited out the handshake timeout (30 s) and then reported that no adapter connected
+/// ("is it running, with the same run id?"). The service now sees the adapter's end come
+/// and go: "the DEM adapter exited before it connected", within a second or so, status
+/// failed on the adapter's side.
+#[test]
+fn a_connect_mode_adapter_that_refuses_its_scene_is_reported_at_once() {
+    let dir = Scratch::new("adapter-connect-refuses");
+    let scene = chimney_tests::coupled_box(&dir.0, "box", 32, 1000, "series_every_steps = 100");
+    let bad = dir.join("bad.toml");
+    let text = std::fs::read_to_string(&scene).expect("scene");
+    std::fs::write(&bad, text.replace("restitution = 0.5", "restitution = 5.0")).expect("bad");
+    let id = chimney_tests::unique("adapter-connect-refuses");
+    let _end = chimney_tests::EndRun(id.clone());
+    let out = dir.join("out");
+    let mut svc = chimney_tests::Proc::spawn(
+        Command::new(binary("lbm-service"))
+            .arg("run")
+            .arg(&scene)
+            .arg("--out")
+            .arg(&out)
+            .args(["--quiet", "--dem", "connect", "--run-id", &id]),
+    );
+    assert!(
+        chimney_tests::wait_for_file(&out.join("summary.json.partial"), Duration::from_secs(30)),
+        "the service did not start"
+    );
+    let t = Instant::now();
+    let (st, said) = run_within(
+        Command::new(binary("dem-adapter"))
+            .arg("serve")
+            .arg(&bad)
+            .args(["--run-id", &id]),
+        Duration::from_secs(30),
+    );
+    assert_eq!(st.code(), Some(1), "{said}");
+    assert!(said.contains("dem.contact.restitution"), "{said}");
+    let (st, text) = svc
+        .wait_for(Duration::from_secs(20))
+        .expect("the service ends");
+    let took = t.elapsed();
+    println!("reported after {took:?}");
+    assert_eq!(st.code(), Some(1), "{text}");
+    assert!(
+        text.contains("the DEM adapter exited before it connected"),
+        "{text}"
+    );
+    // The exit is seen at the next liveness check (0.2 s); the handshake timeout is 30 s.
+    assert!(
+        took < Duration::from_secs(10),
+        "reported only after {took:?}"
+    );
+    let s = chimney_tests::read_summary(&out, &text);
+    assert_eq!(s["failed_side"], "dem_adapter", "{s}");
+    assert_eq!(s["reason"], "exited_before_connecting", "{s}");
 }

@@ -160,9 +160,16 @@ impl<R: IpcRole> Ipc<R> {
             remove_dead_node(self.node.config(), v);
         }
         let never_came = !alive && self.peer_nodes.is_empty();
+        // A peer that opened its end and closed it again before its first message (a
+        // `--dem connect` adapter whose scene is refused after its end is open) has
+        // exited too, though no process of ours watched it.
+        if alive && self.peer_nodes.is_empty() {
+            self.peer_seen = true;
+        }
+        let left = self.peer_seen || self.peer_process.is_some_and(|p| !process_running(p));
         Ok(if died {
             Peer::Died
-        } else if never_came && self.peer_process.is_some_and(|p| !process_running(p)) {
+        } else if never_came && left {
             Peer::ExitedEarly
         } else if alive || self.peer_nodes.is_empty() {
             Peer::Present

@@ -187,6 +187,8 @@ pub struct Ipc<R: IpcRole> {
     peer_nodes: Vec<(UniqueNodeId, Option<i32>)>,
     /// The process this end started to be its peer, if any ([`Ipc::watch_peer_process`]).
     peer_process: Option<i32>,
+    /// Whether a peer's node was seen alive before its first message.
+    peer_seen: bool,
     config: IpcConfig,
     run_id: RunId,
     node: Node<ipc::Service>,

@@ -115,6 +115,7 @@ impl<R: IpcRole> Ipc<R> {
             spin: SpinPolicy::new(),
             hint_spin: SpinPolicy::new(),
             peer_process: None,
+            peer_seen: false,
             config: config.clone(),
             run_id: run_id.clone(),
             node,
