@@ -168,6 +168,11 @@ fn check(scene: &Path, backend: &Option<String>) -> Result<(), AnyError> {
     println!("scene {}: {}", scene.display(), s.title);
     println!("  particles            {}", setup.disks.len());
     println!(
+        "  memory               about {} (DEM side; {} available)",
+        scene::memory::human(dem::setup::estimate_bytes(setup.disks.len())),
+        scene::memory::available_bytes().map_or("unknown".into(), scene::memory::human)
+    );
+    println!(
         "  backend              {}",
         dem::detect::detector(setup.params.backend).name()
     );

@@ -107,6 +107,21 @@ pub enum SetupError {
     /// No disks.
     #[error("the packing has no particles; fix: `dem.packing_file` must list at least one disk")]
     Empty,
+    /// The particles' model cannot fit in the machine's available memory.
+    #[error(
+        "the DEM's {count} particles need about {} of memory and this machine has {} \
+         available: reduce `dem.deposit.count` (or the packing file's disks)",
+        scene::memory::human(*.need),
+        scene::memory::human(*.have)
+    )]
+    Memory {
+        /// Particles in the scene.
+        count: usize,
+        /// Estimated bytes ([`estimate_bytes`]).
+        need: f64,
+        /// Available bytes.
+        have: f64,
+    },
     /// The run would take more steps than any run can.
     #[error(
         "the run needs {steps} DEM steps of Δt_D = {dt:e} s, more than {MAX_STEPS} (months of \
@@ -207,13 +222,17 @@ pub fn params(
 
 /// The initial disks of a scene: its packing file, or the deposition grid.
 pub fn initial_disks(dem: &DemSection, base_dir: &Path) -> Result<Vec<Disk>, SetupError> {
+    let available = scene::memory::available_bytes();
     let disks = if let Some(file) = &dem.packing_file {
         let p = Packing::read(&Scene::resolve(base_dir, file))?;
+        check_fits(p.disks.len(), available)?;
         p.disks
             .iter()
             .map(|d| Disk::at_rest([d[0], d[1]], d[2]))
             .collect()
     } else if let Some(dep) = &dem.deposit {
+        // Before the grid is made: a count of 1e9 aborted on a 48 GB allocation.
+        check_fits(dep.count, available)?;
         deposit::grid(dep, dem.container.width_m, dem.container.height_m)?
     } else {
         Vec::new()
@@ -235,6 +254,29 @@ pub fn initial_disks(dem: &DemSection, base_dir: &Path) -> Result<Vec<Disk>, Set
         });
     }
     Ok(disks)
+}
+
+/// Peak resident bytes per particle of a DEM run (the disks' state, forces, contacts, the
+/// cell list), from the peak RSS of `dem-adapter run` on depositions of 1e5 and 4e5 disks
+/// (about 300 B per disk; docs/dem.md, "Memory"), rounded up so that the estimate errs
+/// high.
+const BYTES_PER_PARTICLE: f64 = 400.0;
+/// Resident bytes independent of the particles (program, buffers), rounded up.
+const BASE_BYTES: f64 = 16e6;
+
+/// Estimated peak resident bytes of the DEM side of a run of `count` particles.
+pub fn estimate_bytes(count: usize) -> f64 {
+    BASE_BYTES + BYTES_PER_PARTICLE * count as f64
+}
+
+/// Refuses `count` particles when their estimate exceeds `available` bytes (unknown:
+/// nothing is refused).
+pub fn check_fits(count: usize, available: Option<f64>) -> Result<(), SetupError> {
+    let need = estimate_bytes(count);
+    match available {
+        Some(have) if need > have => Err(SetupError::Memory { count, need, have }),
+        _ => Ok(()),
+    }
 }
 
 /// Everything needed to build the model of a scene.
@@ -262,4 +304,47 @@ pub fn load(
         disks,
         derived,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression (issue 11): `[dem.deposit] count = 1e9` made `dem-adapter check` abort on
+    /// a 48 GB allocation (the deposition grid); it is refused first, with both figures.
+    #[test]
+    fn particles_beyond_the_available_memory_are_refused_with_both_figures() {
+        let e = check_fits(1_000_000_000, Some(24e9)).expect_err("refused");
+        let said = e.to_string();
+        assert!(
+            said.contains("1000000000 particles")
+                && said.contains("400 GB")
+                && said.contains("24.0 GB")
+                && said.contains("dem.deposit.count"),
+            "{said}"
+        );
+        assert!(check_fits(5000, Some(24e9)).is_ok());
+        // Unknown availability refuses nothing.
+        assert!(check_fits(1_000_000_000, None).is_ok());
+    }
+
+    /// The same through a scene: a 1e9-disk deposition in a container that holds its grid
+    /// is refused by `load`, before any disk is made (on any machine with less than about
+    /// 400 GB available).
+    #[test]
+    fn a_deposition_of_a_billion_disks_is_refused_before_its_grid_is_made() {
+        let text = include_str!("../../scenarios/packings/S1.toml")
+            .replace("count = 504", "count = 1000000000")
+            .replace("width_m = 0.2216", "width_m = 1000.0")
+            .replace("height_m = 0.25", "height_m = 10.0");
+        let scene = Scene::from_toml_str(&text, Path::new("S1.toml")).expect("valid scene");
+        if scene::memory::available_bytes().is_some_and(|a| a > estimate_bytes(1_000_000_000)) {
+            return;
+        }
+        match load(&scene, Path::new("."), None) {
+            Err(SetupError::Memory { count, .. }) => assert_eq!(count, 1_000_000_000),
+            Err(e) => panic!("refused for another reason: {e}"),
+            Ok(_) => panic!("a billion disks were set up"),
+        }
+    }
 }

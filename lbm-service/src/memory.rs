@@ -1,9 +1,13 @@
 //! The memory a scene's fluid run will need, estimated before anything is allocated, and
 //! the refusal of a scene that cannot fit in the machine's available memory (rather than
-//! an abort on allocation half-way into the run).
+//! an abort on allocation half-way into the run). The DEM adapter estimates its particles'
+//! side the same way (`dem::setup`); both take the available memory from
+//! [`scene::memory`].
 
 use scene::fluid::Precision;
 use scene::Scene;
+
+pub use scene::memory::{available_bytes, human};
 
 /// Peak resident bytes per lattice node of a run in f64: the populations, the geometry
 /// and the output fields, from the peak RSS of fluid-only cavity
@@ -41,15 +45,6 @@ pub fn estimate_bytes(scene: &Scene) -> f64 {
     BASE_BYTES + lattice + probes
 }
 
-/// The machine's available memory in bytes (`MemAvailable` of `/proc/meminfo`), where the
-/// system reports it.
-pub fn available_bytes() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib * 1024.0)
-}
-
 /// Refuses `scene` when its estimated memory exceeds `available` bytes, with both figures
 /// and what to change.
 pub fn check_fits(scene: &Scene, available: Option<f64>) -> Result<(), String> {
@@ -64,25 +59,6 @@ pub fn check_fits(scene: &Scene, available: Option<f64>) -> Result<(), String> {
         )),
         _ => Ok(()),
     }
-}
-
-/// Bytes as MB, GB or TB, three significant digits.
-pub fn human(bytes: f64) -> String {
-    let (v, unit) = if bytes >= 1e12 {
-        (bytes / 1e12, "TB")
-    } else if bytes >= 1e9 {
-        (bytes / 1e9, "GB")
-    } else {
-        (bytes / 1e6, "MB")
-    };
-    let decimals = if v < 10.0 {
-        2
-    } else if v < 100.0 {
-        1
-    } else {
-        0
-    };
-    format!("{v:.decimals$} {unit}")
 }
 
 #[cfg(test)]

@@ -14,6 +14,7 @@ pub mod fluid;
 pub mod fluidization;
 pub mod initial;
 pub mod inlet;
+pub mod memory;
 pub mod obstacle;
 pub mod output;
 pub mod overrides;
