@@ -14,8 +14,8 @@ use std::process::Command;
 use std::time::Duration;
 
 use chimney_tests::{
-    binary, coupled_box, lines, pids_with, private_mounts_or_skip, run_files, unique, workspace,
-    EndRun, Proc, Scratch,
+    binary, coupled_box, lines, partials, pids_with, private_mounts_or_skip, run_files, unique,
+    workspace, EndRun, Proc, Scratch,
 };
 
 /// Runs the service in the namespace on a tmpfs of `$SIZE` at `$DIR/disk`, then copies the
@@ -112,27 +112,12 @@ fn files(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
-/// Every file and directory under `dir` whose name ends in `.partial`, recursively (a
-/// checkpoint's partial directory as well as a file's temporary).
-fn partials(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
-        let p = e.path();
-        if p.to_string_lossy().ends_with(".partial") {
-            out.push(p.clone());
-        }
-        if p.is_dir() {
-            out.extend(partials(&p));
-        }
-    }
-    out
-}
-
 /// The checks all runs share: exit 1 naming a file of the output directory and the full
 /// disk, no `.partial` file or directory, `summary.json` saying `failed` and why,
 /// `series.csv` of the header and complete rows every `every` steps, every field and frame
-/// complete. Returns the last step of the series.
-fn assert_kept(f: &Filled, every: u64) -> u64 {
+/// complete; `summary.json`'s `failed_side` the fluid service, its `reason` `reason`.
+/// Returns the last step of the series.
+fn assert_kept(f: &Filled, every: u64, reason: &str) -> u64 {
     let log = f.log.to_lowercase();
     assert_eq!(f.rc, 1, "exit code: {}", f.log);
     assert!(
@@ -150,6 +135,8 @@ fn assert_kept(f: &Filled, every: u64) -> u64 {
     assert_eq!(summary["status"], "failed", "{summary}");
     let error = summary["error"].as_str().unwrap_or_default().to_lowercase();
     assert!(error.contains("no space left"), "{summary}");
+    assert_eq!(summary["failed_side"], "fluid_service", "{summary}");
+    assert_eq!(summary["reason"], reason, "{summary}");
 
     let text = std::fs::read_to_string(f.kept.join("series.csv")).expect("series.csv kept");
     assert!(text.ends_with('\n'), "series.csv ends in a cut row");
@@ -232,7 +219,7 @@ vtk_every_steps = 2000
     .expect("scene");
     let id = unique("full-disk-fluid");
     let f = run_on_full_disk(&dir, &scene, "100k", &id, "");
-    let last = assert_kept(&f, 20);
+    let last = assert_kept(&f, 20, "output");
     assert!(
         last < 40000,
         "the disk did not fill: the test proves nothing"
@@ -268,7 +255,7 @@ fn coupled_run_on_a_filling_disk_keeps_its_outputs_and_says_why() {
     let id = unique("full-disk-coupled");
     // A frame is about 350 KB: 1200 KB fill at the third or fourth of the run's eight.
     let f = run_on_full_disk(&dir, &scene, "1200k", &id, &format!("--run-id {id}"));
-    let last = assert_kept(&f, 625);
+    let last = assert_kept(&f, 625, "output");
     assert!(
         last < 10000,
         "the disk did not fill: the test proves nothing"
@@ -312,7 +299,7 @@ fn coupled_checkpoint_on_a_filling_disk_leaves_no_partial_directory() {
     // manifest a page each), the scene, the rows and the held summary.json about 24 KB:
     // 230 KB hold two checkpoints, not a third.
     let f = run_on_full_disk(&dir, &scene, "230k", &id, &format!("--run-id {id}"));
-    assert_kept(&f, 100);
+    assert_kept(&f, 100, "checkpoint");
     let error = f.error();
     let failed: u64 = error
         .split("the checkpoint of step ")
@@ -346,4 +333,58 @@ fn coupled_checkpoint_on_a_filling_disk_leaves_no_partial_directory() {
         "the error does not say what is left: {error}"
     );
     assert_nothing_left(&f, &id);
+}
+
+/// Runs `dem-adapter network` in the namespace, its picture on a tmpfs of 4 KB.
+const NETWORK_SCRIPT: &str = r#"
+set -u
+mkdir -p "$DIR/disk" && mount -t tmpfs -o size=4k tmpfs "$DIR/disk" || exit 92
+"$DEM" network "$SCENE" --states "$STATES" --out "$DIR/disk/network.png" > "$DIR/log" 2>&1
+echo $? > "$DIR/rc"
+ls -A "$DIR/disk" > "$DIR/left"
+"#;
+
+/// Regression (issue 11): a picture of `dem-adapter` on a full disk said only "cannot
+/// write …: No space left on device", without the advice `lbm-service` gives for its
+/// pictures; it now gives the same advice, from the same function, and leaves no file.
+#[test]
+fn adapter_picture_on_a_full_disk_says_what_to_do() {
+    if !private_mounts_or_skip("adapter_picture_on_a_full_disk_says_what_to_do") {
+        return;
+    }
+    let dir = Scratch::new("full-disk-picture");
+    let scene = coupled_box(&dir.0, "box", 32, 100, "series_every_steps = 100");
+    let states = dir.join("particles_final.csv");
+    std::fs::write(
+        &states,
+        "id,x_m,y_m,vx_m_s,vy_m_s,omega_rad_s,radius_m,fx_n_m,fy_n_m,torque_n\n\
+         0,0.016,0.016,0,0,0,0.004,0,0,0\n",
+    )
+    .expect("states");
+    let mut sh = Command::new("unshare");
+    sh.args(["-rm", "sh", "-c", NETWORK_SCRIPT])
+        .env("DEM", binary("dem-adapter"))
+        .env("SCENE", &scene)
+        .env("STATES", &states)
+        .env("DIR", &dir.0);
+    let (st, text) = Proc::spawn(&mut sh)
+        .wait_for(Duration::from_secs(60))
+        .expect("the picture's command ends");
+    let log = std::fs::read_to_string(dir.join("log")).unwrap_or_default();
+    assert!(
+        st.success(),
+        "the namespace script failed ({st}): {text}{log}"
+    );
+    let rc: i32 = lines(&dir.join("rc"))[0].trim().parse().expect("exit code");
+    assert_eq!(rc, 1, "{log}");
+    assert!(
+        log.contains("network.png")
+            && log.contains("No space left on device")
+            && log.contains(
+                "(the disk is full: free some space on it, or give --out a path on another disk)"
+            ),
+        "the error does not say what to do: {log}"
+    );
+    let left = lines(&dir.join("left"));
+    assert!(left.is_empty(), "left on the full disk: {left:?}");
 }
