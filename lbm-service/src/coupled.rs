@@ -184,7 +184,7 @@ pub fn run_coupled_from<T: Transport<Role = ServiceRole>>(
         Err(CoupledError::Interrupted) => interrupted_before_start(scene, start),
         Err(e) => Summary::of_run(scene, Status::Failed, start, 0.0).map(|s| s.failing(Some(e))),
         Ok(_) => None,
-        };
+    };
     if let (Some(file), Some(summary)) = (summary_file.take(), before_start) {
         if let Err(w) = write_summary(file, &summary) {
             eprintln!("warning: {w}");
