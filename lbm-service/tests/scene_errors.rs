@@ -397,20 +397,7 @@ fn the_coupling_method_is_checked_and_reported() {
     assert!(ok && msg.contains("coupling         psm"), "{msg}");
     let with = |m: &str| demo.replace("[coupling]", &format!("[coupling]\nmethod = \"{m}\""));
     refused(&with("ibb"), &["method", "ibb", "psm", "bouzidi"]);
-    refused(
-        &with("bouzidi"),
-        &[
-            "coupling.method",
-            "fluidization analysis",
-            "coupling.method = \"psm\"",
-        ],
-    );
-    let start = demo.find("[fluidization]").expect("a fluidization table");
-    let end = demo[start + 1..]
-        .find("\n[")
-        .map_or(demo.len(), |e| start + 1 + e);
-    let plain = format!("{}{}", &demo[..start], &demo[end..])
-        .replace("[coupling]", "[coupling]\nmethod = \"bouzidi\"");
-    let (ok, msg) = check(&plain);
+    // The fluidization analysis reads either coupling's solid fraction.
+    let (ok, msg) = check(&with("bouzidi"));
     assert!(ok && msg.contains("coupling         bouzidi"), "{msg}");
 }
