@@ -385,8 +385,7 @@ fn an_initial_field_is_checked_by_name_format_and_content() {
 }
 
 /// `[coupling] method`: a bad value is refused with the two methods named; `check`
-/// reports the method; the interpolated coupling is refused in a fluidization scene,
-/// whose analysis reads the partially saturated cells' solid fractions.
+/// reports the method, the interpolated coupling's in a fluidization scene too.
 #[test]
 fn the_coupling_method_is_checked_and_reported() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios");
@@ -397,7 +396,6 @@ fn the_coupling_method_is_checked_and_reported() {
     assert!(ok && msg.contains("coupling         psm"), "{msg}");
     let with = |m: &str| demo.replace("[coupling]", &format!("[coupling]\nmethod = \"{m}\""));
     refused(&with("ibb"), &["method", "ibb", "psm", "bouzidi"]);
-    // The fluidization analysis reads either coupling's solid fraction.
     let (ok, msg) = check(&with("bouzidi"));
     assert!(ok && msg.contains("coupling         bouzidi"), "{msg}");
 }
