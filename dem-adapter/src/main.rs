@@ -508,7 +508,10 @@ fn serve_cmd(
         }
         (e, _) => AnyError::from(e),
     })?;
-    eprintln!(
+    // Not `eprintln!`, which panics where stderr is a pipe whose reader (the service that
+    // spawned this adapter) has died.
+    let _ = writeln!(
+        std::io::stderr(),
         "dem-adapter: served {} coupling steps ({}); {} sub-steps took {:.1} µs per coupling step (median)",
         served.steps,
         served.reason,
@@ -561,7 +564,8 @@ fn main() {
         Command::Network(a) => network::run(a).map_err(Into::into),
     };
     if let Err(e) = r {
-        eprintln!("dem-adapter: error: {e}");
+        // As above: a dead reader of the piped stderr must not turn this into a panic.
+        let _ = writeln!(std::io::stderr(), "dem-adapter: error: {e}");
         std::process::exit(1);
     }
 }

@@ -8,6 +8,8 @@ use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
+
+use crate::adapter_stderr::{quoted, StderrTail};
 use lbm::checkpoint::{load_newest, Restart};
 use lbm::coupled::{run_coupled_from, CoupledSummary};
 use lbm::coupled_error::CoupledError;
@@ -223,16 +225,17 @@ fn draw_force_network(args: &CoupledArgs, scene_path: &Path, out: &Path) {
     }
 }
 
-/// A spawned adapter that exited with a failure status after the run had ended well.
-struct LateExit(std::process::ExitStatus);
+/// A spawned adapter that exited with a failure status after the run had ended well, and
+/// its last lines on stderr.
+struct LateExit(std::process::ExitStatus, Vec<String>);
 
 impl std::fmt::Display for LateExit {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "the DEM adapter exited with {} after the run (the run's results are written; its \
-             own messages, if any, are above)",
-            self.0
+            "the DEM adapter exited with {} after the run (the run's results are written){}",
+            self.0,
+            quoted(&self.1)
         )
     }
 }
@@ -246,6 +249,8 @@ impl Failure for LateExit {
 /// What the spawned adapter is started with.
 struct Launch<'a> {
     scene_path: &'a Path,
+    /// The run directory, which keeps the adapter's stderr.
+    out: &'a Path,
     run_id: &'a RunId,
     /// The run's checkpoint folder, where the run writes checkpoints.
     checkpoint_dir: Option<&'a Path>,
@@ -253,11 +258,19 @@ struct Launch<'a> {
     dem_file: Option<&'a Path>,
 }
 
+/// The spawned adapter and its stderr, passed through to ours.
+struct Spawned {
+    child: Child,
+    stderr: Option<StderrTail>,
+}
+
 /// Lets the adapter check the scene, then starts `dem-adapter serve` in a process group of
-/// its own. `None` where SIGINT/SIGTERM came first (a Ctrl-C reaches the check too, in
+/// its own, its stderr written to the run's `dem_adapter.log` and followed from there
+/// ([`StderrTail`]; inherited where the log cannot be created). `None` where
+/// SIGINT/SIGTERM came first (a Ctrl-C reaches the check too, in
 /// this process group, and may have cut it short: that is no refusal): the handshake then
 /// reports the run as interrupted before it started.
-fn spawn_adapter(args: &CoupledArgs, launch: &Launch) -> Result<Option<Child>, String> {
+fn spawn_adapter(args: &CoupledArgs, launch: &Launch) -> Result<Option<Spawned>, String> {
     if lbm::interrupt::requested() {
         return Ok(None);
     }
@@ -306,9 +319,24 @@ fn spawn_adapter(args: &CoupledArgs, launch: &Launch) -> Result<Option<Child>, S
     // finishes the step, checkpoints and stops the adapter.
     #[cfg(unix)]
     std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
-    cmd.spawn()
-        .map(Some)
-        .map_err(|e| format!("cannot start the DEM adapter {}: {e}", program.display()))
+    let log = launch.out.join(crate::adapter_stderr::LOG);
+    let stderr = match StderrTail::create(&log) {
+        Ok((file, tail)) => {
+            cmd.stderr(file);
+            Some(tail)
+        }
+        Err(e) => {
+            eprintln!(
+                "warning: cannot create {} ({e}): the DEM adapter writes to this terminal",
+                log.display()
+            );
+            None
+        }
+    };
+    let child = cmd
+        .spawn()
+        .map_err(|e| format!("cannot start the DEM adapter {}: {e}", program.display()))?;
+    Ok(Some(Spawned { child, stderr }))
 }
 
 /// Runs a coupled scene; returns its summary, or `None` when SIGINT/SIGTERM came before
@@ -432,6 +460,7 @@ fn run_from(
         DemMode::Spawn => {
             let launch = Launch {
                 scene_path,
+                out: &out,
                 run_id: &run_id,
                 checkpoint_dir: scene
                     .output
@@ -439,11 +468,11 @@ fn run_from(
                     .then_some(&*checkpoint_dir),
                 dem_file: dem_file.as_deref(),
             };
-            let child = spawn_adapter(args, &launch)?;
-            if let Some(c) = &child {
-                end.watch_peer_process(c.id() as i32);
+            let spawned = spawn_adapter(args, &launch)?;
+            if let Some(s) = &spawned {
+                end.watch_peer_process(s.child.id() as i32);
             }
-            child
+            spawned
         }
         DemMode::Connect => {
             eprintln!(
@@ -484,7 +513,13 @@ fn run_from(
         Err(CoupledError::Interrupted) => Duration::ZERO,
         _ => CHILD_GRACE,
     };
-    let child_status = child.map(|c| reap(c, grace));
+    let (child_status, said) = match child {
+        Some(s) => (
+            Some(reap(s.child, grace)),
+            s.stderr.map(StderrTail::lines).unwrap_or_default(),
+        ),
+        None => (None, Vec::new()),
+    };
     // What a child that ended after our end closed left (a killed one: all of its shared
     // memory, and the run's services it was the last to hold).
     if child_status.is_some() {
@@ -504,7 +539,7 @@ fn run_from(
     match result {
         Ok(mut s) => {
             if let Some(st) = child_status.filter(|st| !st.success()) {
-                let late = LateExit(st);
+                let late = LateExit(st, said);
                 if let Err(w) = s.fail_after(&out_dir, &late) {
                     eprintln!("warning: {w}");
                 }
@@ -524,12 +559,17 @@ fn run_from(
             Err(format!("{e} (the fluid service read {})", particles.source))
         }
         // Before the exchange the adapter's own end is the news; after, it follows ours.
+        // A failed adapter's exit status and last lines go into summary.json's `error` too.
         Err(
             e @ (CoupledError::Handshake(_) | CoupledError::Refused(_) | CoupledError::Exchange(_)),
         ) => Err(match child_status {
             Some(_) if grace.is_zero() => format!("{e}; the DEM adapter was killed"),
             Some(st) if !st.success() => {
-                format!("{e} (DEM adapter {st}; its own messages, if any, are above)")
+                let message = format!("{e} (DEM adapter {st}){}", quoted(&said));
+                if let Err(w) = lbm::run::amend_summary_error(&out_dir, &message) {
+                    eprintln!("warning: {w}");
+                }
+                message
             }
             _ => e.to_string(),
         }),

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use scene::fluid::Side;
 use scene::Scene;
 
+mod adapter_stderr;
 mod batch;
 mod bench_cli;
 mod coupled_cli;

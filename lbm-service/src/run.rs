@@ -635,6 +635,24 @@ pub fn rewrite_summary(out: &Path, summary: &impl Serialize) -> Result<(), Write
     })
 }
 
+/// Replaces the `error` of the run's `out/summary.json` with `message`, which says more
+/// than the run could when it wrote the summary (the spawned adapter's exit status and its
+/// last lines on stderr, known once the child has ended). A missing or unreadable summary
+/// is left alone: there is nothing to amend.
+pub fn amend_summary_error(out: &Path, message: &str) -> Result<(), WriteError> {
+    let Ok(text) = std::fs::read_to_string(out.join("summary.json")) else {
+        return Ok(());
+    };
+    let Ok(mut summary) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return Ok(());
+    };
+    match summary.get_mut("error") {
+        Some(error) => *error = serde_json::Value::String(message.to_string()),
+        None => return Ok(()),
+    }
+    rewrite_summary(out, &summary)
+}
+
 pub(crate) fn progress_bar(enabled: bool, total: u64) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
     if !enabled || !std::io::stderr().is_terminal() {

@@ -2,7 +2,8 @@
 //! instead of as a handshake timeout (30 s): a spawned one whose `check` refuses the scene,
 //! one that passes `check` and then exits before connecting, and a `--dem connect` one
 //! whose scene is refused once its end is open. Each run picks a fresh run id; the adapters
-//! end by themselves and the test waits for the service.
+//! end by themselves and the test waits for the service. The service quotes the adapter's
+//! exit status and last lines on stderr in its message and in `summary.json`.
 
 use std::os::unix::fs::PermissionsExt;
 use std::process::Command;
@@ -72,6 +73,20 @@ fn an_adapter_that_exits_before_connecting_is_reported_before_the_handshake_time
             && out.contains("adapter gives up"),
         "{out}"
     );
+    // The service's own report quotes the adapter's last line (passed through to the
+    // terminal, it is also above), and so does summary.json, for runs nobody watched.
+    assert!(
+        out.contains("its last lines on stderr:\n  | adapter gives up"),
+        "{out}"
+    );
+    let s = chimney_tests::read_summary(&dir.join("out"), &out);
+    let error = s["error"].as_str().unwrap_or_default();
+    assert!(
+        error.contains("exit status: 3") && error.contains("| adapter gives up"),
+        "{s}"
+    );
+    assert_eq!(s["status"], "failed", "{s}");
+    assert_eq!(s["failed_side"], "dem_adapter", "{s}");
     // The handshake timeout is 30 s; the exit is seen at the next liveness check (0.2 s).
     // The bound leaves room for a loaded machine and still fails a wait for the timeout.
     assert!(

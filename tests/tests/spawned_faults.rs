@@ -144,9 +144,16 @@ fn fault(f: Fault) {
         // Killed by the signal: the shell reports 128 + 9.
         Fault::KillService => assert_eq!(rc, 137, "{log}"),
     }
+    // The service reports on its stderr; the spawned adapter writes into the run's
+    // `dem_adapter.log`, which outlives the killed service that passed it through.
+    let survivor = match f {
+        Fault::KillService => std::fs::read_to_string(out.join("dem_adapter.log"))
+            .unwrap_or_else(|e| format!("no dem_adapter.log: {e}")),
+        _ => log.clone(),
+    };
     assert!(
-        log.contains(dead_name) && log.contains(what),
-        "the survivor does not report that {dead_name} {what}: {log}"
+        survivor.contains(dead_name) && survivor.contains(what),
+        "the survivor does not report that {dead_name} {what}: {survivor}"
     );
     assert!(
         pids_with(&id, "serve").is_empty() && pids_with(&id, "run").is_empty(),

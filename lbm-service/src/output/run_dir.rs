@@ -17,6 +17,7 @@ const NAMES: &[&str] = &[
     "space_time.png",
     "fluidized_height.csv",
     "animation.gif",
+    "dem_adapter.log",
 ];
 /// Directories a run writes.
 const DIRS: &[&str] = &["frames", "probes", "checkpoints"];
