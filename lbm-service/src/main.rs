@@ -151,19 +151,22 @@ fn check(path: &Path) -> Result<(), String> {
         for (k, inlet) in f.inlet.iter().enumerate() {
             report(format!("inlet[{k}]"), inlet.velocity_m_s);
         }
+        use lbm::stability::SpeedSource;
+        // The largest lattice speed the scene sets or drives, and where it comes from.
+        let mut fastest = (0.0, SpeedSource::Prescribed);
+        let mut faster = |speed: f64, source| {
+            if speed > fastest.0 {
+                fastest = (speed, source);
+            }
+        };
         if vmax > 0.0 {
             println!(
                 "  Re               {:.6}  (peak prescribed speed × domain width / ν)",
                 u.reynolds(vmax, size[0])
             );
-            let mrt = f.collision == scene::fluid::Collision::Mrt;
-            let nu = (u.tau - 0.5) / 3.0;
-            if let Some(w) =
-                lbm::stability::cell_reynolds_warning(mrt, u.velocity_to_lattice(vmax), nu)
-            {
-                println!("warning: {w}");
-            }
+            faster(u.velocity_to_lattice(vmax), SpeedSource::Prescribed);
         }
+        let nu = (u.tau - 0.5) / 3.0;
         if let Some(field) = &f.initial_field {
             let states = lbm::initial_field::read(field, f, Path::new("."))
                 .map_err(|e| format!("scene file {}: {e}", path.display()))?;
@@ -177,10 +180,49 @@ fn check(path: &Path) -> Result<(), String> {
                 field.path.display(),
                 states.rho.len()
             );
+            faster(peak, SpeedSource::InitialField);
+        }
+        // An analytic initial flow replaces the uniform one.
+        let initial = match &f.initial {
+            Some(flow) => flow.peak_speed(size),
+            None => f.initial_velocity_m_s[0].hypot(f.initial_velocity_m_s[1]),
+        };
+        if initial > 0.0 {
+            println!(
+                "  initial flow     peak |u| = {initial:.6e} m/s, lattice {:.6}, Ma = {:.4}",
+                u.velocity_to_lattice(initial),
+                u.mach(initial)
+            );
+            faster(u.velocity_to_lattice(initial), SpeedSource::InitialField);
         }
         if f.body_force_n_m3 != [0.0, 0.0] {
             let g = f.body_force_n_m3.map(|g| u.force_density_to_lattice(g));
             println!("  body force       lattice ({:.6e}, {:.6e})", g[0], g[1]);
+            // Each component drives a channel where no-slip walls close the domain across it.
+            let no_slip = |side| {
+                matches!(
+                    b.side(side),
+                    scene::fluid::Condition::Wall | scene::fluid::Condition::MovingWall { .. }
+                )
+            };
+            let across = [
+                (g[0], [Side::Bottom, Side::Top], f.nodes_y),
+                (g[1], [Side::Left, Side::Right], f.nodes_x),
+            ];
+            for (component, [a, c], width) in across {
+                if component != 0.0 && no_slip(a) && no_slip(c) {
+                    let peak = lbm::stability::poiseuille_peak(component, width as f64, nu);
+                    println!(
+                        "  body force       drives a channel {width} nodes wide: Poiseuille peak, lattice {peak:.6}, Ma = {:.4}",
+                        peak * 3f64.sqrt()
+                    );
+                    faster(peak, SpeedSource::BodyForce);
+                }
+            }
+        }
+        let mrt = f.collision == scene::fluid::Collision::Mrt;
+        if let Some(w) = lbm::stability::cell_reynolds_warning(mrt, fastest.0, nu, fastest.1) {
+            println!("warning: {w}");
         }
         if scene.dem.is_some() {
             let c = scene.coupling_or_default();

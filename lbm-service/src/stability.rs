@@ -20,20 +20,55 @@ pub fn stable_cell_reynolds(mrt: bool) -> f64 {
     }
 }
 
-/// A warning when a prescribed lattice speed `u` at lattice viscosity `nu` lies beyond the
-/// cell Reynolds number the cavity study found stable for the collision, naming the
+/// Where the speed of a [`cell_reynolds_warning`] comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SpeedSource {
+    /// The largest speed a boundary or an inlet prescribes.
+    Prescribed,
+    /// The largest speed of the initial flow (uniform, analytic or from a file).
+    InitialField,
+    /// The plane Poiseuille peak that the body force drives between the walls across it
+    /// ([`poiseuille_peak`]).
+    BodyForce,
+}
+
+impl SpeedSource {
+    fn describe(self) -> &'static str {
+        match self {
+            SpeedSource::Prescribed => "the peak prescribed speed",
+            SpeedSource::InitialField => "the initial flow's peak speed",
+            SpeedSource::BodyForce => {
+                "the body force's plane Poiseuille speed between the walls across it \
+                 (g W² / 8ν, an upper bound where obstacles slow the flow)"
+            }
+        }
+    }
+}
+
+/// The centreline speed of plane Poiseuille flow driven by the force density `g` between
+/// two no-slip walls `width` apart, `u = g W² / (8 ρ ν)` (e.g. White, *Viscous Fluid Flow*,
+/// 3rd ed., Eq. 3-42, with the pressure gradient replaced by the body force), in lattice
+/// units with ρ = 1: the steady speed a force-driven channel reaches, and the largest one a
+/// body force can drive there.
+pub fn poiseuille_peak(g: f64, width: f64, nu: f64) -> f64 {
+    g.abs() * width * width / (8.0 * nu)
+}
+
+/// A warning when a lattice speed `u` (from `source`) at lattice viscosity `nu` lies beyond
+/// the cell Reynolds number the cavity study found stable for the collision, naming the
 /// numbers and where they come from; `None` within it.
-pub fn cell_reynolds_warning(mrt: bool, u: f64, nu: f64) -> Option<String> {
+pub fn cell_reynolds_warning(mrt: bool, u: f64, nu: f64, source: SpeedSource) -> Option<String> {
     let re_cell = u / nu;
     let limit = stable_cell_reynolds(mrt);
     (re_cell > limit).then(|| {
         format!(
-            "the peak prescribed speed gives a cell Reynolds number u/ν = {re_cell:.0} \
+            "{} gives a cell Reynolds number u/ν = {re_cell:.0} \
              (lattice units, τ = {:.5}), beyond {limit:.0}, the largest at which the \
              lid-driven cavity stayed stable with {} (docs/stability.md); grain beds are \
              more forgiving, and the guards stop a run that diverges. The cell Reynolds \
              number is U h / ν whatever the lattice speed: to stay within it, refine \
              `fluid.spacing_m`{}",
+            source.describe(),
             0.5 + 3.0 * nu,
             if mrt { "MRT" } else { "BGK" },
             if mrt {
@@ -130,10 +165,27 @@ mod tests {
     #[test]
     fn the_warning_follows_the_cavity_outcomes() {
         let nu = (0.50375 - 0.5) / 3.0;
-        assert!(cell_reynolds_warning(true, 0.05, nu).is_none());
-        let w = cell_reynolds_warning(true, 0.1, nu).expect("MRT at lid 0.1 diverged");
+        let lid = SpeedSource::Prescribed;
+        assert!(cell_reynolds_warning(true, 0.05, nu, lid).is_none());
+        let w = cell_reynolds_warning(true, 0.1, nu, lid).expect("MRT at lid 0.1 diverged");
         assert!(w.contains("u/ν = 80") && w.contains("spacing_m"), "{w}");
-        let w = cell_reynolds_warning(false, 0.05, nu).expect("BGK at lid 0.05 diverged");
+        let w = cell_reynolds_warning(false, 0.05, nu, lid).expect("BGK at lid 0.05 diverged");
         assert!(w.contains("collision = \"mrt\""), "{w}");
+    }
+
+    /// The Poiseuille estimate is the force-driven channel's steady centreline speed: the
+    /// channel test's N = 32, τ = 0.8 case (`lbm-service/tests/channel.rs`) settles at
+    /// u = g N² / (8ν) to round-off.
+    #[test]
+    fn the_body_force_estimate_is_the_poiseuille_peak() {
+        let nu = (0.8 - 0.5) / 3.0;
+        let u = poiseuille_peak(-1e-6, 32.0, nu);
+        assert!((u - 1e-6 * 1024.0 / (8.0 * nu)).abs() < 1e-18, "{u}");
+        let w =
+            cell_reynolds_warning(true, 60.0 * nu, nu, SpeedSource::BodyForce).expect("beyond 52");
+        assert!(
+            w.starts_with("the body force's plane Poiseuille speed"),
+            "{w}"
+        );
     }
 }

@@ -240,6 +240,55 @@ fn a_cell_reynolds_number_beyond_the_stability_study_is_warned_of_not_refused() 
     assert!(ok && !msg.contains("warning"), "{msg}");
 }
 
+/// A scene that prescribes no speed but drives or starts a flow is measured against the
+/// same limit: a body force by the plane Poiseuille peak it drives between the walls across
+/// it, an initial flow by its peak speed.
+#[test]
+fn a_cell_reynolds_number_of_a_driven_or_initial_flow_is_warned_of() {
+    // Walls on all four sides, at rest; ν = 1e-5 m²/s at h = 1 cm, c = 10 m/s: τ = 0.5003,
+    // lattice ν = 1e-4.
+    let still = VALID
+        .replace(
+            "top = { kind = \"moving_wall\", velocity_m_s = [1.0, 0.0] }",
+            "top = { kind = \"wall\" }",
+        )
+        .replace("viscosity_m2_s = 1e-3", "viscosity_m2_s = 1e-5");
+    let (ok, msg) = check(&still);
+    assert!(ok && !msg.contains("warning"), "{msg}");
+    // 0.01 N/m³ is lattice g = f Δt² / (ρ h) = 1e-9; across 16 nodes the Poiseuille peak
+    // is g W² / (8ν) = 3.2e-4, u/ν = 3.2: no warning. 1 N/m³: u/ν = 320, beyond 52.
+    let driven = |f: &str| {
+        still.replace(
+            "viscosity_m2_s = 1e-5",
+            &format!("viscosity_m2_s = 1e-5\nbody_force_n_m3 = [{f}, 0.0]"),
+        )
+    };
+    let (ok, msg) = check(&driven("0.01"));
+    assert!(
+        ok && msg.contains("Poiseuille peak, lattice 0.000320"),
+        "{msg}"
+    );
+    assert!(!msg.contains("warning"), "{msg}");
+    let (ok, msg) = check(&driven("1.0"));
+    assert!(ok, "{msg}");
+    assert!(
+        msg.contains("warning: the body force's plane Poiseuille speed")
+            && msg.contains("u/ν = 320"),
+        "{msg}"
+    );
+    // A uniform initial flow of 0.1 m/s: lattice 0.01, u/ν = 100.
+    let moving = still.replace(
+        "viscosity_m2_s = 1e-5",
+        "viscosity_m2_s = 1e-5\ninitial_velocity_m_s = [0.1, 0.0]",
+    );
+    let (ok, msg) = check(&moving);
+    assert!(ok, "{msg}");
+    assert!(
+        msg.contains("warning: the initial flow's peak speed") && msg.contains("u/ν = 100"),
+        "{msg}"
+    );
+}
+
 /// A coupled scene whose DEM container is wider than the lattice would let grains leave
 /// the fluid: refused with the lattice's width.
 #[test]
