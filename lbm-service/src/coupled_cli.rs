@@ -447,9 +447,9 @@ fn run_from(
             )
         }
     };
-    // The service waits only for the adapter's sub-steps (a fraction of a millisecond on
-    // the S10 benchmark), with nothing else to do: a longer spin than the default catches
-    // the states without a wake-up (S10 exchange 0.28 → 0.21 ms, docs/benchmarks.md).
+    // The service waits only for the adapter's sub-steps (a fraction of a millisecond),
+    // with nothing else to do: a longer spin than the default catches the states before
+    // the thread would sleep, and so saves the wake-up (docs/benchmarks.md, the exchange).
     let config = IpcConfig {
         spin: SERVICE_SPIN,
         ..IpcConfig::default()

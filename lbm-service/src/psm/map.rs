@@ -94,9 +94,9 @@ impl Span {
 
 /// Spans at most this many fluid cells apart are collided as one run, the gap cells with
 /// B = 0: a vector loop over a single disk's few cells spends most of its time in the
-/// scalar remainder and the per-call set-up. On the S10 benchmark the kernel time falls by
-/// about a third from 0 to 16 and is flat within the noise from 16 up to whole rows; 32
-/// keeps rows of sparse particles from paying the solid term on long fluid stretches.
+/// scalar remainder and the per-call set-up, while a run over long fluid stretches would
+/// make their cells pay the solid term. 32 lies where the covered-cell kernel's time no
+/// longer falls with the gap (docs/benchmarks.md) and stays short against a row.
 pub const MAX_GAP: usize = 32;
 
 /// At most this many spans are collided as one run, so that a cell's span within its run
