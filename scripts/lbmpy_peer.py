@@ -15,7 +15,7 @@ later runs reuse the compiled kernels from the user cache); g++ with OpenMP must
 the PATH. Measured with lbmpy 2.1.1 and pystencils 2.1 (Python 3.12); lbmpy 2.0 /
 pystencils 2.0 on Python 3.11 run the script unchanged.
 
-The method, as `lbm-service/src/collision/mrt.rs`: lbmpy's `Method.MRT` with
+The method, as `lbm-service/src/kernel/collision/mrt.rs`: lbmpy's `Method.MRT` with
 `weighted=False`, whose unweighted Gram-Schmidt basis for D2Q9 is exactly the
 Lallemand–Luo (2000) rows `1, 3|c|²−4, 9c_x²c_y²−6|c|²+4, c_x, (3|c|²−5)c_x, c_y,
 (3|c|²−5)c_y, c_x²−c_y², c_x c_y` (lbmpy's default, `weighted=True`, orthogonalises with
@@ -30,7 +30,7 @@ c_x²−c_y² and c_x c_y, s_e = 1.64 on the energy (bulk), s_q = max(8(2−s_ν
 order of moment order). `check_method` asserts the moment-to-rate map before timing.
 
 Storage as the project's: f64 populations as they are, f32 ones as deviations from the
-weights (lbmpy's `zero_centered=True`, like `lbm-service/src/storage.rs`). Differences
+weights (lbmpy's `zero_centered=True`, like `lbm-service/src/kernel/storage.rs`). Differences
 that remain: lbmpy's f32 kernels also compute in f32 (the project computes in f64); the
 project's periodic bench case runs its Guo forcing with a zero force, lbmpy's has no
 force term; lbmpy's periodicity is a ghost layer filled by numpy copies after each step

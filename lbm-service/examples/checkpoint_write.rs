@@ -12,10 +12,10 @@
 use std::time::Instant;
 
 use lbm::checkpoint::{write_fluid, ServiceState};
-use lbm::coverage::SolidFraction;
-use lbm::geometry::Geometry;
-use lbm::lattice::Q;
-use lbm::psm::{Disk, ParticleMap};
+use lbm::kernel::coverage::SolidFraction;
+use lbm::kernel::geometry::Geometry;
+use lbm::kernel::lattice::Q;
+use lbm::kernel::psm::{Disk, ParticleMap};
 use protocol::checkpoint::file::{self, Kind};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -29,7 +29,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let populations: Vec<f64> = (0..nx * ny * Q)
         .map(|k| 1.0 / 9.0 + 1e-6 * (k % 97) as f64)
         .collect();
-    let geo = Geometry::open(nx, ny, lbm::boundary::Edge::Wall, lbm::boundary::Edge::Wall);
+    let geo = Geometry::open(
+        nx,
+        ny,
+        lbm::kernel::boundary::Edge::Wall,
+        lbm::kernel::boundary::Edge::Wall,
+    );
     let disks: Vec<Disk> = (0..particles)
         .map(|k| Disk {
             x: 10.0 + (k % 100) as f64 * 13.5,

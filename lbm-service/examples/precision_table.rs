@@ -6,11 +6,11 @@
 //! `cargo run --release -p lbm-service --example precision_table [-- MASS_STEPS]`
 //! (default 1 000 000 steps of the channel for the mass drift).
 
-use lbm::boundary::Edge;
-use lbm::fluid::Fluid;
-use lbm::geometry::Geometry;
+use lbm::kernel::boundary::Edge;
+use lbm::kernel::fluid::Fluid;
+use lbm::kernel::geometry::Geometry;
+use lbm::kernel::storage::Precision;
 use lbm::stability::{cavity, operator};
-use lbm::storage::Precision;
 
 /// Total mass `Σ ρ` of the fluid nodes.
 fn mass(fluid: &Fluid) -> f64 {

@@ -22,8 +22,8 @@ use std::path::Path;
 use std::time::Instant;
 
 use lbm::bench::median;
-use lbm::fluid::Fluid;
-use lbm::psm::{Disk, ParticleMap};
+use lbm::kernel::fluid::Fluid;
+use lbm::kernel::psm::{Disk, ParticleMap};
 use scene::Scene;
 
 /// Steps per block of coupled or fluid-only steps.

@@ -12,11 +12,11 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::boundary::Edge;
-use crate::fluid::Fluid;
-use crate::geometry::Geometry;
+use crate::kernel::boundary::Edge;
+use crate::kernel::fluid::Fluid;
+use crate::kernel::geometry::Geometry;
+use crate::kernel::storage::Precision;
 use crate::stability::{cavity, operator};
-use crate::storage::Precision;
 
 /// Bytes moved per node update by the in-place kernel storing `precision`: nine loads and
 /// nine stores.

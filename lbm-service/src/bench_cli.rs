@@ -2,7 +2,7 @@
 
 use clap::Args;
 use lbm::bench::{self, Stores, Walls, PATTERN};
-use lbm::storage::Precision;
+use lbm::kernel::storage::Precision;
 use serde::Serialize;
 
 /// Options of `lbm-service bench`.

@@ -18,7 +18,7 @@ use protocol::messages::PROTOCOL_VERSION;
 use serde::{Deserialize, Serialize};
 
 use crate::fluidization::control::InjectionState;
-use crate::psm::{Disk, ParticleMap};
+use crate::kernel::psm::{Disk, ParticleMap};
 
 /// Version of [`ServiceState`]'s fields.
 pub const RECORD_VERSION: u32 = 2;
@@ -476,7 +476,7 @@ pub fn load_newest(
     }
     let footprints = arrays.pop().unwrap_or_default();
     let populations = arrays.pop().unwrap_or_default();
-    if populations.len() != nodes[0] * nodes[1] * crate::lattice::Q
+    if populations.len() != nodes[0] * nodes[1] * crate::kernel::lattice::Q
         || footprints.len() != 3 * particles
     {
         return Err(damaged("fluid.bin's arrays have the wrong length"));
@@ -534,7 +534,7 @@ mod tests {
             .join(layout::FOLDER);
         let _ = std::fs::remove_dir_all(&root);
         let mut schedule = Schedule::new(root.clone(), Some(10), None);
-        let populations = [0.0; crate::lattice::Q];
+        let populations = [0.0; crate::kernel::lattice::Q];
         let map = ParticleMap::default();
 
         schedule.begin(10).expect("begin");

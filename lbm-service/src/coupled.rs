@@ -33,18 +33,18 @@ use crate::coupled_output::{
 };
 use crate::coupled_summary::Samples;
 pub use crate::coupled_summary::{CoupledSummary, StepBreakdown};
-use crate::coverage::SolidFraction;
-use crate::fluid::Fluid;
 use crate::fluidization::control::Injection;
 use crate::fluidization::roi::Solids;
 use crate::guard;
-use crate::ibb::GrainWalls;
-use crate::momentum_balance::body_force_input;
+use crate::kernel::coverage::SolidFraction;
+use crate::kernel::fluid::Fluid;
+use crate::kernel::ibb::GrainWalls;
+use crate::kernel::momentum_balance::body_force_input;
+use crate::kernel::psm::{Disk, ParticleMap, Weighting};
 use crate::obstacle_loads;
 use crate::output::atomic::{Appender, Reserved, WriteError};
 use crate::output::pvd;
 use crate::output::vtp;
-use crate::psm::{Disk, ParticleMap, Weighting};
 use crate::run::{
     keep_first, progress_bar, reserve_summary, start_output, write_fields, write_probes,
     write_summary, RunOptions, Status, Summary,
@@ -267,7 +267,7 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
         if !fluid.restore_stored_values(&r.populations) {
             return Err(CoupledError::Populations {
                 found: r.populations.len(),
-                expected: fluid.geo.nx * fluid.geo.ny * crate::lattice::Q,
+                expected: fluid.geo.nx * fluid.geo.ny * crate::kernel::lattice::Q,
             });
         }
         map = ParticleMap::new(

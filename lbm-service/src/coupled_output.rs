@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use protocol::messages::{HydroForce, ParticleState};
 use scene::units::LatticeUnits;
 
-use crate::fluid::Fluid;
 use crate::fluidization::control::Injection;
+use crate::kernel::fluid::Fluid;
 use crate::output::atomic::{self, WriteError};
 use crate::output::vtp::DiskRecord;
 use crate::run::write_picture;

@@ -2,8 +2,8 @@
 //! number above the scene's limit. The run stops at the first violation with an error that
 //! names the step, the node, the value, the limit and the scene key that controls it.
 
-use crate::fluid::{Fluid, Operator};
-use crate::lattice::CS2;
+use crate::kernel::fluid::{Fluid, Operator};
+use crate::kernel::lattice::CS2;
 
 /// Global quantities of one scan, in lattice units.
 #[derive(Debug, Clone, Copy, PartialEq)]

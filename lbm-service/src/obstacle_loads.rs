@@ -7,7 +7,7 @@
 use scene::fluid::FluidSection;
 use serde::Serialize;
 
-use crate::fluid::Fluid;
+use crate::kernel::fluid::Fluid;
 
 /// The load on one obstacle in the last step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

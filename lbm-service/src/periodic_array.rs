@@ -16,13 +16,13 @@
 use std::f64::consts::PI;
 use std::time::Instant;
 
-use crate::coverage::SolidFraction;
+use crate::kernel::coverage::SolidFraction;
 
-use crate::boundary::Edge;
-use crate::fluid::Fluid;
-use crate::geometry::Geometry;
-use crate::ibb::GrainWalls;
-use crate::psm::{Disk, ParticleMap};
+use crate::kernel::boundary::Edge;
+use crate::kernel::fluid::Fluid;
+use crate::kernel::geometry::Geometry;
+use crate::kernel::ibb::GrainWalls;
+use crate::kernel::psm::{Disk, ParticleMap};
 use crate::stability::operator;
 
 /// The published table, `solid_fraction,k` rows under `#` comment lines.
@@ -142,7 +142,7 @@ pub fn run_with(
         geo,
         match s_q {
             None => operator(true, tau),
-            Some(s_q) => crate::fluid::Operator::Mrt(crate::collision::Mrt::new(
+            Some(s_q) => crate::kernel::fluid::Operator::Mrt(crate::kernel::collision::Mrt::new(
                 scene::fluid::DEFAULT_S_E,
                 scene::fluid::DEFAULT_S_EPS,
                 s_q,

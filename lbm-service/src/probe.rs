@@ -4,7 +4,7 @@
 //! node centres and the domain edge (within h/2 of a wall) takes the value of the nearest
 //! centres along that axis (constant extrapolation), so wall values are not invented.
 
-use crate::fluid::{Fluid, NodeState};
+use crate::kernel::fluid::{Fluid, NodeState};
 
 /// One sample of a line probe, in lattice units at lattice coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -10,8 +10,8 @@ use scene::units::LatticeUnits;
 use scene::Scene;
 use serde::Serialize;
 
-use crate::fluid::Fluid;
 use crate::guard::{self, Divergence};
+use crate::kernel::fluid::Fluid;
 use crate::obstacle_loads::{self, ObstacleLoad};
 use crate::output::atomic::{self, Appender, Reserved, WriteError};
 use crate::output::pvd;

@@ -2,12 +2,12 @@
 //! velocity and relaxation time, run a fixed number of lid transits and record whether and
 //! when the guards declare divergence.
 
-use crate::boundary::Edge;
-use crate::collision::{Bgk, Mrt};
-use crate::fluid::{Fluid, Operator};
-use crate::geometry::Geometry;
 use crate::guard;
-use crate::storage::Precision;
+use crate::kernel::boundary::Edge;
+use crate::kernel::collision::{Bgk, Mrt};
+use crate::kernel::fluid::{Fluid, Operator};
+use crate::kernel::geometry::Geometry;
+use crate::kernel::storage::Precision;
 
 /// Largest cell Reynolds number `u/ν` (lattice units) at which the 65² cavity of the
 /// stability study stayed stable at every lid Mach number it tried (docs/stability.md,

@@ -2,7 +2,7 @@
 //! fixed disk in a periodic array, with the wall time of each run.
 
 use clap::Args;
-use lbm::coverage::SolidFraction;
+use lbm::kernel::coverage::SolidFraction;
 use lbm::periodic_array::{run_with, ArrayCoupling};
 
 /// Options of `lbm-service work-precision`.

@@ -4,7 +4,7 @@
 //! wall (ψ at node j = h (Σ_{k<j} u_k + u_j/2)); the minimum is refined to sub-node
 //! accuracy by a parabola through the minimum node and its neighbours along each axis.
 
-use crate::fluid::Fluid;
+use crate::kernel::fluid::Fluid;
 
 /// Location (lattice coordinates, units of h from the lower-left corner) and value
 /// (lattice units, velocity × h) of the stream-function minimum.

@@ -6,7 +6,7 @@
 mod common;
 
 use common::{lerp, max_or_nan, scene_from, Table};
-use lbm::fluid::Fluid;
+use lbm::kernel::fluid::Fluid;
 
 /// Scene text of a channel `N` nodes high, `nx` long, relaxation time `tau`, with the
 /// collision keys (e.g. `collision = "bgk"`), other `[fluid]` extras and boundaries. Lattice speed 1 m/s, H = 1 m.

@@ -9,8 +9,8 @@ use std::thread;
 
 use common::{scene_from, scratch};
 use lbm::coupled::{disks_of, run_coupled};
-use lbm::fluid::Fluid;
-use lbm::psm::ParticleMap;
+use lbm::kernel::fluid::Fluid;
+use lbm::kernel::psm::ParticleMap;
 use lbm::run::{RunOptions, Status};
 use protocol::coupling::{AdapterSide, Incoming, ServiceSide, Timeouts};
 use protocol::messages::{particles_hash, scene_hash, Hello, HydroForce, ParticleState};
@@ -129,7 +129,11 @@ fn stub_adapter_receives_the_forces_the_fluid_computed() {
     let mut fluid = Fluid::from_scene(fl);
     let mut disks = Vec::new();
     disks_of(&[state], &units, &scene.coupling_or_default(), &mut disks);
-    let map = ParticleMap::new(&fluid.geo, &disks, lbm::coverage::SolidFraction::Exact);
+    let map = ParticleMap::new(
+        &fluid.geo,
+        &disks,
+        lbm::kernel::coverage::SolidFraction::Exact,
+    );
     let mut out_l = [[0.0; 3]];
     for (n, got) in received.iter().enumerate() {
         fluid.step_with_particles(&map, &disks, &mut out_l);

@@ -14,7 +14,7 @@ mod common;
 use std::time::Instant;
 
 use common::scene_from;
-use lbm::fluid::Fluid;
+use lbm::kernel::fluid::Fluid;
 
 /// Scene of an `n × n` periodic lattice at relaxation time `tau` (lattice units: h = c =
 /// 1) holding `flow` (`[fluid.initial]` keys) of amplitude [`AMPLITUDE`].

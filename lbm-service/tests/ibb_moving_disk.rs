@@ -1,5 +1,5 @@
 //! A disk translating at constant velocity through a periodic box of fluid, with the
-//! interpolated coupling (`lbm::ibb`): in the disk's frame this is Stokes flow through a
+//! interpolated coupling (`lbm::kernel::ibb`): in the disk's frame this is Stokes flow through a
 //! square periodic array of disks, driven by a body force, so the slip between fluid and
 //! disk must give the drag coefficient of Sangani & Acrivos (1982), Int. J. Multiphase
 //! Flow 8:193, doi:10.1016/0301-9322(82)90029-5 (`reference/sangani_acrivos1982_square_array.csv`,
@@ -8,13 +8,13 @@
 //! covered nodes' momentum, the moving-wall term) — and the mean exchange force must
 //! balance the body force on the fluid.
 
-use lbm::boundary::Edge;
-use lbm::collision::Mrt;
-use lbm::fluid::{Fluid, Operator};
-use lbm::geometry::Geometry;
-use lbm::ibb::GrainWalls;
+use lbm::kernel::boundary::Edge;
+use lbm::kernel::collision::Mrt;
+use lbm::kernel::fluid::{Fluid, Operator};
+use lbm::kernel::geometry::Geometry;
+use lbm::kernel::ibb::GrainWalls;
+use lbm::kernel::psm::Disk;
 use lbm::periodic_array::reference_k;
-use lbm::psm::Disk;
 
 /// Solid fraction (tabulated by Sangani & Acrivos) and cell side: `R = L √(c/π) = 5.05 h`.
 const C: f64 = 0.2;

@@ -10,8 +10,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use common::{scene_from, scratch};
-use lbm::fluid::Fluid;
 use lbm::initial_field::read;
+use lbm::kernel::fluid::Fluid;
 use scene::fluid::FluidSection;
 
 /// A `n × n` periodic lattice in lattice units (h = c = ρ_f = 1) at τ = 0.8, holding

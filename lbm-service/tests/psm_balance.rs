@@ -4,14 +4,14 @@
 mod common;
 
 use common::max_or_nan;
-use lbm::boundary::Edge;
-use lbm::coverage::SolidFraction;
-use lbm::fluid::Fluid;
-use lbm::geometry::Geometry;
-use lbm::momentum_balance::body_force_input;
-use lbm::psm::{Disk, ParticleMap, Weighting};
+use lbm::kernel::boundary::Edge;
+use lbm::kernel::coverage::SolidFraction;
+use lbm::kernel::fluid::Fluid;
+use lbm::kernel::geometry::Geometry;
+use lbm::kernel::momentum_balance::body_force_input;
+use lbm::kernel::psm::{Disk, ParticleMap, Weighting};
+use lbm::kernel::storage::Precision;
 use lbm::stability::operator;
-use lbm::storage::Precision;
 
 fn periodic_box(n: usize, mrt: bool, tau: f64, precision: Precision) -> Fluid {
     let p = Edge::Periodic;

@@ -7,11 +7,11 @@
 mod common;
 
 use common::max_or_nan;
-use lbm::boundary::Edge;
-use lbm::coverage::SolidFraction;
-use lbm::fluid::Fluid;
-use lbm::geometry::Geometry;
-use lbm::psm::{Disk, ParticleMap};
+use lbm::kernel::boundary::Edge;
+use lbm::kernel::coverage::SolidFraction;
+use lbm::kernel::fluid::Fluid;
+use lbm::kernel::geometry::Geometry;
+use lbm::kernel::psm::{Disk, ParticleMap};
 use lbm::stability::operator;
 
 /// Force x on a disk (R = 6 h, centred between the walls of an 96 × 41 channel, periodic in

@@ -4,7 +4,7 @@
 //! passage; the fluid that leaves at the top re-enters through the aperture). After every
 //! step each fluid node whose centre lies inside is set to an equilibrium at its own
 //! density that moves exactly `ρ U` into the row above in the next streaming (mass is kept
-//! node by node; `lbm::boundary::inlet`), whatever the pressure drop across the bed.
+//! node by node; `lbm::kernel::boundary::inlet`), whatever the pressure drop across the bed.
 
 use serde::{Deserialize, Serialize};
 

@@ -150,7 +150,7 @@ fn periodic_box_conserves_momentum_across_processes() {
 /// the disks move, so their links create mass that the Galilean-invariant exchange counts
 /// at the wall velocity (docs/coupling.md), and the total momentum is conserved to that
 /// level rather than to round-off; the in-process test
-/// (`lbm::ibb::tests::a_closed_periodic_box_with_moving_grains_balances_momentum`) closes
+/// (`lbm::kernel::ibb::tests::a_closed_periodic_box_with_moving_grains_balances_momentum`) closes
 /// the balance to round-off with that term. Here the bounds are the measured per-step
 /// change and drift, three to ten times over, and the disks must take up the fluid's
 /// momentum as they do with the partially saturated cells. 2000 steps, about 4 s.

@@ -19,7 +19,7 @@ use super::detect::{analyze, is_steady, Analysis, Detector, Regime};
 use super::figure;
 use super::record::{self, SpaceTimeWriter};
 use super::roi::{Roi, Solids};
-use crate::fluid::Fluid;
+use crate::kernel::fluid::Fluid;
 use crate::output::atomic::Appender;
 use crate::output::atomic::WriteError;
 use crate::run::Status;

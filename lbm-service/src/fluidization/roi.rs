@@ -7,8 +7,8 @@
 
 use std::ops::Range;
 
-use crate::geometry::Geometry;
-use crate::psm::ParticleMap;
+use crate::kernel::geometry::Geometry;
+use crate::kernel::psm::ParticleMap;
 
 /// Where a coupling keeps its grains' solid fraction.
 #[derive(Debug, Clone, Copy)]
@@ -83,10 +83,10 @@ impl Roi {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::boundary::Edge;
-    use crate::coverage::SolidFraction;
-    use crate::geometry::Geometry;
-    use crate::psm::Disk;
+    use crate::kernel::boundary::Edge;
+    use crate::kernel::coverage::SolidFraction;
+    use crate::kernel::geometry::Geometry;
+    use crate::kernel::psm::Disk;
 
     #[test]
     fn profile_matches_the_solid_fraction_field() {

@@ -23,10 +23,10 @@ use std::ops::Range;
 
 use super::map::{same_run, ParticleMap, Span, MAX_RUN_SPANS};
 use super::{prefetch_all, Disk, Weight};
-use crate::collision::Collide;
-use crate::lattice::Q;
-use crate::storage::Stored;
-use crate::stream_collide::aa::Shared;
+use crate::kernel::collision::Collide;
+use crate::kernel::lattice::Q;
+use crate::kernel::storage::Stored;
+use crate::kernel::stream_collide::aa::Shared;
 
 /// Consecutive runs of `spans` (sorted by x) whose gaps are at most [`super::MAX_GAP`]
 /// cells, each of at most [`super::MAX_RUN_SPANS`] spans (`map::same_run`).
@@ -247,13 +247,15 @@ fn collide_run<S: Stored, C: Collide>(
 
 #[cfg(test)]
 mod tests {
-    use crate::boundary::Edge;
-    use crate::collision::Mrt;
-    use crate::coverage::SolidFraction;
-    use crate::geometry::Geometry;
-    use crate::lattice::{equilibrium, Q};
-    use crate::psm::{collide_cell, Cover, Disk, ParticleMap, Weight, Weighting};
-    use crate::stream_collide::{gather, step, step_with, InPlace, Layout, Particles, Pull};
+    use crate::kernel::boundary::Edge;
+    use crate::kernel::collision::Mrt;
+    use crate::kernel::coverage::SolidFraction;
+    use crate::kernel::geometry::Geometry;
+    use crate::kernel::lattice::{equilibrium, Q};
+    use crate::kernel::psm::{collide_cell, Cover, Disk, ParticleMap, Weight, Weighting};
+    use crate::kernel::stream_collide::{
+        gather, step, step_with, InPlace, Layout, Particles, Pull,
+    };
 
     /// Every span cell of a step equals the general path's collision of the same cell
     /// (gather, then `collide_cell` with the span's single cover), and the span forces sum
@@ -315,7 +317,9 @@ mod tests {
             map.covers(y).iter().any(|c| {
                 let x = c.node % walled.nx;
                 spans.windows(2).any(|w| {
-                    w[0].x < x && x < w[1].x && w[1].x <= w[0].x + w[0].len + crate::psm::MAX_GAP
+                    w[0].x < x
+                        && x < w[1].x
+                        && w[1].x <= w[0].x + w[0].len + crate::kernel::psm::MAX_GAP
                 })
             })
         });
@@ -335,9 +339,9 @@ mod tests {
             .collect();
         let map = ParticleMap::new(&long, &disks, SolidFraction::Exact);
         let longest = (0..long.ny)
-            .flat_map(|y| crate::psm::clusters(map.spans(y)).map(|c| c.len()))
+            .flat_map(|y| crate::kernel::psm::clusters(map.spans(y)).map(|c| c.len()))
             .max();
-        assert_eq!(longest, Some(crate::psm::MAX_RUN_SPANS));
+        assert_eq!(longest, Some(crate::kernel::psm::MAX_RUN_SPANS));
         compare(&long, &disks, 600);
     }
 

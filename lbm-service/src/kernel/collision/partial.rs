@@ -1,5 +1,5 @@
 //! The partially saturated collision of a cell covered by one solid (Noble & Torczynski
-//! 1998, doi:10.1142/S0129183198001084; `crate::psm`), written per lattice direction:
+//! 1998, doi:10.1142/S0129183198001084; `crate::kernel::psm`), written per lattice direction:
 //! `f_i* = B f_i + (1 − B) f_i^fluid + B Ω_i^s`, the same as `f_i + (1 − B) Ω_i^fluid + B Ω_i^s`
 //! but exact at B = 0 (the fluid update bit for bit) and at B = 1, with
 //! `Ω_i^s = f_{−i} − f_i + f_i^eq(ρ, u_s) − f_{−i}^eq(ρ, u)`.
@@ -13,7 +13,7 @@
 //! overrides it with the same update in moment space (`super::mrt`).
 
 use super::Collide;
-use crate::lattice::{CX, CY, OPP, Q, W};
+use crate::kernel::lattice::{CX, CY, OPP, Q, W};
 
 /// `f ← B f + (1 − B) f^fluid + B Ω^s` for the solid weight `b` and solid velocity `us`
 /// under the force density `force`; returns `Σ_i B Ω_i^s c_i`, the momentum the solid term

@@ -8,7 +8,7 @@
 //! Lehmann et al. 2022, doi:10.1103/PhysRevE.106.015308). Arithmetic stays in `f64`:
 //! the kernel is bound by memory, and a load or store converts on the way.
 
-use crate::lattice::W;
+use crate::kernel::lattice::W;
 
 /// The precision of the stored populations.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -91,7 +91,7 @@ impl Stored for f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lattice::{equilibrium, Q};
+    use crate::kernel::lattice::{equilibrium, Q};
 
     /// f64 storage is the identity; f32 storage keeps a population to half an f32 ulp of
     /// its deviation (2⁻²⁴ relative), and raw values round-trip exactly.

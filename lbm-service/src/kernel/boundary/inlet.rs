@@ -18,10 +18,10 @@
 //! (docs/fluidization.md gives the measured shortfall). The density is kept, so mass is
 //! conserved node by node.
 
-use crate::geometry::Geometry;
-use crate::lattice::{equilibrium, CX, CY, Q};
-use crate::storage::Stored;
-use crate::stream_collide::InPlace;
+use crate::kernel::geometry::Geometry;
+use crate::kernel::lattice::{equilibrium, CX, CY, Q};
+use crate::kernel::storage::Stored;
+use crate::kernel::stream_collide::InPlace;
 
 /// A set of nodes of one row injecting upwards at one mean velocity.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,7 +69,7 @@ impl InletNodes {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::boundary::Edge;
+    use crate::kernel::boundary::Edge;
 
     #[test]
     fn keeps_the_density_and_moves_exactly_rho_u_across_the_top_face() {

@@ -1,10 +1,10 @@
 //! The lattice's static description: its size, solid nodes and side conditions, and where
 //! the population arriving at a node along each direction comes from.
 
-use crate::boundary::bounce_back;
-use crate::boundary::bouzidi::WallLinks;
-use crate::boundary::Edge;
-use crate::lattice::{CX, CY, Q};
+use crate::kernel::boundary::bounce_back;
+use crate::kernel::boundary::bouzidi::WallLinks;
+use crate::kernel::boundary::Edge;
+use crate::kernel::lattice::{CX, CY, Q};
 
 /// Static description of the lattice the kernel needs: size, solid nodes, side conditions.
 #[derive(Debug, Clone)]

@@ -2,10 +2,10 @@
 //! even numbers of steps (both layouts of `aa`).
 
 use super::*;
-use crate::boundary::Edge;
-use crate::collision::{Bgk, Mrt};
-use crate::lattice::{equilibrium, Q};
-use crate::storage::Stored;
+use crate::kernel::boundary::Edge;
+use crate::kernel::collision::{Bgk, Mrt};
+use crate::kernel::lattice::{equilibrium, Q};
+use crate::kernel::storage::Stored;
 
 /// The two-lattice scheme in its plainest form: every node gathered from `src` through the
 /// general path's boundary rules, collided, and stored in a second array.

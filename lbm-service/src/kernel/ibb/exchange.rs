@@ -16,11 +16,11 @@
 //! uniform flow takes none). The torque is taken about the grain's centre from the point
 //! where the link meets the wall.
 
-use crate::boundary::bouzidi;
-use crate::fluid::Fluid;
-use crate::geometry::Link;
-use crate::lattice::{CX, CY, OPP, Q};
-use crate::psm::Disk;
+use crate::kernel::boundary::bouzidi;
+use crate::kernel::fluid::Fluid;
+use crate::kernel::geometry::Link;
+use crate::kernel::lattice::{CX, CY, OPP, Q};
+use crate::kernel::psm::Disk;
 
 /// Adds the exchange of every grain link of `fluid.geo.walls` (`owners[k][i]`, the grain
 /// link `i` of table node `k` leads into) to `out`, from the current post-collision

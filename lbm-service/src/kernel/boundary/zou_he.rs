@@ -12,7 +12,7 @@
 //! A body force at boundary nodes is not included in the closure (standard practice).
 
 use super::Edge;
-use crate::lattice::{CX, CY, Q};
+use crate::kernel::lattice::{CX, CY, Q};
 
 /// Direction index of a unit axis vector.
 fn axis_index(cx: i32, cy: i32) -> usize {
@@ -54,7 +54,7 @@ pub fn apply(f: &mut [f64; Q], nx: i32, ny: i32, edge: Edge) {
     for d in 5..Q {
         if CX[d] * nx + CY[d] * ny > 0 {
             let ct = (CX[d] * tx + CY[d] * ty) as f64;
-            let opp = crate::lattice::OPP[d];
+            let opp = crate::kernel::lattice::OPP[d];
             f[d] = f[opp] - 0.5 * ct * (tp - tm) + rho * un / 6.0 + 0.5 * ct * rho * ut;
         }
     }
@@ -63,7 +63,7 @@ pub fn apply(f: &mut [f64; Q], nx: i32, ny: i32, edge: Edge) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lattice::{equilibrium, moments};
+    use crate::kernel::lattice::{equilibrium, moments};
 
     /// Every side: starting from an equilibrium whose unknowns are scrambled, the closure
     /// restores the prescribed velocity (or density) exactly.

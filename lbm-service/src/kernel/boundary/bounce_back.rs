@@ -8,7 +8,7 @@
 //! mass across the wall: contributions of the two diagonals cancel).
 
 use super::Edge;
-use crate::lattice::{CX, CY, W};
+use crate::kernel::lattice::{CX, CY, W};
 
 /// The rule of a diagonal link that leaves the lattice through a corner, crossing the top
 /// or bottom side (`end`) and the left or right side (`side`) at the corner point itself:
@@ -43,7 +43,7 @@ pub fn moving_wall(i: usize, f_opp: f64, ux: f64, uy: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lattice::OPP;
+    use crate::kernel::lattice::OPP;
 
     #[test]
     fn tangential_wall_adds_momentum_but_no_mass() {

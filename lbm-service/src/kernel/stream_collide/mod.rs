@@ -24,10 +24,10 @@ pub mod row;
 
 use rayon::prelude::*;
 
-use crate::collision::Collide;
-use crate::geometry::Geometry;
-use crate::psm::{Disk, ParticleMap, Weight};
-use crate::storage::Stored;
+use crate::kernel::collision::Collide;
+use crate::kernel::geometry::Geometry;
+use crate::kernel::psm::{Disk, ParticleMap, Weight};
+use crate::kernel::storage::Stored;
 
 pub use aa::{InPlace, Layout, Pull, Source};
 pub use row::gather;

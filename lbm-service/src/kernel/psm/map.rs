@@ -33,12 +33,12 @@
 
 use std::cell::RefCell;
 
-use crate::coverage::SolidFraction;
+use crate::kernel::coverage::SolidFraction;
 use rayon::prelude::*;
 
 use super::{prefetch, prefetch_all, Disk};
-use crate::coverage::{disk_cells_into, LineScratch};
-use crate::geometry::Geometry;
+use crate::kernel::coverage::{disk_cells_into, LineScratch};
+use crate::kernel::geometry::Geometry;
 
 /// One (cell, particle) pair of the general path.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -878,7 +878,7 @@ impl RowMap {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::boundary::Edge;
+    use crate::kernel::boundary::Edge;
 
     fn channel(nx: usize, ny: usize) -> Geometry {
         Geometry::open(nx, ny, Edge::Periodic, Edge::Wall)
@@ -1004,7 +1004,7 @@ mod tests {
             .map(|y| {
                 let spans = map.spans(y);
                 let eps = spans.iter().flat_map(|s| map.span_eps(y, s)).copied();
-                let runs = crate::psm::clusters(spans).map(|c| {
+                let runs = crate::kernel::psm::clusters(spans).map(|c| {
                     let run = &spans[c];
                     (map.run_eps(y, run).to_vec(), map.run_spans(y, run).to_vec())
                 });

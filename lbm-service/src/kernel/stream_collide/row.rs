@@ -16,12 +16,12 @@ use std::cell::RefCell;
 
 use super::aa::{Shared, Source};
 use super::RowParticles;
-use crate::boundary::{bounce_back, bouzidi, zou_he, Edge};
-use crate::collision::Collide;
-use crate::geometry::{Geometry, Link};
-use crate::lattice::{OPP, Q};
-use crate::psm::{self, Disk, ParticleMap, Weight};
-use crate::storage::Stored;
+use crate::kernel::boundary::{bounce_back, bouzidi, zou_he, Edge};
+use crate::kernel::collision::Collide;
+use crate::kernel::geometry::{Geometry, Link};
+use crate::kernel::lattice::{OPP, Q};
+use crate::kernel::psm::{self, Disk, ParticleMap, Weight};
+use crate::kernel::storage::Stored;
 
 thread_local! {
     /// The arriving populations of a row's general-path covered cells, gathered before the

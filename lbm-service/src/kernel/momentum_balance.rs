@@ -4,12 +4,12 @@
 //! no open boundaries, body-force input = Σ hydrodynamic forces on the particles + wall
 //! force.
 
-use crate::boundary::{bounce_back, bouzidi, Edge};
-use crate::geometry::{Geometry, Link};
-use crate::lattice::{CX, CY, OPP};
-use crate::psm::{ParticleMap, Weight};
-use crate::storage::Stored;
-use crate::stream_collide::InPlace;
+use crate::kernel::boundary::{bounce_back, bouzidi, Edge};
+use crate::kernel::geometry::{Geometry, Link};
+use crate::kernel::lattice::{CX, CY, OPP};
+use crate::kernel::psm::{ParticleMap, Weight};
+use crate::kernel::storage::Stored;
+use crate::kernel::stream_collide::InPlace;
 
 /// Momentum the body force `g` puts into the fluid in one step:
 /// `Σ_fluid nodes (1 − Σ_s B_s) g = g (N_fluid − Σ_covered cells B(ε))`, the solid
@@ -155,7 +155,9 @@ fn outer_links(geo: &Geometry) -> impl Iterator<Item = (usize, usize, usize, Lin
         let plain = geo.plain_row[y];
         (0..geo.nx)
             .filter(move |&x| (!plain || x == 0 || x + 1 == geo.nx) && !geo.solid[y * geo.nx + x])
-            .flat_map(move |x| (1..crate::lattice::Q).map(move |i| (x, y, i, geo.link(x, y, i))))
+            .flat_map(move |x| {
+                (1..crate::kernel::lattice::Q).map(move |i| (x, y, i, geo.link(x, y, i)))
+            })
     })
 }
 
@@ -174,8 +176,8 @@ fn zou_he_replaces(geo: &Geometry, x: usize, y: usize, i: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lattice::equilibrium;
-    use crate::psm::Weighting;
+    use crate::kernel::lattice::equilibrium;
+    use crate::kernel::psm::Weighting;
 
     fn fill(geo: &Geometry, rho: f64, ux: f64, uy: f64) -> InPlace<f64> {
         let e = equilibrium(rho, ux, uy);

@@ -4,7 +4,7 @@
 //! doi:10.1103/PhysRevE.65.046308), `u = (Σ c_i f_i + F/2)/ρ`.
 
 use super::Collide;
-use crate::lattice::{equilibrium, moments, CX, CY, Q, W};
+use crate::kernel::lattice::{equilibrium, moments, CX, CY, Q, W};
 
 /// BGK with relaxation time τ.
 #[derive(Debug, Clone, Copy, PartialEq)]

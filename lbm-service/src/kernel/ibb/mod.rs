@@ -42,11 +42,11 @@ mod exchange;
 
 use rayon::prelude::*;
 
-use crate::boundary::bouzidi::WallLinks;
-use crate::fluid::Fluid;
-use crate::geometry::Geometry;
-use crate::lattice::{equilibrium, CX, CY, Q};
-use crate::psm::Disk;
+use crate::kernel::boundary::bouzidi::WallLinks;
+use crate::kernel::fluid::Fluid;
+use crate::kernel::geometry::Geometry;
+use crate::kernel::lattice::{equilibrium, CX, CY, Q};
+use crate::kernel::psm::Disk;
 
 /// One link of a grain: fluid node `node` (row-major) pulls population `i` from the
 /// grain's node `node − c_i`, whose wall lies at fraction `q` of the link from the fluid
@@ -205,7 +205,7 @@ impl GrainWalls {
         for &(n, _) in changes.iter().filter(|c| c.1) {
             let (x, y) = (n % geo.nx, n / geo.nx);
             let post: [f64; Q] = std::array::from_fn(|i| fluid.population(x, y, i));
-            let (rho, px, py) = crate::lattice::moments(&post);
+            let (rho, px, py) = crate::kernel::lattice::moments(&post);
             let g = self.owner[n] as usize;
             let [rx, ry] = arm(geo, &disks[g], x, y);
             let p = &mut self.impulse[g];
@@ -239,7 +239,9 @@ impl GrainWalls {
                     };
                     let m = b * geo.nx + a;
                     if !geo.solid[m] && !is_new(m) {
-                        sum += crate::boundary::bouzidi::density(|j| fluid.population(a, b, j));
+                        sum += crate::kernel::boundary::bouzidi::density(|j| {
+                            fluid.population(a, b, j)
+                        });
                         count += 1;
                     }
                 }

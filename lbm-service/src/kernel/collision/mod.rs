@@ -6,7 +6,7 @@ pub mod bgk;
 pub mod mrt;
 pub mod partial;
 
-use crate::lattice::Q;
+use crate::kernel::lattice::Q;
 
 pub use bgk::Bgk;
 pub use mrt::Mrt;

@@ -14,7 +14,7 @@
 //! Eq. (10) with `τ = 1/s_ν`. Both transforms are written out by hand (no 9×9 product).
 
 use super::{fma, Collide};
-use crate::lattice::Q;
+use crate::kernel::lattice::Q;
 
 /// MRT relaxation rates.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -185,8 +185,8 @@ impl Collide for Mrt {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::collision::{Bgk, Collide};
-    use crate::lattice::{moments, CX, CY, W};
+    use crate::kernel::collision::{Bgk, Collide};
+    use crate::kernel::lattice::{moments, CX, CY, W};
     use proptest::prelude::*;
 
     /// The moment basis of Lallemand & Luo (2000), Eq. (8), rows in this module's order.
@@ -303,7 +303,7 @@ mod tests {
             for b in [b, 1.0] {
                 let (mut moment, mut direction) = (f, f);
                 let pm = op.collide_partial(&mut moment, [fx, fy], b, [vx, vy]);
-                let pd = crate::collision::partial::by_directions(&op, &mut direction, [fx, fy], b, [vx, vy]);
+                let pd = crate::kernel::collision::partial::by_directions(&op, &mut direction, [fx, fy], b, [vx, vy]);
                 for i in 0..Q {
                     prop_assert!((moment[i] - direction[i]).abs() < 1e-15, "b = {b}, direction {i}: {} vs {}", moment[i], direction[i]);
                 }

@@ -36,7 +36,7 @@
 //! invariant as it stands; a moving wall takes the corrected exchange of Wen et al. 2014
 //! (`ibb`).
 
-use crate::lattice::{CX, CY, Q, W};
+use crate::kernel::lattice::{CX, CY, Q, W};
 
 /// The population `f_i(x, t+1)` that a wall at fraction `q` of link `i` returns to `x`,
 /// from `toward = f*_o(x)`, `behind = f*_o(x + c_i)` where `x + c_i` is a fluid node,
@@ -260,8 +260,8 @@ mod tests {
     /// order in `u_w` on both branches and exactly where the wall term alone is compared.
     #[test]
     fn a_moving_wall_returns_the_fluid_moving_with_it() {
-        use crate::boundary::bounce_back::moving_wall;
-        use crate::lattice::{equilibrium, OPP};
+        use crate::kernel::boundary::bounce_back::moving_wall;
+        use crate::kernel::lattice::{equilibrium, OPP};
         let (rho, uw) = (1.03, [0.02, -0.013]);
         for i in 1..Q {
             let m = wall_term(i, rho, uw);

@@ -33,10 +33,10 @@
 
 use std::marker::PhantomData;
 
-use crate::geometry::{Geometry, Link};
-use crate::lattice::{CX, CY, OPP, Q};
-use crate::populations::Populations;
-use crate::storage::Stored;
+use crate::kernel::geometry::{Geometry, Link};
+use crate::kernel::lattice::{CX, CY, OPP, Q};
+use crate::kernel::populations::Populations;
+use crate::kernel::storage::Stored;
 
 /// The layout the post-collision populations are in (module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -353,7 +353,7 @@ impl<S: Stored> Source for Pull<'_, S> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::boundary::Edge;
+    use crate::kernel::boundary::Edge;
 
     /// In both layouts the populations of all nodes occupy distinct slots (the layout is a
     /// permutation of the array), and a value set is the value read.

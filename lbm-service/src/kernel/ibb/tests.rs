@@ -4,13 +4,13 @@
 //! grains move.
 
 use super::*;
-use crate::boundary::Edge;
-use crate::collision::{Collide, Mrt};
-use crate::fluid::Operator;
-use crate::momentum_balance::body_force_input;
-use crate::psm::{ParticleMap, Weight, Weighting};
-use crate::storage::{Precision, Stored};
-use crate::stream_collide::{gather, Pull};
+use crate::kernel::boundary::Edge;
+use crate::kernel::collision::{Collide, Mrt};
+use crate::kernel::fluid::Operator;
+use crate::kernel::momentum_balance::body_force_input;
+use crate::kernel::psm::{ParticleMap, Weight, Weighting};
+use crate::kernel::storage::{Precision, Stored};
+use crate::kernel::stream_collide::{gather, Pull};
 
 const TAU: f64 = 0.7;
 
@@ -56,7 +56,7 @@ fn mass(fluid: &Fluid) -> f64 {
 }
 
 fn bouzidi_density(fluid: &Fluid, x: usize, y: usize) -> f64 {
-    crate::boundary::bouzidi::density(|j| fluid.population(x, y, j))
+    crate::kernel::boundary::bouzidi::density(|j| fluid.population(x, y, j))
 }
 
 /// A disk held still by the coupling is a `[[fluid.obstacle]]` circle with

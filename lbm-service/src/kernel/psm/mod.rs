@@ -29,8 +29,8 @@ mod span;
 pub use map::{Cover, ParticleMap, Span, MAX_GAP, MAX_RUN_SPANS};
 pub use span::{clusters, collide_spans, prefetch_eps};
 
-use crate::collision::Collide;
-use crate::lattice::{equilibrium, CX, CY, OPP, Q};
+use crate::kernel::collision::Collide;
+use crate::kernel::lattice::{equilibrium, CX, CY, OPP, Q};
 
 /// A particle as the fluid sees it, lattice units (lengths in h from the lower-left corner
 /// of the domain, velocities in c).
@@ -138,7 +138,7 @@ pub fn collide_cell<C: Collide>(
     // A fully covered cell (B = 1, the majority inside a disk) has no fluid collision
     // term: only the fluid velocity of the solid term is needed.
     let (ux, uy) = if total_b == 1.0 {
-        let (rho, jx, jy) = crate::lattice::moments(&pre);
+        let (rho, jx, jy) = crate::kernel::lattice::moments(&pre);
         ((jx + 0.5 * force[0]) / rho, (jy + 0.5 * force[1]) / rho)
     } else {
         op.collide(f, force[0], force[1])
