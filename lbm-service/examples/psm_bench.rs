@@ -15,8 +15,10 @@
 //! the coupled one, whose covered runs are bound by their arithmetic. Every disk drifts
 //! by `δ/30` per step in its own direction (δ the scene's remap tolerance), with
 //! staggered starts, so that about 3 % of the footprints are recomputed per step, as in
-//! the coupled run (2.8 %). Prints the median [min, max] time of each part and the share
-//! of rows the mapping merged or listed again.
+//! the coupled run (2.8 %). Prints the median [min, max] time of each part, the share
+//! of rows the mapping merged or listed again, and how the cells of the covered runs
+//! (`psm::clusters`) divide into fully covered (ε = 1), partly covered and gap (ε = 0)
+//! cells.
 
 use std::path::Path;
 use std::time::Instant;
@@ -120,6 +122,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         map.all_spans().count(),
         map.all_covers().count(),
     );
+    let [full, partial, gap, stretches] = run_cells(&map, geo.ny);
+    let cells = (full + partial + gap) as f64;
+    println!(
+        "  run cells {cells}: fully covered {:.1} %, partly covered {:.1} %, gaps {:.1} %; \
+         {stretches} stretches of fully covered cells, {:.2} cells each",
+        100.0 * full as f64 / cells,
+        100.0 * partial as f64 / cells,
+        100.0 * gap as f64 / cells,
+        full as f64 / stretches as f64,
+    );
     let names = [
         "mapping",
         "coupled kernel",
@@ -146,4 +158,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         medians[3] / coupled
     );
     Ok(())
+}
+
+/// `[fully covered, partly covered, gap, stretches of fully covered]` cells of the covered
+/// runs of the map's `rows` rows, by their solid fraction ε (1, between, 0).
+fn run_cells(map: &ParticleMap, rows: usize) -> [usize; 4] {
+    let mut counts = [0; 4];
+    for y in 0..rows {
+        let spans = map.spans(y);
+        for c in lbm::psm::clusters(spans) {
+            let mut previous_full = false;
+            for &eps in map.run_eps(y, &spans[c]) {
+                let full = eps == 1.0;
+                counts[if full {
+                    0
+                } else if eps == 0.0 {
+                    2
+                } else {
+                    1
+                }] += 1;
+                counts[3] += (full && !previous_full) as usize;
+                previous_full = full;
+            }
+        }
+    }
+    counts
 }
