@@ -16,7 +16,12 @@
 //! than the gathers (S10 benchmark, docs/benchmarks.md).
 //!
 //! The cell update is the operator's [`Collide::collide_partial`] (for MRT one moment
-//! transform for the fluid and solid terms together).
+//! transform for the fluid and solid terms together), `f ← f + (1 − B) Ω^f + B Ω^s`, in
+//! every cell of the run: fully covered cells (B = 1) also pay for the fluid collision
+//! and gap cells (B = 0) for the solid term. Cutting the run into segments by kind so that
+//! each cell computed only the term its weight keeps cost more than it saved, because the
+//! cuts come every few cells and the run loop is not bound by that arithmetic
+//! (docs/benchmarks.md, "Covered cells by kind").
 
 use std::cell::RefCell;
 use std::ops::Range;
