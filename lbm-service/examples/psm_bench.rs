@@ -166,7 +166,7 @@ fn run_cells(map: &ParticleMap, rows: usize) -> [usize; 4] {
     let mut counts = [0; 4];
     for y in 0..rows {
         let spans = map.spans(y);
-        for c in lbm::psm::clusters(spans) {
+        for c in lbm::kernel::psm::clusters(spans) {
             let mut previous_full = false;
             for &eps in map.run_eps(y, &spans[c]) {
                 let full = eps == 1.0;
