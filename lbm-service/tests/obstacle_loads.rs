@@ -7,7 +7,9 @@
 mod common;
 
 use common::scene_from;
-use lbm::fluid::Fluid;
+use lbm::kernel::coverage::SolidFraction;
+use lbm::kernel::fluid::Fluid;
+use lbm::kernel::psm::{Disk, ParticleMap};
 
 const SCENE: &str = r#"
 [run]
@@ -160,6 +162,17 @@ fn cylinder(
         "staircase" => scene::fluid::ObstacleBoundary::Staircase,
         _ => scene::fluid::ObstacleBoundary::Bouzidi,
     };
+    // The partially saturated coupling: the cylinder is a fixed disk of the particle map
+    // (R_h = R, exact solid fractions, the default Noble–Torczynski weight), not an obstacle.
+    let psm = boundary == "psm";
+    let circle = if psm {
+        section.obstacle.pop().map(|o| match o {
+            scene::obstacle::Obstacle::Circle { center_m, radius_m } => (center_m, radius_m),
+            other => panic!("the scene's obstacle is no circle: {other:?}"),
+        })
+    } else {
+        None
+    };
     section.nodes_x *= refine;
     section.nodes_y *= refine;
     section.spacing_m /= refine as f64;
@@ -167,21 +180,52 @@ fn cylinder(
     section.mrt.s_q = s_q.or(section.mrt.s_q);
     let section = &*section;
     let mut fluid = Fluid::from_scene(section);
+    let units = section.units();
+    let h = section.spacing_m;
+    let disks: Vec<Disk> = circle
+        .iter()
+        .map(|&(c, r)| Disk {
+            x: c[0] / h,
+            y: c[1] / h,
+            vx: 0.0,
+            vy: 0.0,
+            omega: 0.0,
+            radius: r / h,
+        })
+        .collect();
+    let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact);
+    let mut out = vec![[0.0; 3]; disks.len()];
+    // c_D, c_L = 2 F / (ρ Ū² D) with the scene's Ū and D; the disk's lattice force per
+    // unit depth is F Δt² / (ρ h³).
+    let coefficients = |fluid: &Fluid, out: &[[f64; 3]]| -> [f64; 2] {
+        match out.first() {
+            Some(f) => {
+                let fc = section.force_coefficients.as_ref().expect("coefficients");
+                let scale = units.rho * h.powi(3)
+                    / (units.dt * units.dt)
+                    / (0.5 * units.rho * fc.velocity_m_s.powi(2) * fc.length_m);
+                [f[0] * scale, f[1] * scale]
+            }
+            None => {
+                let load = lbm::obstacle_loads::loads(fluid, section)[0];
+                [load.cd.expect("c_D"), load.cl.expect("c_L")]
+            }
+        }
+    };
     let steps = 1000 * refine * slow * seconds;
     // c_D 5 s of flow before the end: how steady the loads read at the end are.
     let mut cd_before = f64::NAN;
     for step in 1..=steps {
-        fluid.step();
+        if psm {
+            fluid.step_with_particles(&map, &disks, &mut out);
+        } else {
+            fluid.step();
+        }
         if step == steps - 5000 * refine * slow {
-            cd_before = lbm::obstacle_loads::loads(&fluid, section)[0]
-                .cd
-                .expect("c_D");
+            cd_before = coefficients(&fluid, &out)[0];
         }
     }
-    let load = lbm::obstacle_loads::loads(&fluid, section)[0];
-    let (cd, cl) = (load.cd.expect("c_D"), load.cl.expect("c_L"));
-    let units = section.units();
-    let h = section.spacing_m;
+    let [cd, cl] = coefficients(&fluid, &out);
     // The pressure at (x, 0.2) on the surface, from the fluid columns on the side `dir`.
     let surface = |x: f64, dir: isize| -> f64 {
         let xl = x / h;
@@ -305,6 +349,41 @@ fn cylinder_with_bouzidi_walls_at_40_nodes_per_diameter() {
 #[ignore]
 fn cylinder_with_bouzidi_walls_at_20_for_150_s() {
     assert_within(cylinder("bouzidi", 1, 1, None, 150), [0.025, 0.05, 0.03]);
+}
+
+/// The same cylinder as a fixed disk of the partially saturated coupling (R_h = R, exact
+/// solid fractions, Noble–Torczynski weight), D/h = 20, 150 s of flow: the psm row of the
+/// Schäfer–Turek table in docs/validation.md, beside the interpolated walls'. Measured:
+/// c_D +1.62 %, c_L −12.57 %, Δp +0.97 % outside the intervals; bounds the measured errors
+/// plus about half. About 2 minutes: `cargo test --release -p lbm-service --test
+/// obstacle_loads -- --ignored --nocapture partially_saturated_disk_at_20`.
+#[test]
+#[ignore]
+fn cylinder_as_a_partially_saturated_disk_at_20_nodes_per_diameter() {
+    assert_within(cylinder("psm", 1, 1, None, 150), [0.025, 0.19, 0.015]);
+}
+
+/// The partially saturated disk at D/h = 40 (τ = 0.74, 150 s of flow, 300 000 steps).
+/// Measured: c_D +1.20 %, c_L −2.87 %, Δp +0.95 % outside the intervals; bounds the
+/// measured errors plus about half. About 20 minutes on one thread of the loaded host:
+/// `cargo test --release -p lbm-service --test obstacle_loads -- --ignored --nocapture
+/// partially_saturated_disk_at_40`.
+#[test]
+#[ignore]
+fn cylinder_as_a_partially_saturated_disk_at_40_nodes_per_diameter() {
+    assert_within(cylinder("psm", 2, 1, None, 150), [0.018, 0.045, 0.015]);
+}
+
+/// The partially saturated disk at D/h = 20 and half the lattice velocity (peak Ma 0.052,
+/// τ = 0.56, 300 000 steps for 150 s), as the interpolated walls' row of that name.
+/// Measured: c_D +0.95 %, c_L −13.14 %, Δp +0.41 % outside the intervals; bounds the
+/// measured errors plus about half. About 5 minutes on one thread of the loaded host:
+/// `cargo test --release -p lbm-service --test obstacle_loads -- --ignored --nocapture
+/// partially_saturated_disk_at_half`.
+#[test]
+#[ignore]
+fn cylinder_as_a_partially_saturated_disk_at_half_the_lattice_velocity() {
+    assert_within(cylinder("psm", 1, 2, None, 150), [0.015, 0.2, 0.0075]);
 }
 
 /// D/h = 20 at half the lattice velocity (lattice speed 10 m/s: peak Ma 0.052, τ = 0.56,
