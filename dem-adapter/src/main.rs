@@ -508,8 +508,8 @@ fn serve_cmd(
         }
         (e, _) => AnyError::from(e),
     })?;
-    // Not `eprintln!`, which panics where stderr is a pipe whose reader (the service that
-    // spawned this adapter) has died.
+    // Not `eprintln!`, which panics where a write to stderr fails: a full disk under the
+    // run's `dem_adapter.log`, or a pipe whose reader has gone.
     let _ = writeln!(
         std::io::stderr(),
         "dem-adapter: served {} coupling steps ({}); {} sub-steps took {:.1} µs per coupling step (median)",
@@ -564,7 +564,7 @@ fn main() {
         Command::Network(a) => network::run(a).map_err(Into::into),
     };
     if let Err(e) = r {
-        // As above: a dead reader of the piped stderr must not turn this into a panic.
+        // As above: a failed write to stderr must not turn this into a panic.
         let _ = writeln!(std::io::stderr(), "dem-adapter: error: {e}");
         std::process::exit(1);
     }

@@ -77,10 +77,11 @@ fn cut(line: &str, max: usize) -> String {
     format!("{} […]", &line[..end])
 }
 
-/// Follows a child's stderr log from a thread of its own.
+/// Follows a child's stderr log from a thread of its own, until [`StderrTail::lines`]
+/// takes the last lines or the follower is dropped (a child that could not be started).
 pub struct StderrTail {
     stop: Arc<AtomicBool>,
-    reader: JoinHandle<Vec<String>>,
+    reader: Option<JoinHandle<Vec<String>>>,
 }
 
 impl StderrTail {
@@ -121,22 +122,45 @@ impl StderrTail {
                 std::thread::sleep(POLL);
             }
         });
-        Ok((child_end, StderrTail { stop, reader }))
+        Ok((
+            child_end,
+            StderrTail {
+                stop,
+                reader: Some(reader),
+            },
+        ))
     }
 
     /// The last lines of the log, once the child has ended (everything it wrote is then
     /// in the log): the follower reads to the end, passes the rest through and stops.
-    pub fn lines(self) -> Vec<String> {
+    pub fn lines(mut self) -> Vec<String> {
         self.stop.store(true, Ordering::Release);
-        self.reader.join().unwrap_or_default()
+        self.reader
+            .take()
+            .and_then(|r| r.join().ok())
+            .unwrap_or_default()
+    }
+}
+
+impl Drop for StderrTail {
+    /// Ends the follower (after its last read) where [`StderrTail::lines`] was not called.
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Release);
+        if let Some(r) = self.reader.take() {
+            let _ = r.join();
+        }
     }
 }
 
 /// The adapter's last lines as a clause of the service's report: `; its last lines on
-/// stderr: …`, or `; it printed nothing on stderr`.
-pub fn quoted(lines: &[String]) -> String {
+/// stderr: …`, `; nothing reached its stderr log (dem_adapter.log)`, or nothing where its
+/// stderr was not followed (`None`: it went to this process's own stderr).
+pub fn quoted(lines: Option<&[String]>) -> String {
+    let Some(lines) = lines else {
+        return String::new();
+    };
     if lines.is_empty() {
-        "; it printed nothing on stderr".into()
+        format!("; nothing reached its stderr log ({LOG})")
     } else {
         let mut s = String::from("; its last lines on stderr:");
         for l in lines {
@@ -199,8 +223,12 @@ mod tests {
 
     #[test]
     fn quotes_every_kept_line_or_says_that_there_were_none() {
-        assert_eq!(quoted(&[]), "; it printed nothing on stderr");
-        let q = quoted(&["a".into(), "b".into()]);
+        assert_eq!(quoted(None), "");
+        assert_eq!(
+            quoted(Some(&[])),
+            "; nothing reached its stderr log (dem_adapter.log)"
+        );
+        let q = quoted(Some(&["a".into(), "b".into()]));
         assert_eq!(q, "; its last lines on stderr:\n  | a\n  | b");
     }
 }

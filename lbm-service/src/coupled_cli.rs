@@ -226,8 +226,8 @@ fn draw_force_network(args: &CoupledArgs, scene_path: &Path, out: &Path) {
 }
 
 /// A spawned adapter that exited with a failure status after the run had ended well, and
-/// its last lines on stderr.
-struct LateExit(std::process::ExitStatus, Vec<String>);
+/// its last lines on stderr (`None` where they went to the terminal, not to its log).
+struct LateExit(std::process::ExitStatus, Option<Vec<String>>);
 
 impl std::fmt::Display for LateExit {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -235,7 +235,7 @@ impl std::fmt::Display for LateExit {
             f,
             "the DEM adapter exited with {} after the run (the run's results are written){}",
             self.0,
-            quoted(&self.1)
+            quoted(self.1.as_deref())
         )
     }
 }
@@ -449,7 +449,8 @@ fn run_from(
     };
     // The service waits only for the adapter's sub-steps (a fraction of a millisecond),
     // with nothing else to do: a longer spin than the default catches the states before
-    // the thread would sleep, and so saves the wake-up (docs/benchmarks.md, the exchange).
+    // the thread would sleep, and so saves the wake-up (docs/benchmarks.md, "The
+    // covered-cell kernel and the mapping").
     let config = IpcConfig {
         spin: SERVICE_SPIN,
         ..IpcConfig::default()
@@ -514,11 +515,8 @@ fn run_from(
         _ => CHILD_GRACE,
     };
     let (child_status, said) = match child {
-        Some(s) => (
-            Some(reap(s.child, grace)),
-            s.stderr.map(StderrTail::lines).unwrap_or_default(),
-        ),
-        None => (None, Vec::new()),
+        Some(s) => (Some(reap(s.child, grace)), s.stderr.map(StderrTail::lines)),
+        None => (None, None),
     };
     // What a child that ended after our end closed left (a killed one: all of its shared
     // memory, and the run's services it was the last to hold).
@@ -565,7 +563,7 @@ fn run_from(
         ) => Err(match child_status {
             Some(_) if grace.is_zero() => format!("{e}; the DEM adapter was killed"),
             Some(st) if !st.success() => {
-                let message = format!("{e} (DEM adapter {st}){}", quoted(&said));
+                let message = format!("{e} (DEM adapter {st}){}", quoted(said.as_deref()));
                 if let Err(w) = lbm::run::amend_summary_error(&out_dir, &message) {
                     eprintln!("warning: {w}");
                 }

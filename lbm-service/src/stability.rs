@@ -39,7 +39,8 @@ impl SpeedSource {
             SpeedSource::InitialField => "the initial flow's peak speed",
             SpeedSource::BodyForce => {
                 "the body force's plane Poiseuille speed between the walls across it \
-                 (g W² / 8ν, an upper bound where obstacles slow the flow)"
+                 (g W² / 8ν, the unobstructed channel's peak: an estimate where obstacles \
+                 change the flow)"
             }
         }
     }
@@ -173,9 +174,9 @@ mod tests {
         assert!(w.contains("collision = \"mrt\""), "{w}");
     }
 
-    /// The Poiseuille estimate is the force-driven channel's steady centreline speed: the
-    /// channel test's N = 32, τ = 0.8 case (`lbm-service/tests/channel.rs`) settles at
-    /// u = g N² / (8ν) to round-off.
+    /// The Poiseuille estimate is the force-driven channel's steady centreline speed
+    /// u = g N² / (8ν), which the channel test (`lbm-service/tests/channel.rs`) reaches to
+    /// 2.4e-7 (relative L2), and the warning names its source.
     #[test]
     fn the_body_force_estimate_is_the_poiseuille_peak() {
         let nu = (0.8 - 0.5) / 3.0;

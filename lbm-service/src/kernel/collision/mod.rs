@@ -13,8 +13,9 @@ pub use mrt::Mrt;
 
 /// `a·b + c` in one fused multiply–add where the target has the instruction (rounded
 /// once), else as a product and a sum (rounded twice): a library `fma` would cost far more
-/// than the second rounding. In the MRT collision it shortens the covered-cell loop, which
-/// is bound by its arithmetic rather than by memory (S10 benchmark, docs/benchmarks.md).
+/// than the second rounding. In the MRT collision it shortens the covered-cell loop's
+/// dependency chains and instruction count; it rounds alike on every path, so a run's gap
+/// cells stay the fluid update bit for bit.
 #[inline(always)]
 pub fn fma(a: f64, b: f64, c: f64) -> f64 {
     if cfg!(any(target_feature = "fma", target_arch = "aarch64")) {
