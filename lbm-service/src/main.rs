@@ -381,6 +381,9 @@ fn print_results(scene: &Scene, out: &Path, coupled: bool) {
     if out.join("force_network.png").is_file() {
         eprintln!("  force_network.png      normal contact forces of the final state");
     }
+    if out.join("dem_adapter.log").is_file() {
+        eprintln!("  dem_adapter.log        the spawned DEM adapter's messages (its stderr)");
+    }
     if out.join(protocol::checkpoint::FOLDER).is_dir() {
         eprintln!(
             "  checkpoints/           the newest two, for `lbm-service resume {}`",
