@@ -28,24 +28,29 @@ pub struct ObstacleLoad {
 
 /// The loads on `section`'s obstacles in `fluid`'s last step.
 pub fn loads(fluid: &Fluid, section: &FluidSection) -> Vec<ObstacleLoad> {
+    fluid
+        .obstacle_loads()
+        .iter()
+        .map(|&f| load(section, f))
+        .collect()
+}
+
+/// The load of a lattice force and torque `[fx, fy, t]` on a body in `section`'s fluid, in
+/// SI units, with the drag and lift coefficients `c = 2 F / (ρ U² L)` of the scene's
+/// reference velocity and length where it gives them.
+pub fn load(section: &FluidSection, [fx, fy, t]: [f64; 3]) -> ObstacleLoad {
     let units = section.units();
     let dynamic = section
         .force_coefficients
         .map(|c| 0.5 * section.density_kg_m3 * c.velocity_m_s.powi(2) * c.length_m);
-    fluid
-        .obstacle_loads()
-        .iter()
-        .map(|&[fx, fy, t]| {
-            let (fx, fy) = (units.force_to_si(fx), units.force_to_si(fy));
-            ObstacleLoad {
-                fx_n_m: fx,
-                fy_n_m: fy,
-                torque_n: units.torque_to_si(t),
-                cd: dynamic.map(|q| fx / q),
-                cl: dynamic.map(|q| fy / q),
-            }
-        })
-        .collect()
+    let (fx, fy) = (units.force_to_si(fx), units.force_to_si(fy));
+    ObstacleLoad {
+        fx_n_m: fx,
+        fy_n_m: fy,
+        torque_n: units.torque_to_si(t),
+        cd: dynamic.map(|q| fx / q),
+        cl: dynamic.map(|q| fy / q),
+    }
 }
 
 /// The `series.csv` header columns of `section`'s obstacles, each with a leading comma.

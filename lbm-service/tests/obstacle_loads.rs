@@ -195,22 +195,13 @@ fn cylinder(
         .collect();
     let map = ParticleMap::new(&fluid.geo, &disks, SolidFraction::Exact);
     let mut out = vec![[0.0; 3]; disks.len()];
-    // c_D, c_L = 2 F / (ρ Ū² D) with the scene's Ū and D; the disk's lattice force per
-    // unit depth is F Δt² / (ρ h³).
+    // c_D and c_L of the disk's force, or of the obstacle's.
     let coefficients = |fluid: &Fluid, out: &[[f64; 3]]| -> [f64; 2] {
-        match out.first() {
-            Some(f) => {
-                let fc = section.force_coefficients.as_ref().expect("coefficients");
-                let scale = units.rho * h.powi(3)
-                    / (units.dt * units.dt)
-                    / (0.5 * units.rho * fc.velocity_m_s.powi(2) * fc.length_m);
-                [f[0] * scale, f[1] * scale]
-            }
-            None => {
-                let load = lbm::obstacle_loads::loads(fluid, section)[0];
-                [load.cd.expect("c_D"), load.cl.expect("c_L")]
-            }
-        }
+        let load = match out.first() {
+            Some(&f) => lbm::obstacle_loads::load(section, f),
+            None => lbm::obstacle_loads::loads(fluid, section)[0],
+        };
+        [load.cd.expect("c_D"), load.cl.expect("c_L")]
     };
     let steps = 1000 * refine * slow * seconds;
     // c_D 5 s of flow before the end: how steady the loads read at the end are.

@@ -5,7 +5,6 @@
 //! end by themselves and the test waits for the service. The service quotes the adapter's
 //! exit status and last lines on stderr in its message and in `summary.json`.
 
-use std::os::unix::fs::PermissionsExt;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -33,8 +32,7 @@ fn run_with_adapter(dir: &Scratch, adapter: &std::path::Path) -> (bool, String, 
 /// Writes an executable shell script.
 fn script(dir: &Scratch, name: &str, body: &str) -> std::path::PathBuf {
     let path = dir.join(name);
-    std::fs::write(&path, format!("#!/bin/sh\n{body}\n")).expect("write script");
-    std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+    chimney_tests::write_script(&path, &format!("#!/bin/sh\n{body}\n"));
     path
 }
 

@@ -9,7 +9,8 @@
 //! Both `lbm-service check` and `dem-adapter check` must end within a time limit with exit
 //! code 0 or 1, print no panic, and on a refusal print an error line that says something.
 //! A few accepted mutants of the cavity then run five steps, and a few of the deposition
-//! (DEM-only, shortened to 0.5 ms) run with `dem-adapter run`, under the same rules.
+//! (DEM-only, its duration cut short so that it ends quickly) run with `dem-adapter run`,
+//! under the same rules.
 //!
 //! The generator is a fixed-seed SplitMix64, so a failure reproduces; the message gives the
 //! seed, the mutant's number, its mutations and its text. `CHIMNEY_FUZZ_SEED` and
