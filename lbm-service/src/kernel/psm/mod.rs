@@ -23,6 +23,7 @@
 //! current one (`map`). Several disks may cover a cell; their ε are scaled down together if
 //! they sum above 1.
 
+mod footprint;
 mod map;
 mod span;
 
