@@ -1,9 +1,9 @@
 //! Which lattice cells each disk covers, and by how much, brought up to date every coupling step.
 //!
 //! Each disk keeps a footprint (`footprint`): the solid fractions ε of the cells of its
-//! bounding box, computed at some centre. The footprint is recomputed when the disk has moved by more
-//! than a tolerance δ (lattice units) from that centre, or its radius or the solid-fraction
-//! method changed; δ = 0 recomputes on any motion. With exact fractions a cell's fraction
+//! bounding box, computed at some centre. The footprint is recomputed when the disk has
+//! moved by more than a tolerance δ (lattice units) from that centre, or its radius or the
+//! solid-fraction method changed; δ = 0 recomputes on any motion. With exact fractions a cell's fraction
 //! changes by about `ℓ δ` when its disk moves by δ, ℓ the length of the boundary arc in the
 //! cell (≤ √2 for R ≫ h, 1.42 at R = 6 h, 1.57 at R = h), which bounds the error a kept
 //! footprint carries to first order in δ; with cell-centre fractions a cell whose centre
