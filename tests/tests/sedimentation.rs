@@ -11,7 +11,8 @@
 //!   Re, the references and the wall time, and asserting the figures docs/validation.md
 //!   records for that scene ([`table`]): `cargo test --release -p chimney-tests --test
 //!   sedimentation -- --ignored --nocapture --test-threads 1 table_h10` (`table_h20`,
-//!   `table_h40` for h = d/20 and the paper's d/40).
+//!   `table_h40` for h = d/20 and the paper's d/40; `table_interpolated_h10` for the
+//!   h = d/10 scenes with `[coupling] method = "bouzidi"`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -173,6 +174,40 @@ fn run_scene(path: &Path, name: &str, limit: Duration) -> Outcome {
     }
 }
 
+/// `scenarios/sedimentation/<name>.toml` with the interpolated coupling (`[coupling]
+/// method = "bouzidi"`), written into `dir`: the packing file made absolute, and the track
+/// written every step, since the force jumps by a few per cent whenever the disk covers or
+/// uncovers a node and a window mean sampled every N steps is biased by that (2 % for the
+/// quick scene's 16, [`low_re_with_interpolated_walls_matches_faxen_confined_drag`]).
+fn interpolated_scene(dir: &Scratch, name: &str) -> PathBuf {
+    let source = scene_path(name);
+    let base = source.parent().unwrap();
+    let text: Vec<String> = std::fs::read_to_string(&source)
+        .unwrap()
+        .lines()
+        .map(|line| {
+            if line == "[coupling]" {
+                "[coupling]\nmethod = \"bouzidi\"".to_string()
+            } else if line.starts_with("track_every_steps") {
+                "track_every_steps = 1".to_string()
+            } else if let Some(file) = line.strip_prefix("packing_file = ") {
+                let file = base.join(file.trim_matches('"'));
+                format!("packing_file = {:?}", file.display().to_string())
+            } else {
+                line.to_string()
+            }
+        })
+        .collect();
+    let text = text.join("\n");
+    assert!(
+        text.contains("method = \"bouzidi\"") && text.contains("track_every_steps = 1"),
+        "{name}: the scene has a [coupling] table and a track interval"
+    );
+    let path = dir.join(&format!("{name}_bouzidi.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
 /// The window length `2 d / U_est` the scene header states (generate.py writes it).
 fn window_from_header(path: &Path) -> f64 {
     let text = std::fs::read_to_string(path).unwrap();
@@ -302,24 +337,7 @@ fn low_re_matches_faxen_confined_drag() {
 #[ignore]
 fn low_re_with_interpolated_walls_matches_faxen_confined_drag() {
     let dir = Scratch::new("sed-bouzidi-scene");
-    let base = workspace().join("scenarios/sedimentation");
-    let text = std::fs::read_to_string(base.join("quick_re0_5.toml"))
-        .unwrap()
-        .replace("[coupling]", "[coupling]\nmethod = \"bouzidi\"")
-        .replace("track_every_steps = 16", "track_every_steps = 1")
-        .replace(
-            "packing_file = \"disk_80x240.txt\"",
-            &format!(
-                "packing_file = {:?}",
-                base.join("disk_80x240.txt").display().to_string()
-            ),
-        );
-    assert!(
-        text.contains("method = \"bouzidi\""),
-        "the scene has a [coupling] table"
-    );
-    let path = dir.join("quick_re0_5_bouzidi.toml");
-    std::fs::write(&path, text).unwrap();
+    let path = interpolated_scene(&dir, "quick_re0_5");
     let o = run_scene(&path, "quick_re0_5_bouzidi", Duration::from_secs(900));
     println!("| scene | h | Re | C_D | Faxén | Tritton | Tritton×wall | drift | spread | force balance | wall s |");
     print_row(&o);
@@ -400,11 +418,26 @@ enum Settled {
 
 /// The figures docs/validation.md records for a table scene: Re, C_D, and how far the
 /// terminal velocity had settled.
-fn recorded(scene: &str) -> (f64, f64, Settled) {
+fn recorded(scene: &str, coupling: Coupling) -> (f64, f64, Settled) {
     use Settled::{Converged, DriftBelow};
     // Re 20–40 rows: recorded drifts 2.0e-3 (re20_h10), 2.5e-3 (re40_h10) and 4.1e-3
     // (re40, h = d/40; re20's was not kept); 5e-3 is the largest of them plus 20 %.
     let unsettled = DriftBelow(5e-3);
+    if coupling == Coupling::Interpolated {
+        // Measured 2026-12-18 (docs/validation.md, "Sedimentation: both couplings"); the
+        // Re 40 and 100 windows drifted by 3.2e-3 and 2.8e-3.
+        return match scene {
+            "re0_5_h10" => (0.531, 39.97, Converged),
+            "re1_h10" => (1.085, 20.10, Converged),
+            "re2_h10" => (2.170, 10.84, Converged),
+            "re5_h10" => (5.191, 5.621, Converged),
+            "re10_h10" => (9.924, 3.767, Converged),
+            "re20_h10" => (19.16, 2.667, Converged),
+            "re40_h10" => (37.48, 1.981, unsettled),
+            "re100_h10" => (90.54, 1.488, unsettled),
+            other => panic!("no recorded figures for {other} with the interpolated coupling"),
+        };
+    }
     match scene {
         "re0_5_h10" => (0.542, 38.41, Converged),
         "re1_h10" => (1.107, 19.31, Converged),
@@ -444,7 +477,8 @@ fn recorded(scene: &str) -> (f64, f64, Settled) {
 ///   [`Settled::DriftBelow`]. Where the drift was not kept (docs: h = d/20 rows, re2–re100 at
 ///   d/40 but re40), the row is held to what the same Re gave at the other resolutions.
 /// * The mean hydrodynamic force balances the buoyant weight to 0.4 % (docs: "better than
-///   0.4 %" in every row; 4e-6 and 2e-6 at h = d/40, Re 1 and 0.5).
+///   0.4 %" in every row; 4e-6 and 2e-6 at h = d/40, Re 1 and 0.5); 0.6 % with the
+///   interpolated coupling, whose rows reached 0.42 % (Re 100).
 /// * The disk stays on the axis: |x − W/2| ≤ 1e-9 d (docs: "exactly", |v_x| ≤ 1.3e-16 m/s
 ///   in the tracks inspected; an asymmetric wake would move it by orders of magnitude more).
 /// * Fig. 7's trend against Tritton's unbounded data: the confined drag lies above them
@@ -454,12 +488,23 @@ fn recorded(scene: &str) -> (f64, f64, Settled) {
 ///
 /// These long runs were not re-run when the bounds were written (2026-12-17); the bounds
 /// come from the recorded figures.
-fn table(name: &str) {
+fn table(name: &str, coupling: Coupling) {
     // Hang guard only: the longest recorded run took 3912 s.
-    let o = run(name, Duration::from_secs(36_000));
+    let limit = Duration::from_secs(36_000);
+    let o = match coupling {
+        Coupling::PartiallySaturated => run(name, limit),
+        Coupling::Interpolated => {
+            let dir = Scratch::new(&format!("sed-bouzidi-{name}"));
+            run_scene(
+                &interpolated_scene(&dir, name),
+                &format!("{name}_bouzidi"),
+                limit,
+            )
+        }
+    };
     println!("| scene | h | Re | C_D | Faxén | Tritton | Tritton×wall | drift | spread | force balance | wall s |");
     print_row(&o);
-    let (re, cd, settled) = recorded(name);
+    let (re, cd, settled) = recorded(name, coupling);
     let mut failures = Vec::new();
     let rel = |a: f64, b: f64| (a / b - 1.0).abs();
     if exceeds(rel(o.re, re), 5e-3) {
@@ -478,7 +523,14 @@ fn table(name: &str) {
         }
         _ => {}
     }
-    if exceeds(o.balance.abs(), 4e-3) {
+    // The interpolated walls' force jumps when the disk covers or uncovers a node; the
+    // window mean of that force balanced the weight to 4.2e-3 at worst (Re 100), hence
+    // 6e-3 for that coupling.
+    let balance_bound = match coupling {
+        Coupling::PartiallySaturated => 4e-3,
+        Coupling::Interpolated => 6e-3,
+    };
+    if exceeds(o.balance.abs(), balance_bound) {
         failures.push(format!("force balance {:e}", o.balance));
     }
     if exceeds(o.drift_d, 1e-9) {
@@ -504,17 +556,27 @@ fn table(name: &str) {
     );
 }
 
+/// The fluid–particle coupling of a table row.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Coupling {
+    /// The scenes as written: partially saturated cells.
+    PartiallySaturated,
+    /// `[coupling] method = "bouzidi"` ([`interpolated_scene`]).
+    Interpolated,
+}
+
 macro_rules! table_tests {
-    ($($test:ident => $scene:literal),* $(,)?) => {$(
+    ($coupling:expr; $($test:ident => $scene:literal),* $(,)?) => {$(
         #[test]
         #[ignore = "long: one row of the sedimentation table (docs/validation.md)"]
         fn $test() {
-            table($scene);
+            table($scene, $coupling);
         }
     )*};
 }
 
 table_tests! {
+    Coupling::PartiallySaturated;
     table_h10_re0_5 => "re0_5_h10",
     table_h10_re1 => "re1_h10",
     table_h10_re2 => "re2_h10",
@@ -535,4 +597,16 @@ table_tests! {
     table_h40_re20 => "re20",
     table_h40_re40 => "re40",
     table_h40_re100 => "re100",
+}
+
+table_tests! {
+    Coupling::Interpolated;
+    table_interpolated_h10_re0_5 => "re0_5_h10",
+    table_interpolated_h10_re1 => "re1_h10",
+    table_interpolated_h10_re2 => "re2_h10",
+    table_interpolated_h10_re5 => "re5_h10",
+    table_interpolated_h10_re10 => "re10_h10",
+    table_interpolated_h10_re20 => "re20_h10",
+    table_interpolated_h10_re40 => "re40_h10",
+    table_interpolated_h10_re100 => "re100_h10",
 }
