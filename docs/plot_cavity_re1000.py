@@ -12,7 +12,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-from plot_style import finish
+from plot_style import finish, table_rows
 
 
 def seconds(cell):
@@ -24,15 +24,8 @@ def rows(path):
     """The grid rows `| lid speed (Ma) | N | τ | steps | wall | u_min | v_max | v_min | ψ_min |`,
     each extremum's cell `value: error vs reference / error vs extrapolation`."""
     out = []
-    inside = False
-    for line in open(path):
-        if line.startswith("| lid speed (Ma) | N |"):
-            inside = True
-            continue
-        if inside and not line.startswith("|"):
-            break
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if not inside or len(cells) != 9 or not cells[1].endswith("²"):
+    for cells in table_rows(path, "| lid speed (Ma) | N |", 9):
+        if not cells[1].endswith("²"):
             continue
         errors = []
         for cell in cells[5:9]:

@@ -16,7 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-from plot_style import finish
+from plot_style import finish, table_rows
 
 FLOOR = 0.01  # % : where values inside the reference interval are drawn
 SERIES = (("staircase", "staircase (half-way bounce-back)"),
@@ -56,18 +56,9 @@ def variant(wall):
 def rows(path):
     """The rows `| wall | D/h | steps | c_D | c_L | Δp | wall time | bound |`."""
     out = []
-    inside = False
-    for line in open(path):
-        if line.startswith("| wall | D/h | steps | c_D"):
-            inside = True
-            continue
-        if inside and not line.startswith("|"):
-            break
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if not inside or len(cells) != 8 or not cells[1].isdigit():
-            continue
+    for cells in table_rows(path, "| wall | D/h | steps | c_D", 8):
         series = next((key for key, _ in SERIES if cells[0].startswith(key)), None)
-        if series is None:
+        if series is None or not cells[1].isdigit():
             continue
         out.append(dict(series=series, d_over_h=int(cells[1]), variant=variant(cells[0]),
                         cd=error(cells[3]), cl=error(cells[4]), dp=error(cells[5]),

@@ -14,7 +14,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-from plot_style import finish
+from plot_style import finish, table_rows
 
 RESOLUTIONS = ("5", "10", "20")
 
@@ -28,16 +28,7 @@ def percent(cell):
 def rows(path):
     """The rows `| τ | c | K_ref | R/h ≈ 5: PSM / IBB | R/h ≈ 10 … | R/h ≈ 20 … | wall |`."""
     out = []
-    inside = False
-    for line in open(path):
-        if line.startswith("| τ | c | K_ref | R/h ≈ 5"):
-            inside = True
-            continue
-        if inside and not line.startswith("|"):
-            break
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if not inside or len(cells) != 7 or not cells[0][0].isdigit():
-            continue
+    for cells in table_rows(path, "| τ | c | K_ref | R/h ≈ 5", 7):
         row = dict(tau=cells[0], c=float(cells[1]))
         for r, cell in zip(RESOLUTIONS, cells[3:6]):
             psm, ibb = cell.split(" / ")

@@ -11,26 +11,17 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.ticker import NullFormatter
-from plot_style import finish
+from plot_style import finish, table_rows
 
 FAXEN_LAMBDA = 10.558  # creeping flow, d/W = 0.125 (reference/cylinder_confined_faxen_stokes.csv)
 
 
 def rows(path):
     """The rows `| Re | h | Re | C_D | λ | … | node updates | wall s |` of the table."""
-    out = []
-    inside = False
-    for line in open(path):
-        if line.startswith("### Sedimentation: drag against resolution"):
-            inside = True
-            continue
-        if inside and line.startswith("#"):
-            break
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if inside and len(cells) == 9 and cells[1].startswith("d/"):
-            out.append(dict(target=cells[0], r_over_h=float(cells[1][2:]) / 2.0,
-                            lam=float(cells[4]), cost=float(cells[7])))
-    return out
+    return [dict(target=cells[0], r_over_h=float(cells[1][2:]) / 2.0, lam=float(cells[4]),
+                 cost=float(cells[7]))
+            for cells in table_rows(path, "| Re (target) | h | Re | C_D | λ |", 9)
+            if cells[1].startswith("d/")]
 
 
 def main(src, dst):
