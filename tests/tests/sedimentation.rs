@@ -200,7 +200,7 @@ fn interpolated_scene(dir: &Scratch, name: &str) -> PathBuf {
         .collect();
     let text = text.join("\n");
     assert!(
-        text.contains("method = \"bouzidi\"") && text.contains("track_every_steps = 1"),
+        text.contains("method = \"bouzidi\"") && text.lines().any(|l| l == "track_every_steps = 1"),
         "{name}: the scene has a [coupling] table and a track interval"
     );
     let path = dir.join(&format!("{name}_bouzidi.toml"));
@@ -332,7 +332,7 @@ fn low_re_matches_faxen_confined_drag() {
 /// Re 0.532, C_D 39.943 against Faxén's 39.725 (+0.55 %; the partially saturated cells
 /// −1.46 %), force balance −3.8e-4, no lateral drift. About 8 s;
 /// `cargo build --release && cargo test --release -p chimney-tests --test sedimentation --
-/// --ignored --nocapture interpolated`.
+/// --ignored --nocapture low_re_with_interpolated`.
 #[test]
 #[ignore]
 fn low_re_with_interpolated_walls_matches_faxen_confined_drag() {
@@ -412,7 +412,8 @@ enum Settled {
     /// The 0.1 % criterion was met (drift between the last two windows ≤ 1e-3).
     Converged,
     /// Not met: the wake still grows when the disk reaches the floor gap (Re 20–40 in the
-    /// L/d = 50 box); the drift must stay below this bound.
+    /// L/d = 50 box, and Re 40–100 with the interpolated coupling at h = d/10); the drift
+    /// must stay below this bound.
     DriftBelow(f64),
 }
 
@@ -420,12 +421,13 @@ enum Settled {
 /// terminal velocity had settled.
 fn recorded(scene: &str, coupling: Coupling) -> (f64, f64, Settled) {
     use Settled::{Converged, DriftBelow};
-    // Re 20–40 rows: recorded drifts 2.0e-3 (re20_h10), 2.5e-3 (re40_h10) and 4.1e-3
-    // (re40, h = d/40; re20's was not kept); 5e-3 is the largest of them plus 20 %.
+    // Rows short of the 0.1 % criterion: recorded drifts 2.0e-3 (re20_h10), 2.5e-3
+    // (re40_h10) and 4.1e-3 (re40, h = d/40; re20's was not kept), with the interpolated
+    // coupling 3.2e-3 (re40_h10) and 2.8e-3 (re100_h10); 5e-3 is the largest plus 20 %.
     let unsettled = DriftBelow(5e-3);
     if coupling == Coupling::Interpolated {
-        // Measured 2026-12-18 (docs/validation.md, "Sedimentation: both couplings"); the
-        // Re 40 and 100 windows drifted by 3.2e-3 and 2.8e-3.
+        // Measured 2026-12-18 (docs/validation.md, "Sedimentation: both couplings at h =
+        // d/10", which gives each row's drift).
         return match scene {
             "re0_5_h10" => (0.531, 39.97, Converged),
             "re1_h10" => (1.085, 20.10, Converged),
@@ -465,7 +467,8 @@ fn recorded(scene: &str, coupling: Coupling) -> (f64, f64, Settled) {
 
 /// One table row against the figures docs/validation.md records for it (the tables of
 /// "Coupling: sedimentation of a disk in a channel"; the h = d/20 figures are those of the
-/// resolution table), with these tolerances:
+/// resolution table, the interpolated coupling's those of "Sedimentation: both couplings
+/// at h = d/10"), with these tolerances:
 ///
 /// * Re and C_D within 0.5 % of the recorded figures. A run is deterministic for a given
 ///   thread count, and what else changes the result (the thread count, another target's
@@ -473,8 +476,8 @@ fn recorded(scene: &str, coupling: Coupling) -> (f64, f64, Settled) {
 ///   (≤ 0.013 %). The 0.5 % leaves room for that and for a kernel change that alters
 ///   rounding; a change of the physics or of the terminal-velocity extraction by more
 ///   fails and must be re-measured and re-recorded.
-/// * Settling as recorded: the 0.1 % criterion met, or for Re 20–40 the drift below
-///   [`Settled::DriftBelow`]. Where the drift was not kept (docs: h = d/20 rows, re2–re100 at
+/// * Settling as recorded: the 0.1 % criterion met, or where it was not (Re 20–40; with the
+///   interpolated coupling Re 40–100) the drift below [`Settled::DriftBelow`]. Where the drift was not kept (docs: h = d/20 rows, re2–re100 at
 ///   d/40 but re40), the row is held to what the same Re gave at the other resolutions.
 /// * The mean hydrodynamic force balances the buoyant weight to 0.4 % (docs: "better than
 ///   0.4 %" in every row; 4e-6 and 2e-6 at h = d/40, Re 1 and 0.5); 0.6 % with the
@@ -484,10 +487,12 @@ fn recorded(scene: &str, coupling: Coupling) -> (f64, f64, Settled) {
 /// * Fig. 7's trend against Tritton's unbounded data: the confined drag lies above them
 ///   (recorded ratios 1.10–2.54).
 /// * For Re ≤ 0.6, inside Faxén's creeping-flow range, within 2 % of Faxén (recorded
-///   −1.4 %, +0.29 %, +0.73 % at h = d/10, d/20, d/40).
+///   −1.4 %, +0.29 %, +0.73 % at h = d/10, d/20, d/40; +0.58 % with the interpolated
+///   coupling at d/10).
 ///
-/// These long runs were not re-run when the bounds were written (2026-12-17); the bounds
-/// come from the recorded figures.
+/// The partially saturated rows were not re-run when the bounds were written
+/// (2026-12-17); their bounds come from the recorded figures. The interpolated rows were
+/// recorded and then re-run against these bounds (2026-12-18).
 fn table(name: &str, coupling: Coupling) {
     // Hang guard only: the longest recorded run took 3912 s.
     let limit = Duration::from_secs(36_000);

@@ -3,12 +3,12 @@
 //! Each disk keeps a footprint (`footprint`): the solid fractions ε of the cells of its
 //! bounding box, computed at some centre. The footprint is recomputed when the disk has
 //! moved by more than a tolerance δ (lattice units) from that centre, or its radius or the
-//! solid-fraction method changed; δ = 0 recomputes on any motion. With exact fractions a cell's fraction
-//! changes by about `ℓ δ` when its disk moves by δ, ℓ the length of the boundary arc in the
-//! cell (≤ √2 for R ≫ h, 1.42 at R = 6 h, 1.57 at R = h), which bounds the error a kept
-//! footprint carries to first order in δ; with cell-centre fractions a cell whose centre
-//! lies within δ of the boundary may flip from 0 to 1 (or back) up to δ late. The solid
-//! velocity and lever arm of each cell always use the current centre.
+//! solid-fraction method changed; δ = 0 recomputes on any motion. With exact fractions a
+//! cell's fraction changes by about `ℓ δ` when its disk moves by δ, ℓ the length of the
+//! boundary arc in the cell (≤ √2 for R ≫ h, 1.42 at R = 6 h, 1.57 at R = h), which bounds
+//! the error a kept footprint carries to first order in δ; with cell-centre fractions a
+//! cell whose centre lies within δ of the boundary may flip from 0 to 1 (or back) up to δ
+//! late. The solid velocity and lever arm of each cell always use the current centre.
 //!
 //! A disk meets a lattice row in one run of contiguous cells. The map stores these runs as
 //! spans when they lie in the interior of a plain row (no static solids, no side
