@@ -16,59 +16,102 @@
 //! uniform flow takes none). The torque is taken about the grain's centre from the point
 //! where the link meets the wall.
 
+use rayon::prelude::*;
+
 use crate::kernel::boundary::bouzidi;
 use crate::kernel::fluid::Fluid;
 use crate::kernel::geometry::Link;
 use crate::kernel::lattice::{CX, CY, OPP, Q};
 use crate::kernel::psm::Disk;
 
+/// Table rows per parallel task: enough to amortise a task, few enough to balance them.
+const ROWS_PER_TASK: usize = 1024;
+
+/// What one grain link contributes: the grain, its force and torque, the mass the link
+/// creates and its Galilean correction.
+struct Contribution {
+    grain: u32,
+    load: [f64; 3],
+    mass: f64,
+    correction: [f64; 2],
+}
+
 /// Adds the exchange of every grain link of `fluid.geo.walls` (`owners[k][i]`, the grain
 /// link `i` of table node `k` leads into) to `out`, from the current post-collision
 /// populations, as the kernel's next step will apply the rule; returns the mass the links
-/// create, `Σ (f_i − f*_o)`, and the Galilean correction `Σ u_w (f*_o − f_i)`.
+/// create, `Σ (f_i − f*_o)`, and the Galilean correction `Σ u_w (f*_o − f_i)`. The links
+/// are evaluated in parallel and summed in table order, so the sums do not depend on the
+/// number of threads.
 pub(super) fn link_forces(
     fluid: &Fluid,
     owners: &[[u32; Q]],
     disks: &[Disk],
     out: &mut [[f64; 3]],
 ) -> (f64, [f64; 2]) {
-    let geo = &fluid.geo;
-    let walls = &geo.walls;
+    let parts: Vec<Vec<Contribution>> = owners
+        .par_chunks(ROWS_PER_TASK)
+        .enumerate()
+        .map(|(chunk, rows)| {
+            let mut part = Vec::new();
+            for (r, owner) in rows.iter().enumerate() {
+                row_links(fluid, chunk * ROWS_PER_TASK + r, owner, disks, &mut part);
+            }
+            part
+        })
+        .collect();
     let (mut mass, mut correction) = (0.0, [0.0; 2]);
-    for (k, owner) in owners.iter().enumerate() {
-        if owner.iter().all(|&g| g == u32::MAX) {
-            continue;
-        }
-        let (x, y) = walls.node(k);
-        let post: [f64; Q] = std::array::from_fn(|j| fluid.population(x, y, j));
-        let rho = bouzidi::density(|j| post[j]);
-        for i in 1..Q {
-            let g = owner[i];
-            let Some(q) = walls.q(k)[i].filter(|_| g != u32::MAX) else {
-                continue;
-            };
-            let o = OPP[i];
-            let toward = post[o];
-            let behind = match geo.link(x, y, o) {
-                Link::Node(sx, sy) => Some(fluid.population(sx, sy, o)),
-                _ => None,
-            };
-            let back = bouzidi::returning(q, toward, behind, post[i], walls.wall_term(k, i, rho));
-            let uw = walls.wall_velocity(k, i);
-            let c = [CX[o] as f64, CY[o] as f64];
-            let fx = (c[0] - uw[0]) * toward - (-c[0] - uw[0]) * back;
-            let fy = (c[1] - uw[1]) * toward - (-c[1] - uw[1]) * back;
-            let d = &disks[g as usize];
-            let [rx, ry] = super::arm(geo, d, x, y);
-            let (rx, ry) = (rx + q * c[0], ry + q * c[1]);
-            let load = &mut out[g as usize];
-            load[0] += fx;
-            load[1] += fy;
-            load[2] += rx * fy - ry * fx;
-            mass += back - toward;
-            correction[0] += uw[0] * (toward - back);
-            correction[1] += uw[1] * (toward - back);
-        }
+    for c in parts.iter().flatten() {
+        let load = &mut out[c.grain as usize];
+        load[0] += c.load[0];
+        load[1] += c.load[1];
+        load[2] += c.load[2];
+        mass += c.mass;
+        correction[0] += c.correction[0];
+        correction[1] += c.correction[1];
     }
     (mass, correction)
+}
+
+/// The contributions of table node `k`'s grain links (`owner`), in link order.
+fn row_links(
+    fluid: &Fluid,
+    k: usize,
+    owner: &[u32; Q],
+    disks: &[Disk],
+    part: &mut Vec<Contribution>,
+) {
+    if owner.iter().all(|&g| g == u32::MAX) {
+        return;
+    }
+    let geo = &fluid.geo;
+    let walls = &geo.walls;
+    let (x, y) = walls.node(k);
+    let post: [f64; Q] = std::array::from_fn(|j| fluid.population(x, y, j));
+    let rho = bouzidi::density(|j| post[j]);
+    for i in 1..Q {
+        let g = owner[i];
+        let Some(q) = walls.q(k)[i].filter(|_| g != u32::MAX) else {
+            continue;
+        };
+        let o = OPP[i];
+        let toward = post[o];
+        let behind = match geo.link(x, y, o) {
+            Link::Node(sx, sy) => Some(fluid.population(sx, sy, o)),
+            _ => None,
+        };
+        let back = bouzidi::returning(q, toward, behind, post[i], walls.wall_term(k, i, rho));
+        let uw = walls.wall_velocity(k, i);
+        let c = [CX[o] as f64, CY[o] as f64];
+        let fx = (c[0] - uw[0]) * toward - (-c[0] - uw[0]) * back;
+        let fy = (c[1] - uw[1]) * toward - (-c[1] - uw[1]) * back;
+        let d = &disks[g as usize];
+        let [rx, ry] = super::arm(geo, d, x, y);
+        let (rx, ry) = (rx + q * c[0], ry + q * c[1]);
+        part.push(Contribution {
+            grain: g,
+            load: [fx, fy, rx * fy - ry * fx],
+            mass: back - toward,
+            correction: [uw[0] * (toward - back), uw[1] * (toward - back)],
+        });
+    }
 }

@@ -183,11 +183,21 @@ impl GrainWalls {
             .collect();
         for (g, _) in moved.iter().enumerate().filter(|m| *m.1) {
             record.remapped += 1;
+            let cells = &self.grains[g].cells;
+            // A grain that moved by less than it takes to cover or uncover a node (the
+            // common case) keeps its counts; it still takes its nodes' ownership, as the
+            // grain covering them last in grain order.
+            if self.previous[g] == *cells {
+                for &n in cells {
+                    self.owner[n as usize] = g as u32;
+                }
+                continue;
+            }
             for &n in &self.previous[g] {
                 self.cover[n as usize] -= 1;
                 touch(n);
             }
-            for &n in &self.grains[g].cells {
+            for &n in cells {
                 self.cover[n as usize] += 1;
                 self.owner[n as usize] = g as u32;
                 touch(n);

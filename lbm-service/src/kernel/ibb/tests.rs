@@ -272,3 +272,55 @@ fn matches_reference<S: Stored>(precision: Precision) {
     assert!(changed > 100, "{changed}");
     assert!(fluid.geo.walls.is_moving());
 }
+
+/// The exchange is evaluated in parallel and summed in table order: the forces, torques
+/// and the record's sums are the same to the bit at one thread and at three, over a
+/// table of more than one parallel task (64 moving grains, about 2 000 wall nodes).
+#[test]
+fn link_forces_do_not_depend_on_the_thread_count() {
+    let (nx, ny) = (200, 128);
+    let mut fluid = Fluid::new(
+        periodic(nx, ny),
+        Operator::Mrt(mrt()),
+        [1e-6, 0.0],
+        [0.0; 2],
+    );
+    let mut disks: Vec<Disk> = (0..64)
+        .map(|k| {
+            let (i, j) = ((k % 8) as f64, (k / 8) as f64);
+            let v = [0.01 * (j - 3.5) / 4.0, 0.004 * (i - 3.5) / 4.0, 0.001];
+            disk(12.5 + 24.0 * i + 0.3 * j, 8.2 + 15.6 * j, 5.2, v)
+        })
+        .collect();
+    let mut walls = GrainWalls::new(&fluid.geo, disks.len());
+    for _ in 0..5 {
+        walls.update(&mut fluid, &disks);
+        fluid.step();
+        advance(&mut disks);
+    }
+    walls.update(&mut fluid, &disks);
+    assert!(
+        walls.link_owner.len() > 1024,
+        "{} wall nodes",
+        walls.link_owner.len()
+    );
+    let forces_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut w = walls.clone();
+        let mut out = vec![[0.0; 3]; disks.len()];
+        pool.install(|| w.forces(&fluid, &disks, &mut out));
+        (out, w.record.link_mass, w.record.wall_mass_momentum)
+    };
+    let (one, three) = (forces_with(1), forces_with(3));
+    let bits = |f: &(Vec<[f64; 3]>, f64, [f64; 2])| {
+        let mut b: Vec<u64> = f.0.iter().flatten().map(|v| v.to_bits()).collect();
+        b.push(f.1.to_bits());
+        b.extend(f.2.iter().map(|v| v.to_bits()));
+        b
+    };
+    assert!(one.0.iter().any(|l| l[1] != 0.0), "the grains take a force");
+    assert_eq!(bits(&one), bits(&three));
+}
