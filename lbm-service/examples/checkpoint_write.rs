@@ -12,10 +12,8 @@
 use std::time::Instant;
 
 use lbm::checkpoint::{write_fluid, ServiceState};
-use lbm::kernel::coverage::SolidFraction;
-use lbm::kernel::geometry::Geometry;
 use lbm::kernel::lattice::Q;
-use lbm::kernel::psm::{Disk, ParticleMap};
+use lbm::kernel::psm::Disk;
 use protocol::checkpoint::file::{self, Kind};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -29,12 +27,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let populations: Vec<f64> = (0..nx * ny * Q)
         .map(|k| 1.0 / 9.0 + 1e-6 * (k % 97) as f64)
         .collect();
-    let geo = Geometry::open(
-        nx,
-        ny,
-        lbm::kernel::boundary::Edge::Wall,
-        lbm::kernel::boundary::Edge::Wall,
-    );
     let disks: Vec<Disk> = (0..particles)
         .map(|k| Disk {
             x: 10.0 + (k % 100) as f64 * 13.5,
@@ -43,7 +35,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ..Disk::default()
         })
         .collect();
-    let map = ParticleMap::new(&geo, &disks, SolidFraction::Exact);
     let state = ServiceState {
         version: lbm::checkpoint::RECORD_VERSION,
         step: 625_000,
@@ -60,7 +51,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut info = None;
     for _ in 0..3 {
         let t = Instant::now();
-        info = Some(write_fluid(&path, &state, &populations, &map)?);
+        info = Some(write_fluid(&path, &state, &populations, &disks)?);
         writes.push(t.elapsed().as_secs_f64());
     }
     let t = Instant::now();

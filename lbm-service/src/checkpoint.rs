@@ -4,8 +4,10 @@
 //!
 //! `fluid.bin` holds, after `n` coupling steps: the post-collision populations
 //! (`Fluid::stored_values`: raw `f64`, `[y][i][x]`, whatever layout the in-place array
-//! holds them in), the centre and radius each particle footprint of the map was computed at
-//! (so that a restart keeps the same footprints and recomputes them at the same steps),
+//! holds them in), the centre and radius each grain's coupling state was computed at (the
+//! partially saturated map's footprints, [`ParticleMap::footprint_disks`], or the
+//! interpolated coupling's nodes and links, [`GrainWalls::disks`], so that a restart keeps
+//! the same and recomputes them at the same steps),
 //! and a record ([`ServiceState`]) with the fluidization controller's state and the
 //! lengths of the files written row by row, which a restart cuts back to.
 
@@ -18,7 +20,9 @@ use protocol::messages::PROTOCOL_VERSION;
 use serde::{Deserialize, Serialize};
 
 use crate::fluidization::control::InjectionState;
-use crate::kernel::psm::{Disk, ParticleMap};
+use crate::kernel::psm::Disk;
+#[cfg(doc)]
+use crate::kernel::{ibb::GrainWalls, psm::ParticleMap};
 
 /// Version of [`ServiceState`]'s fields.
 pub const RECORD_VERSION: u32 = 2;
@@ -91,7 +95,8 @@ pub struct Restart {
     pub state: ServiceState,
     /// `Fluid::f` after `state.step` steps.
     pub populations: Vec<f64>,
-    /// The footprint disks of the map ([`ParticleMap::footprint_disks`]).
+    /// The disks the coupling's state was computed for, one per grain
+    /// ([`ParticleMap::footprint_disks`] or [`GrainWalls::disks`]).
     pub footprints: Vec<Disk>,
 }
 
@@ -219,6 +224,13 @@ pub enum ResumeError {
         /// What is wrong.
         what: String,
     },
+    /// Written without the grains' positions, as checkpoints of interpolated-coupling
+    /// runs were before `fluid.bin` held them.
+    #[error("checkpoint {dir} holds no grain positions, which an interpolated-coupling run (`[coupling] method = \"bouzidi\"`) needs to continue exactly; it was written by an earlier lbm-service: run the scene again from the start (`lbm-service run DIR/scene.toml --out NEW_DIR`)")]
+    NoGrains {
+        /// The checkpoint.
+        dir: PathBuf,
+    },
     /// A file does not read.
     #[error("{0}; remove the checkpoint directory to resume from the one before it")]
     Read(#[from] file::ReadError),
@@ -283,13 +295,13 @@ impl Schedule {
         &mut self,
         state: &ServiceState,
         populations: &[f64],
-        map: &ParticleMap,
+        coupled: &[Disk],
         scene_hash: u64,
     ) -> Result<PathBuf, NotWritten> {
         let n = state.step;
         self.pending = None;
         let dir = self
-            .write(state, populations, map, scene_hash)
+            .write(state, populations, coupled, scene_hash)
             .map_err(|e| self.abandon(n, e))?;
         if let Err(e) = layout::prune(&self.root) {
             eprintln!("warning: {e}; delete the older checkpoints by hand");
@@ -332,12 +344,17 @@ impl Schedule {
         &self,
         state: &ServiceState,
         populations: &[f64],
-        map: &ParticleMap,
+        coupled: &[Disk],
         scene_hash: u64,
     ) -> Result<PathBuf, CheckpointError> {
         let n = state.step;
         let partial = layout::partial_dir(&self.root, n);
-        let fluid = write_fluid(&partial.join(layout::FLUID_FILE), state, populations, map)?;
+        let fluid = write_fluid(
+            &partial.join(layout::FLUID_FILE),
+            state,
+            populations,
+            coupled,
+        )?;
         let dem = file::info(&partial.join(layout::DEM_FILE))
             .map_err(|source| CheckpointError::AdapterFile { step: n, source })?;
         let entry = |name: &str, i: FileInfo| FileEntry {
@@ -361,18 +378,15 @@ impl Schedule {
     }
 }
 
-/// Writes the service's half of a checkpoint.
+/// Writes the service's half of a checkpoint: the populations and the disks `coupled`
+/// the coupling's state was computed for.
 pub fn write_fluid(
     path: &Path,
     state: &ServiceState,
     populations: &[f64],
-    map: &ParticleMap,
+    coupled: &[Disk],
 ) -> Result<FileInfo, file::WriteError> {
-    let footprints: Vec<f64> = map
-        .footprint_disks()
-        .iter()
-        .flat_map(|d| [d.x, d.y, d.radius])
-        .collect();
+    let footprints: Vec<f64> = coupled.iter().flat_map(|d| [d.x, d.y, d.radius]).collect();
     file::write(path, Kind::Fluid, state, &[populations, &footprints])
 }
 
@@ -476,10 +490,14 @@ pub fn load_newest(
     }
     let footprints = arrays.pop().unwrap_or_default();
     let populations = arrays.pop().unwrap_or_default();
-    if populations.len() != nodes[0] * nodes[1] * crate::kernel::lattice::Q
-        || footprints.len() != 3 * particles
-    {
-        return Err(damaged("fluid.bin's arrays have the wrong length"));
+    if populations.len() != nodes[0] * nodes[1] * crate::kernel::lattice::Q {
+        return Err(damaged("fluid.bin's populations have the wrong length"));
+    }
+    if footprints.is_empty() && particles > 0 {
+        return Err(ResumeError::NoGrains { dir: d() });
+    }
+    if footprints.len() != 3 * particles {
+        return Err(damaged("fluid.bin's grain positions have the wrong length"));
     }
     if state.finished {
         return Err(ResumeError::Finished {
@@ -535,19 +553,17 @@ mod tests {
         let _ = std::fs::remove_dir_all(&root);
         let mut schedule = Schedule::new(root.clone(), Some(10), None);
         let populations = [0.0; crate::kernel::lattice::Q];
-        let map = ParticleMap::default();
-
         schedule.begin(10).expect("begin");
         let dem = layout::partial_dir(&root, 10).join(layout::DEM_FILE);
         file::write(&dem, Kind::Dem, &0u32, &[]).expect("the adapter's half");
         let first = schedule
-            .complete(&state(10), &populations, &map, 1)
+            .complete(&state(10), &populations, &[], 1)
             .expect("complete");
         assert_eq!(first, layout::step_dir(&root, 10));
 
         schedule.begin(20).expect("begin");
         let e = schedule
-            .complete(&state(20), &populations, &map, 1)
+            .complete(&state(20), &populations, &[], 1)
             .expect_err("the adapter's half is missing");
         assert!(!layout::partial_dir(&root, 20).exists(), "left behind");
         assert!(

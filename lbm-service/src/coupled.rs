@@ -264,17 +264,24 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
     let mut resumed_from = Vec::new();
     let mut last_checkpoint = None;
     if let Some(r) = &restart {
+        // The grains' nodes first: where the in-place array keeps a population depends on
+        // which nodes are solid.
+        match grain_walls.as_mut() {
+            Some(walls) => walls.restore(&mut fluid, &r.footprints),
+            None => {
+                map = ParticleMap::new(
+                    &fluid.geo,
+                    &r.footprints,
+                    solid_fraction(coupling.solid_fraction),
+                )
+            }
+        }
         if !fluid.restore_stored_values(&r.populations) {
             return Err(CoupledError::Populations {
                 found: r.populations.len(),
                 expected: fluid.geo.nx * fluid.geo.ny * crate::kernel::lattice::Q,
             });
         }
-        map = ParticleMap::new(
-            &fluid.geo,
-            &r.footprints,
-            solid_fraction(coupling.solid_fraction),
-        );
         if let (Some(inj), Some(state)) = (injection.as_mut(), &r.state.injection) {
             inj.restore(state, out)?;
         }
@@ -486,7 +493,12 @@ fn run_reserved<T: Transport<Role = ServiceRole>>(
                         checkpoints_s: before.checkpoints_s + samples.checkpoints,
                     },
                 };
-                let written = sch.complete(&state, &fluid.stored_values(), &map, run_scene_hash);
+                let coupled = match &grain_walls {
+                    Some(walls) => walls.disks(),
+                    None => map.footprint_disks(),
+                };
+                let written =
+                    sch.complete(&state, &fluid.stored_values(), &coupled, run_scene_hash);
                 samples.checkpoints += writing.elapsed().as_secs_f64();
                 match written {
                     Ok(dir) => {

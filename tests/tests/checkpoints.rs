@@ -202,6 +202,23 @@ fn f32_run_interrupted_by_sigint_and_resumed_is_bit_identical() {
     interrupted_and_resumed("ck-sigint-f32", &dir, &s);
 }
 
+/// The same with the interpolated coupling (`[coupling] method = "bouzidi"`): the
+/// checkpoint keeps the disks the grains' nodes and links were computed for, so the
+/// resumed run covers and uncovers the same nodes as the uninterrupted one.
+#[test]
+fn bouzidi_run_interrupted_by_sigint_and_resumed_is_bit_identical() {
+    let dir = Scratch::new("ck-sigint-ibb");
+    let s = scene(&dir, "mini", "");
+    let text = std::fs::read_to_string(&s).expect("scene");
+    assert!(
+        text.contains("\n[coupling]\n"),
+        "the scene has a [coupling] table"
+    );
+    let text = text.replacen("\n[coupling]\n", "\n[coupling]\nmethod = \"bouzidi\"\n", 1);
+    std::fs::write(&s, text).expect("scene");
+    interrupted_and_resumed("ck-sigint-ibb", &dir, &s);
+}
+
 fn interrupted_and_resumed(name: &str, dir: &Scratch, s: &Path) {
     let reference = dir.join("reference");
     complete_run(s, &reference);

@@ -152,65 +152,10 @@ impl GrainWalls {
     /// Moves the grains to `disks` before a step: the mask, the covered and uncovered
     /// nodes and the link table of `fluid.geo` (module doc, items 1–4).
     pub fn update(&mut self, fluid: &mut Fluid, disks: &[Disk]) {
-        assert_eq!(disks.len(), self.grains.len(), "one disk per grain");
-        let geo = &fluid.geo;
         let mut record = StepRecord::default();
         self.impulse.iter_mut().for_each(|p| *p = [0.0; 3]);
-        // 1. The nodes of the grains that moved.
-        let mut touched: Vec<u32> = Vec::new();
-        let mark = &mut self.mark;
-        let mut touch = |n: u32| {
-            if !std::mem::replace(&mut mark[n as usize], true) {
-                touched.push(n);
-            }
-        };
-        // Each grain maps itself, in parallel, keeping its last nodes in `previous`; the
-        // counts and owners then change in grain order, as one thread would change them.
-        let static_solid = &self.static_solid;
-        let moved: Vec<bool> = self
-            .grains
-            .par_iter_mut()
-            .zip(self.previous.par_iter_mut())
-            .zip(disks.par_iter())
-            .map(|((grain, previous), d)| {
-                if grain.at == Some([d.x, d.y, d.radius]) {
-                    return false;
-                }
-                std::mem::swap(previous, &mut grain.cells);
-                map_grain(geo, static_solid, d, grain);
-                true
-            })
-            .collect();
-        for (g, _) in moved.iter().enumerate().filter(|m| *m.1) {
-            record.remapped += 1;
-            let cells = &self.grains[g].cells;
-            // A grain that moved by less than it takes to cover or uncover a node (the
-            // common case) keeps its counts; it still takes its nodes' ownership, as the
-            // grain covering them last in grain order.
-            if self.previous[g] == *cells {
-                for &n in cells {
-                    self.owner[n as usize] = g as u32;
-                }
-                continue;
-            }
-            for &n in &self.previous[g] {
-                self.cover[n as usize] -= 1;
-                touch(n);
-            }
-            for &n in cells {
-                self.cover[n as usize] += 1;
-                self.owner[n as usize] = g as u32;
-                touch(n);
-            }
-        }
-        for &n in &touched {
-            self.mark[n as usize] = false;
-        }
-        let changes: Vec<(usize, bool)> = touched
-            .iter()
-            .map(|&n| (n as usize, self.cover[n as usize] > 0))
-            .filter(|&(n, solid)| geo.solid[n] != solid)
-            .collect();
+        let changes = self.remap(&fluid.geo, disks, &mut record);
+        let geo = &fluid.geo;
         // 2. The covered nodes' momentum goes to their grain.
         for &(n, _) in changes.iter().filter(|c| c.1) {
             let (x, y) = (n % geo.nx, n / geo.nx);
@@ -285,6 +230,99 @@ impl GrainWalls {
             }
         }
         self.record = record;
+    }
+
+    /// Continues a run from a checkpoint: maps the grains at `disks`, the disks of the
+    /// step the checkpoint follows ([`GrainWalls::disks`]), on a fresh coupling and marks
+    /// their nodes solid in `fluid.geo`, leaving every population as it is (restore the
+    /// checkpoint's populations after, in the layout this mask gives). The next
+    /// [`GrainWalls::update`] then covers, uncovers and builds the link table as the
+    /// uninterrupted run did. A node that two grains' disks both cover goes to the later
+    /// grain, as in a step in which every grain moved.
+    pub fn restore(&mut self, fluid: &mut Fluid, disks: &[Disk]) {
+        let changes = self.remap(&fluid.geo, disks, &mut StepRecord::default());
+        fluid.move_solids(&changes);
+    }
+
+    /// The disks `(x, y, radius)` the grains' nodes and links are for (velocities zero):
+    /// what [`GrainWalls::restore`] needs, empty before the first update.
+    pub fn disks(&self) -> Vec<Disk> {
+        self.grains
+            .iter()
+            .map_while(|g| g.at)
+            .map(|[x, y, radius]| Disk {
+                x,
+                y,
+                radius,
+                ..Disk::default()
+            })
+            .collect()
+    }
+
+    /// Item 1 of the module doc: remaps the grains whose disk moved, updates the cover
+    /// counts and owners, and returns the nodes whose solidity changes, `(n, solid now)`.
+    fn remap(
+        &mut self,
+        geo: &Geometry,
+        disks: &[Disk],
+        record: &mut StepRecord,
+    ) -> Vec<(usize, bool)> {
+        assert_eq!(disks.len(), self.grains.len(), "one disk per grain");
+        // 1. The nodes of the grains that moved.
+        let mut touched: Vec<u32> = Vec::new();
+        let mark = &mut self.mark;
+        let mut touch = |n: u32| {
+            if !std::mem::replace(&mut mark[n as usize], true) {
+                touched.push(n);
+            }
+        };
+        // Each grain maps itself, in parallel, keeping its last nodes in `previous`; the
+        // counts and owners then change in grain order, as one thread would change them.
+        let static_solid = &self.static_solid;
+        let moved: Vec<bool> = self
+            .grains
+            .par_iter_mut()
+            .zip(self.previous.par_iter_mut())
+            .zip(disks.par_iter())
+            .map(|((grain, previous), d)| {
+                if grain.at == Some([d.x, d.y, d.radius]) {
+                    return false;
+                }
+                std::mem::swap(previous, &mut grain.cells);
+                map_grain(geo, static_solid, d, grain);
+                true
+            })
+            .collect();
+        for (g, _) in moved.iter().enumerate().filter(|m| *m.1) {
+            record.remapped += 1;
+            let cells = &self.grains[g].cells;
+            // A grain that moved by less than it takes to cover or uncover a node (the
+            // common case) keeps its counts; it still takes its nodes' ownership, as the
+            // grain covering them last in grain order.
+            if self.previous[g] == *cells {
+                for &n in cells {
+                    self.owner[n as usize] = g as u32;
+                }
+                continue;
+            }
+            for &n in &self.previous[g] {
+                self.cover[n as usize] -= 1;
+                touch(n);
+            }
+            for &n in cells {
+                self.cover[n as usize] += 1;
+                self.owner[n as usize] = g as u32;
+                touch(n);
+            }
+        }
+        for &n in &touched {
+            self.mark[n as usize] = false;
+        }
+        touched
+            .iter()
+            .map(|&n| (n as usize, self.cover[n as usize] > 0))
+            .filter(|&(n, solid)| geo.solid[n] != solid)
+            .collect()
     }
 
     /// Merges the static walls' links with the grains' links from fluid nodes into
