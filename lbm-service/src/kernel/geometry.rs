@@ -114,10 +114,10 @@ impl Geometry {
     pub fn neighbour(&self, x: usize, y: usize, dx: i32, dy: i32) -> Option<(usize, usize)> {
         let (mut sx, mut sy) = (x as isize + dx as isize, y as isize + dy as isize);
         if self.periodic_x() {
-            sx = sx.rem_euclid(self.nx as isize);
+            sx = wrap(sx, self.nx);
         }
         if self.periodic_y() {
-            sy = sy.rem_euclid(self.ny as isize);
+            sy = wrap(sy, self.ny);
         }
         ((0..self.nx as isize).contains(&sx) && (0..self.ny as isize).contains(&sy))
             .then_some((sx as usize, sy as usize))
@@ -195,10 +195,10 @@ impl Geometry {
         let mut sx = x as isize - CX[i] as isize;
         let mut sy = y as isize - CY[i] as isize;
         if self.periodic_x() {
-            sx = sx.rem_euclid(self.nx as isize);
+            sx = wrap(sx, self.nx);
         }
         if self.periodic_y() {
-            sy = sy.rem_euclid(self.ny as isize);
+            sy = wrap(sy, self.ny);
         }
         (sx, sy)
     }
@@ -229,4 +229,19 @@ pub enum Link {
     Solid,
     /// The link crosses a side with this condition.
     Side(Edge),
+}
+
+/// `v` wrapped into `0..n`, `v.rem_euclid(n)`: the offsets here are a link or two, so a
+/// few additions replace the division.
+#[inline]
+pub fn wrap(v: isize, n: usize) -> isize {
+    let n = n as isize;
+    let mut v = v;
+    while v < 0 {
+        v += n;
+    }
+    while v >= n {
+        v -= n;
+    }
+    v
 }

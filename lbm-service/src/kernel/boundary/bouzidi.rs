@@ -95,71 +95,68 @@ impl WallLinks {
         ny: usize,
         nodes: impl IntoIterator<Item = ((usize, usize), [Option<f64>; Q])>,
     ) -> Self {
-        Self::build(ny, nodes.into_iter().map(|(n, q)| (n, q, None)))
-    }
-
-    /// [`WallLinks::new`] with moving walls: each node's nine links also carry the wall
-    /// velocity `u_w` where they meet the wall (zero where the wall is at rest).
-    pub fn moving(
-        ny: usize,
-        nodes: impl IntoIterator<Item = ((usize, usize), [Option<f64>; Q], [[f64; 2]; Q])>,
-    ) -> Self {
         let mut table = WallLinks::default();
-        table.refill_moving(ny, nodes);
-        table
-    }
-
-    /// Replaces the table by [`WallLinks::moving`]'s of `nodes`, in the storage it has: a
-    /// coupling that rebuilds its walls every step allocates nothing once the table has
-    /// reached its size.
-    pub fn refill_moving(
-        &mut self,
-        ny: usize,
-        nodes: impl IntoIterator<Item = ((usize, usize), [Option<f64>; Q], [[f64; 2]; Q])>,
-    ) {
-        self.fill(ny, nodes.into_iter().map(|(n, q, uw)| (n, q, Some(uw))));
-    }
-
-    fn build(
-        ny: usize,
-        nodes: impl Iterator<Item = ((usize, usize), [Option<f64>; Q], Option<[[f64; 2]; Q]>)>,
-    ) -> Self {
-        let mut table = WallLinks::default();
-        table.fill(ny, nodes);
-        table
-    }
-
-    fn fill(
-        &mut self,
-        ny: usize,
-        nodes: impl Iterator<Item = ((usize, usize), [Option<f64>; Q], Option<[[f64; 2]; Q]>)>,
-    ) {
-        self.nodes.clear();
-        self.q.clear();
-        self.uw.clear();
-        self.row_start.clear();
         let mut counts = vec![0u32; ny];
-        for ((x, y), q, uw) in nodes {
+        for ((x, y), q) in nodes {
             if q.iter().all(Option::is_none) {
                 continue;
             }
-            debug_assert!(
-                self.nodes
-                    .last()
-                    .is_none_or(|&[lx, ly]| (ly as usize, lx as usize) < (y, x)),
-                "nodes out of order"
-            );
-            self.nodes.push([x as u32, y as u32]);
-            self.q.push(q);
-            if let Some(uw) = uw {
-                self.uw.resize(self.q.len() - 1, [[0.0; 2]; Q]);
-                self.uw.push(uw);
-            }
+            table.push_node(x, y);
+            table.q.push(q);
             counts[y] += 1;
         }
-        if !self.uw.is_empty() {
-            self.uw.resize(self.q.len(), [[0.0; 2]; Q]);
+        table.set_row_starts(&counts);
+        table
+    }
+
+    /// Makes the table one of moving walls with the nodes `nodes` (row-major order), in the
+    /// storage it has, so that a coupling that rebuilds its walls every step allocates
+    /// nothing once the table has reached its size; the links' walls are left unset, for
+    /// [`WallLinks::bands_mut`] to fill.
+    pub fn reset_moving(&mut self, ny: usize, nodes: impl IntoIterator<Item = (usize, usize)>) {
+        self.nodes.clear();
+        self.row_start.clear();
+        let mut counts = vec![0u32; ny];
+        for (x, y) in nodes {
+            self.push_node(x, y);
+            counts[y] += 1;
         }
+        self.set_row_starts(&counts);
+        self.q.resize(self.nodes.len(), [None; Q]);
+        self.uw.resize(self.nodes.len(), [[0.0; 2]; Q]);
+    }
+
+    /// The table indices of the nodes of rows `rows`.
+    pub fn row_range(&self, rows: std::ops::Range<usize>) -> std::ops::Range<usize> {
+        match self.row_start.is_empty() {
+            true => 0..0,
+            false => self.row_start[rows.start] as usize..self.row_start[rows.end] as usize,
+        }
+    }
+
+    /// The links of the table's consecutive index ranges `ranges` (from
+    /// [`WallLinks::row_range`]), each to be filled by one task: its wall distances and wall
+    /// velocities, node `k` of range `r` at `k − r.start`.
+    pub fn bands_mut(&mut self, ranges: &[std::ops::Range<usize>]) -> Vec<BandLinks<'_>> {
+        split_ranges(&mut self.q, ranges)
+            .into_iter()
+            .zip(split_ranges(&mut self.uw, ranges))
+            .map(|(q, uw)| BandLinks { q, uw })
+            .collect()
+    }
+
+    fn push_node(&mut self, x: usize, y: usize) {
+        debug_assert!(
+            self.nodes
+                .last()
+                .is_none_or(|&[lx, ly]| (ly as usize, lx as usize) < (y, x)),
+            "nodes out of order"
+        );
+        self.nodes.push([x as u32, y as u32]);
+    }
+
+    /// `row_start` from the number of nodes of each row (empty for a table of no node).
+    fn set_row_starts(&mut self, counts: &[u32]) {
         if !self.nodes.is_empty() {
             self.row_start.push(0);
             self.row_start.extend(counts.iter().scan(0, |sum, c| {
@@ -227,6 +224,51 @@ impl WallLinks {
     pub fn q(&self, k: usize) -> &[Option<f64>; Q] {
         &self.q[k]
     }
+}
+
+/// The links of a band of a moving-wall table's nodes ([`WallLinks::bands_mut`]).
+pub struct BandLinks<'a> {
+    q: &'a mut [[Option<f64>; Q]],
+    uw: &'a mut [[[f64; 2]; Q]],
+}
+
+impl BandLinks<'_> {
+    /// Every link without a wall.
+    pub fn clear(&mut self) {
+        self.q.fill([None; Q]);
+        self.uw.fill([[0.0; 2]; Q]);
+    }
+
+    /// The wall distances of the band's node `k`.
+    #[inline]
+    pub fn q(&self, k: usize) -> &[Option<f64>; Q] {
+        &self.q[k]
+    }
+
+    /// Gives link `i` of the band's node `k` the wall distance `q` and wall velocity `uw`.
+    #[inline]
+    pub fn set(&mut self, k: usize, i: usize, q: Option<f64>, uw: [f64; 2]) {
+        self.q[k][i] = q;
+        self.uw[k][i] = uw;
+    }
+}
+
+/// `values` cut into the consecutive ranges `ranges` (which start at 0 and do not overlap).
+pub fn split_ranges<'a, T>(
+    mut values: &'a mut [T],
+    ranges: &[std::ops::Range<usize>],
+) -> Vec<&'a mut [T]> {
+    let mut at = 0;
+    ranges
+        .iter()
+        .map(|r| {
+            debug_assert_eq!(r.start, at, "ranges not consecutive");
+            let (band, rest) = std::mem::take(&mut values).split_at_mut(r.len());
+            values = rest;
+            at = r.end;
+            band
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -42,9 +42,9 @@ mod exchange;
 
 use rayon::prelude::*;
 
-use crate::kernel::boundary::bouzidi::WallLinks;
+use crate::kernel::boundary::bouzidi::{split_ranges, WallLinks};
 use crate::kernel::fluid::Fluid;
-use crate::kernel::geometry::Geometry;
+use crate::kernel::geometry::{wrap, Geometry};
 use crate::kernel::lattice::{equilibrium, CX, CY, Q};
 use crate::kernel::psm::Disk;
 
@@ -59,8 +59,10 @@ struct GrainLink {
     arm: [f64; 2],
 }
 
-/// One node of the wall table: `(x, y)`, its links' wall distances and wall velocities.
-type TableRow = ((usize, usize), [Option<f64>; Q], [[f64; 2]; Q]);
+/// Rows of the lattice per task of the wall table's build: a band's part of the table
+/// (about 300 B per node with links) stays in a core's cache while it is filled, and a
+/// tall lattice gives enough bands to balance the threads.
+const BAND_ROWS: usize = 16;
 
 /// One grain's nodes and links, for the disk they were computed for.
 #[derive(Debug, Clone, Default)]
@@ -112,15 +114,17 @@ pub struct GrainWalls {
     owner: Vec<u32>,
     /// Scratch marks, one per node, all `false` between calls.
     mark: Vec<bool>,
-    /// Scratch: the wall table's row of each node, `u32::MAX` between calls.
+    /// Scratch of the wall table's build: the grains with links in each band of rows.
+    members: Vec<Vec<u32>>,
+    /// Scratch of the wall table's build: each band's nodes with links.
+    band_nodes: Vec<Vec<(u32, u32)>>,
+    /// Scratch of the wall table's build: each marked node's index among its band's nodes.
     row_of: Vec<u32>,
     /// The velocities `(vx, vy, ω)` the wall table was built with, per grain.
     table_velocities: Vec<[f64; 3]>,
     /// The links of `Geometry::walls`' nodes that lead into a grain: its index, per link
     /// (`u32::MAX` for a static wall or no link).
     link_owner: Vec<[u32; Q]>,
-    /// Scratch: the rows of the wall table being built, kept for their storage.
-    rows: Vec<TableRow>,
     /// Momentum `[px, py, torque]` given to each grain by the last update's covered and
     /// uncovered nodes, part of its force of the step.
     impulse: Vec<[f64; 3]>,
@@ -140,10 +144,11 @@ impl GrainWalls {
             cover: vec![0; nodes],
             owner: vec![u32::MAX; nodes],
             mark: vec![false; nodes],
-            row_of: vec![u32::MAX; nodes],
+            members: Vec::new(),
+            band_nodes: Vec::new(),
+            row_of: vec![0; nodes],
             table_velocities: vec![[f64::NAN; 3]; n],
             link_owner: Vec::new(),
-            rows: Vec::new(),
             impulse: vec![[0.0; 3]; n],
             record: StepRecord::default(),
         }
@@ -326,58 +331,119 @@ impl GrainWalls {
     }
 
     /// Merges the static walls' links with the grains' links from fluid nodes into
-    /// `geo.walls`, and records which grain each link leads into: the nodes with links are
-    /// marked, numbered in row-major order by a pass over the lattice, and filled; where
-    /// two grains give the same link, the nearer wall (smaller `q`) is kept.
+    /// `geo.walls`, and records which grain each link leads into. The lattice is cut into
+    /// bands of [`BAND_ROWS`] rows, each built by one task with its part of the table in
+    /// cache: the band's nodes with links are marked and numbered in row-major order, then
+    /// their links filled. Where two walls give the same link the nearer (smaller `q`) is
+    /// kept, on a tie a static wall before a grain and a grain before any of higher index,
+    /// so the table does not depend on the order the links are visited in.
     fn build_table(&mut self, geo: &mut Geometry, disks: &[Disk]) {
-        let nx = geo.nx;
-        let statics: Vec<usize> = (0..self.static_walls.len())
-            .filter(|&k| {
-                let (x, y) = self.static_walls.node(k);
-                !geo.solid[y * nx + x]
-            })
-            .collect();
-        for &k in &statics {
-            let (x, y) = self.static_walls.node(k);
-            self.mark[y * nx + x] = true;
-        }
-        for grain in &self.grains {
-            for l in grain.links.iter().filter(|l| !geo.solid[l.node as usize]) {
-                self.mark[l.node as usize] = true;
-            }
-        }
-        let rows = &mut self.rows;
-        rows.clear();
-        for (n, m) in self.mark.iter_mut().enumerate() {
-            if std::mem::take(m) {
-                self.row_of[n] = rows.len() as u32;
-                rows.push(((n % nx, n / nx), [None; Q], [[0.0; 2]; Q]));
-            }
-        }
-        let owners = &mut self.link_owner;
-        owners.clear();
-        owners.resize(rows.len(), [u32::MAX; Q]);
-        for &k in &statics {
-            let (x, y) = self.static_walls.node(k);
-            rows[self.row_of[y * nx + x] as usize].1 = *self.static_walls.q(k);
-        }
-        for (g, (grain, d)) in self.grains.iter().zip(disks).enumerate() {
-            for l in grain.links.iter().filter(|l| !geo.solid[l.node as usize]) {
-                let r = self.row_of[l.node as usize] as usize;
-                let i = l.i as usize;
-                let row = &mut rows[r];
-                if row.1[i].is_some_and(|q| q <= l.q) {
-                    continue;
+        let (nx, ny) = (geo.nx, geo.ny);
+        let bands = ny.div_ceil(BAND_ROWS);
+        let band_of = |node: u32| node as usize / (nx * BAND_ROWS);
+        let solid = &geo.solid;
+        let GrainWalls {
+            static_walls,
+            grains,
+            mark,
+            row_of,
+            link_owner,
+            members,
+            band_nodes,
+            ..
+        } = self;
+        // The grains with a link in each band.
+        members.resize_with(bands, Vec::new);
+        members.iter_mut().for_each(Vec::clear);
+        for (g, grain) in grains.iter().enumerate() {
+            let mut seen = [usize::MAX; 4];
+            for l in &grain.links {
+                let b = band_of(l.node);
+                if !seen.contains(&b) {
+                    seen.rotate_right(1);
+                    seen[0] = b;
+                    if members[b].last() != Some(&(g as u32)) {
+                        members[b].push(g as u32);
+                    }
                 }
-                row.1[i] = Some(l.q);
-                row.2[i] = [d.vx - d.omega * l.arm[1], d.vy + d.omega * l.arm[0]];
-                owners[r][i] = g as u32;
             }
         }
-        for row in rows.iter() {
-            self.row_of[row.0 .1 * nx + row.0 .0] = u32::MAX;
-        }
-        geo.walls.refill_moving(geo.ny, rows.iter().copied());
+        let statics = |rows: std::ops::Range<usize>| {
+            static_walls.row_range(rows).filter(|&k| {
+                let (x, y) = static_walls.node(k);
+                !solid[y * nx + x]
+            })
+        };
+        let band_rows = |b: usize| b * BAND_ROWS..((b + 1) * BAND_ROWS).min(ny);
+        let in_band = |b: usize| {
+            let rows = band_rows(b);
+            let nodes = (rows.start * nx) as u32..(rows.end * nx) as u32;
+            move |l: &&GrainLink| nodes.contains(&l.node) && !solid[l.node as usize]
+        };
+        // 1. Each band's nodes with links, numbered within the band.
+        band_nodes.resize_with(bands, Vec::new);
+        mark.par_chunks_mut(BAND_ROWS * nx)
+            .zip(row_of.par_chunks_mut(BAND_ROWS * nx))
+            .zip(band_nodes.par_iter_mut())
+            .enumerate()
+            .for_each(|(b, ((mark, row_of), nodes))| {
+                let first = b * BAND_ROWS * nx;
+                for k in statics(band_rows(b)) {
+                    let (x, y) = static_walls.node(k);
+                    mark[y * nx + x - first] = true;
+                }
+                for &g in &members[b] {
+                    for l in grains[g as usize].links.iter().filter(in_band(b)) {
+                        mark[l.node as usize - first] = true;
+                    }
+                }
+                nodes.clear();
+                for (n, m) in mark.iter_mut().enumerate() {
+                    if std::mem::take(m) {
+                        row_of[n] = nodes.len() as u32;
+                        nodes.push((((first + n) % nx) as u32, ((first + n) / nx) as u32));
+                    }
+                }
+            });
+        let table = &mut geo.walls;
+        let all = band_nodes.iter().flatten();
+        table.reset_moving(ny, all.map(|&(x, y)| (x as usize, y as usize)));
+        link_owner.resize(table.len(), [u32::MAX; Q]);
+        let ranges: Vec<_> = (0..bands).map(|b| table.row_range(band_rows(b))).collect();
+        let owners = split_ranges(link_owner, &ranges);
+        let links = table.bands_mut(&ranges);
+        // 2. Their links: the static walls', then the grains'.
+        links
+            .into_par_iter()
+            .zip(owners)
+            .enumerate()
+            .for_each(|(b, (mut links, owners))| {
+                links.clear();
+                owners.fill([u32::MAX; Q]);
+                for k in statics(band_rows(b)) {
+                    let (x, y) = static_walls.node(k);
+                    let r = row_of[y * nx + x] as usize;
+                    for (i, &q) in static_walls.q(k).iter().enumerate() {
+                        links.set(r, i, q, [0.0; 2]);
+                    }
+                }
+                for &g in &members[b] {
+                    let d = &disks[g as usize];
+                    for l in grains[g as usize].links.iter().filter(in_band(b)) {
+                        let r = row_of[l.node as usize] as usize;
+                        let i = l.i as usize;
+                        let kept = links.q(r)[i].is_some_and(|q| {
+                            q < l.q || (q == l.q && (owners[r][i] == u32::MAX || owners[r][i] < g))
+                        });
+                        if kept {
+                            continue;
+                        }
+                        let uw = [d.vx - d.omega * l.arm[1], d.vy + d.omega * l.arm[0]];
+                        links.set(r, i, Some(l.q), uw);
+                        owners[r][i] = g;
+                    }
+                }
+            });
     }
 
     /// `out` (one `[fx, fy, torque]` per grain, lattice units) receives the force and
@@ -448,17 +514,18 @@ fn map_grain(geo: &Geometry, static_solid: &[bool], d: &Disk, grain: &mut Grain)
         dx * dx + dy * dy <= r2
     };
     // The node of unwrapped lattice coordinates (ix, iy), wrapped; None outside.
-    let node = |ix: isize, iy: isize| -> Option<usize> {
-        let (mut x, mut y) = (ix, iy);
-        if geo.periodic_x() {
-            x = x.rem_euclid(geo.nx as isize);
-        }
-        if geo.periodic_y() {
-            y = y.rem_euclid(geo.ny as isize);
-        }
-        ((0..geo.nx as isize).contains(&x) && (0..geo.ny as isize).contains(&y))
-            .then(|| y as usize * geo.nx + x as usize)
+    let wrap = |v: isize, n: usize, periodic: bool| -> Option<usize> {
+        let v = if periodic { wrap(v, n) } else { v };
+        (0..n as isize).contains(&v).then_some(v as usize)
     };
+    let (px, py) = (geo.periodic_x(), geo.periodic_y());
+    let node = |ix: isize, iy: isize| -> Option<usize> {
+        Some(wrap(iy, geo.ny, py)? * geo.nx + wrap(ix, geo.nx, px)?)
+    };
+    // A node closer to the centre than this has its eight neighbours inside too (with a
+    // margin far above the rounding of the test).
+    let deep = (r - std::f64::consts::SQRT_2 - 1e-9).max(0.0);
+    let deep2 = deep * deep;
     let (x0, x1) = (
         (d.x - r - 0.5).floor() as isize,
         (d.x + r - 0.5).ceil() as isize,
@@ -478,6 +545,10 @@ fn map_grain(geo: &Geometry, static_solid: &[bool], d: &Disk, grain: &mut Grain)
                 continue;
             }
             grain.cells.push(n as u32);
+            let (dx, dy) = (b[0] - d.x, b[1] - d.y);
+            if dx * dx + dy * dy < deep2 {
+                continue;
+            }
             for i in 1..Q {
                 let a = [b[0] + CX[i] as f64, b[1] + CY[i] as f64];
                 if inside(a[0], a[1]) {

@@ -324,3 +324,104 @@ fn link_forces_do_not_depend_on_the_thread_count() {
     assert!(one.0.iter().any(|l| l[1] != 0.0), "the grains take a force");
     assert_eq!(bits(&one), bits(&three));
 }
+
+/// The wall table built band by band in parallel is the one the simplest serial build
+/// gives (the static walls first, then the grains in index order over their links, the
+/// nearer wall kept, on a tie the earlier), at one thread and at three: grains across the
+/// bands' edges, across the periodic seam, overlapping each other and a static obstacle.
+#[test]
+fn the_wall_table_is_the_serial_one_at_any_thread_count() {
+    let (nx, ny) = (90, 70);
+    let (cx, cy, r) = (45.3, 40.2, 6.1);
+    let mut solid = vec![false; nx * ny];
+    for y in 0..ny {
+        for x in 0..nx {
+            solid[y * nx + x] = (x as f64 + 0.5 - cx).hypot(y as f64 + 0.5 - cy) <= r;
+        }
+    }
+    let p = Edge::Periodic;
+    let geo = Geometry::new(
+        nx,
+        ny,
+        solid,
+        vec![p; ny],
+        vec![p; ny],
+        vec![p; nx],
+        vec![p; nx],
+    )
+    .with_walls(|a, b| circle_entry([cx, cy], r, a, b));
+    let disks: Vec<Disk> = [
+        (10.4, 15.9, 4.6), // across the edge of the first two bands (row 16)
+        (18.7, 17.2, 4.4), // overlapping it
+        (30.2, 1.3, 5.2),  // across the periodic seam in y
+        (88.6, 68.9, 3.7), // across both seams
+        (45.1, 49.6, 3.9), // next to the static obstacle, links shared with it
+        (60.0, 32.0, 5.0), // on the edge of bands 1 and 2 (row 32)
+        (61.2, 40.5, 5.0), // overlapping it
+    ]
+    .iter()
+    .enumerate()
+    .map(|(k, &(x, y, r))| disk(x, y, r, [1e-3 * k as f64, -2e-3, 1e-4 * k as f64]))
+    .collect();
+    let fluid = Fluid::new(geo, Operator::Mrt(mrt()), [0.0; 2], [0.0; 2]);
+    let statics = fluid.geo.walls.clone();
+    let table_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let (mut fluid, mut walls) = (fluid.clone(), GrainWalls::new(&fluid.geo, disks.len()));
+        pool.install(|| walls.update(&mut fluid, &disks));
+        (fluid, walls)
+    };
+    let (one, three) = (table_with(1), table_with(3));
+    let (fluid, walls) = &one;
+    // The serial build: (node, link) → (q, wall velocity, grain).
+    let mut reference = std::collections::BTreeMap::new();
+    for k in 0..statics.len() {
+        let (x, y) = statics.node(k);
+        if fluid.geo.solid[y * nx + x] {
+            continue;
+        }
+        for (i, q) in statics.q(k).iter().enumerate() {
+            if let Some(q) = q {
+                reference.insert((y * nx + x, i), (*q, [0.0; 2], u32::MAX));
+            }
+        }
+    }
+    for (g, (grain, d)) in walls.grains.iter().zip(&disks).enumerate() {
+        for l in grain.links.iter() {
+            if fluid.geo.solid[l.node as usize] {
+                continue;
+            }
+            let key = (l.node as usize, l.i as usize);
+            if reference.get(&key).is_some_and(|&(q, _, _)| q <= l.q) {
+                continue;
+            }
+            let uw = [d.vx - d.omega * l.arm[1], d.vy + d.omega * l.arm[0]];
+            reference.insert(key, (l.q, uw, g as u32));
+        }
+    }
+    let table = |(fluid, walls): &(Fluid, GrainWalls)| {
+        let t = &fluid.geo.walls;
+        let mut links = std::collections::BTreeMap::new();
+        for k in 0..t.len() {
+            let (x, y) = t.node(k);
+            for (i, q) in t.q(k).iter().enumerate() {
+                if let Some(q) = q {
+                    let owner = walls.link_owner[k][i];
+                    links.insert((y * nx + x, i), (*q, t.wall_velocity(k, i), owner));
+                }
+            }
+        }
+        links
+    };
+    let grain_links = reference.values().filter(|l| l.2 != u32::MAX).count();
+    assert!(grain_links > 300, "{grain_links} grain links");
+    assert!(
+        reference.values().any(|l| l.2 == u32::MAX),
+        "no static link kept"
+    );
+    assert_eq!(table(&one), reference);
+    assert_eq!(table(&three), reference);
+}

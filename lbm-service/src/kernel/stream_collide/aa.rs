@@ -33,10 +33,15 @@
 
 use std::marker::PhantomData;
 
+use rayon::prelude::*;
+
 use crate::kernel::geometry::{Geometry, Link};
 use crate::kernel::lattice::{CX, CY, OPP, Q};
 use crate::kernel::populations::Populations;
 use crate::kernel::storage::Stored;
+
+/// Tables of interpolated links shorter than this are copied aside by the calling thread.
+const PARALLEL_MIN_WALL_NODES: usize = 4096;
 
 /// The layout the post-collision populations are in (module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -221,10 +226,16 @@ impl<S: Stored> InPlace<S> {
         );
         let mut walls = std::mem::take(&mut self.walls);
         walls.clear();
-        walls.extend((0..geo.walls.len()).map(|k| {
+        let copy = |k: usize| {
             let (x, y) = geo.walls.node(k);
             std::array::from_fn(|i| self.post(geo, x, y, i))
-        }));
+        };
+        // The bed of a coupled scene has some 10⁵ such nodes: copied by all threads.
+        if geo.walls.len() >= PARALLEL_MIN_WALL_NODES {
+            walls.par_extend((0..geo.walls.len()).into_par_iter().map(copy));
+        } else {
+            walls.extend((0..geo.walls.len()).map(copy));
+        }
         self.walls = walls;
         Shared {
             ptr: self.f.as_mut_ptr(),

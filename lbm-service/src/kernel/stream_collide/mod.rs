@@ -62,9 +62,10 @@ pub struct RowParticles<'a> {
     pub cover_forces: &'a mut [[f64; 3]],
 }
 
-/// Bands per rayon thread: enough for work stealing to even out rows of unequal cost (the
-/// bed's covered cells).
-const BANDS_PER_THREAD: usize = 4;
+/// Bands per rayon thread: enough for work stealing to even out rows of unequal cost (a
+/// bed's covered or interpolated cells cost several times a plain row's, and a bed fills
+/// only part of the height).
+const BANDS_PER_THREAD: usize = 16;
 
 /// One step in place: `f ← collide(stream(f))` with force density `(fx, fy)` on every node.
 pub fn step<S: Stored, C: Collide>(geo: &Geometry, op: C, fx: f64, fy: f64, f: &mut InPlace<S>) {
