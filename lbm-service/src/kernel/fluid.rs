@@ -156,6 +156,12 @@ impl Fluid {
         on_lattice!(&self.lattice, f => f.post(&self.geo, x, y, i))
     }
 
+    /// The nine post-collision populations `f*_i` of node `(x, y)`.
+    #[inline]
+    pub fn populations(&self, x: usize, y: usize) -> [f64; Q] {
+        on_lattice!(&self.lattice, f => std::array::from_fn(|i| f.post(&self.geo, x, y, i)))
+    }
+
     /// The stored values of the populations, exactly, as f64 (the populations themselves
     /// in f64 storage, their deviations `f_i − w_i` in f32), layout `[y][i][x]`: what a
     /// checkpoint saves.

@@ -27,11 +27,11 @@ use crate::kernel::psm::Disk;
 /// Table rows per parallel task: enough to amortise a task, few enough to balance them.
 const ROWS_PER_TASK: usize = 1024;
 
-/// What one grain link contributes: the grain, its force and torque, the mass the link
-/// creates and its Galilean correction.
-struct Contribution {
-    grain: u32,
-    load: [f64; 3],
+/// One task's sums: per grain met, in the order first met, its force and torque; the
+/// mass the links create and its Galilean correction.
+#[derive(Default)]
+struct Part {
+    grains: Vec<(u32, [f64; 3])>,
     mass: f64,
     correction: [f64; 2],
 }
@@ -39,46 +39,67 @@ struct Contribution {
 /// Adds the exchange of every grain link of `fluid.geo.walls` (`owners[k][i]`, the grain
 /// link `i` of table node `k` leads into) to `out`, from the current post-collision
 /// populations, as the kernel's next step will apply the rule; returns the mass the links
-/// create, `Σ (f_i − f*_o)`, and the Galilean correction `Σ u_w (f*_o − f_i)`. The links
-/// are evaluated in parallel and summed in table order, so the sums do not depend on the
-/// number of threads.
+/// create, `Σ (f_i − f*_o)`, and the Galilean correction `Σ u_w (f*_o − f_i)`. Each task
+/// of [`ROWS_PER_TASK`] table rows sums its links in table order, per grain; the tasks'
+/// sums are then added in table order, so the result does not depend on the number of
+/// threads.
 pub(super) fn link_forces(
     fluid: &Fluid,
     owners: &[[u32; Q]],
     disks: &[Disk],
     out: &mut [[f64; 3]],
 ) -> (f64, [f64; 2]) {
-    let parts: Vec<Vec<Contribution>> = owners
+    let parts: Vec<Part> = owners
         .par_chunks(ROWS_PER_TASK)
         .enumerate()
         .map(|(chunk, rows)| {
-            let mut part = Vec::new();
+            let mut part = Part::default();
+            // The grain's entry in `part.grains`, `u32::MAX` before its first link.
+            let mut slot = vec![u32::MAX; disks.len()];
             for (r, owner) in rows.iter().enumerate() {
-                row_links(fluid, chunk * ROWS_PER_TASK + r, owner, disks, &mut part);
+                let k = chunk * ROWS_PER_TASK + r;
+                row_links(fluid, k, owner, disks, |g, load, mass, correction| {
+                    let s = &mut slot[g as usize];
+                    if *s == u32::MAX {
+                        *s = part.grains.len() as u32;
+                        part.grains.push((g, [0.0; 3]));
+                    }
+                    let sum = &mut part.grains[*s as usize].1;
+                    sum[0] += load[0];
+                    sum[1] += load[1];
+                    sum[2] += load[2];
+                    part.mass += mass;
+                    part.correction[0] += correction[0];
+                    part.correction[1] += correction[1];
+                });
             }
             part
         })
         .collect();
     let (mut mass, mut correction) = (0.0, [0.0; 2]);
-    for c in parts.iter().flatten() {
-        let load = &mut out[c.grain as usize];
-        load[0] += c.load[0];
-        load[1] += c.load[1];
-        load[2] += c.load[2];
-        mass += c.mass;
-        correction[0] += c.correction[0];
-        correction[1] += c.correction[1];
+    for p in &parts {
+        for (g, load) in &p.grains {
+            let sum = &mut out[*g as usize];
+            sum[0] += load[0];
+            sum[1] += load[1];
+            sum[2] += load[2];
+        }
+        mass += p.mass;
+        correction[0] += p.correction[0];
+        correction[1] += p.correction[1];
     }
     (mass, correction)
 }
 
-/// The contributions of table node `k`'s grain links (`owner`), in link order.
+/// Gives `add` the contribution of each of table node `k`'s grain links (`owner`), in
+/// link order: the grain, its force and torque, the mass the link creates and its
+/// Galilean correction.
 fn row_links(
     fluid: &Fluid,
     k: usize,
     owner: &[u32; Q],
     disks: &[Disk],
-    part: &mut Vec<Contribution>,
+    mut add: impl FnMut(u32, [f64; 3], f64, [f64; 2]),
 ) {
     if owner.iter().all(|&g| g == u32::MAX) {
         return;
@@ -86,7 +107,7 @@ fn row_links(
     let geo = &fluid.geo;
     let walls = &geo.walls;
     let (x, y) = walls.node(k);
-    let post: [f64; Q] = std::array::from_fn(|j| fluid.population(x, y, j));
+    let post = fluid.populations(x, y);
     let rho = bouzidi::density(|j| post[j]);
     for i in 1..Q {
         let g = owner[i];
@@ -107,11 +128,11 @@ fn row_links(
         let d = &disks[g as usize];
         let [rx, ry] = super::arm(geo, d, x, y);
         let (rx, ry) = (rx + q * c[0], ry + q * c[1]);
-        part.push(Contribution {
-            grain: g,
-            load: [fx, fy, rx * fy - ry * fx],
-            mass: back - toward,
-            correction: [uw[0] * (toward - back), uw[1] * (toward - back)],
-        });
+        add(
+            g,
+            [fx, fy, rx * fy - ry * fx],
+            back - toward,
+            [uw[0] * (toward - back), uw[1] * (toward - back)],
+        );
     }
 }
