@@ -231,17 +231,18 @@ pub enum Link {
     Side(Edge),
 }
 
-/// `v` wrapped into `0..n`, `v.rem_euclid(n)`: the offsets here are a link or two, so a
-/// few additions replace the division.
+/// `v` wrapped into `0..n`, `v.rem_euclid(n)`: an addition where `v` lies within one
+/// period of the lattice (a link's end, a grain's bounding box), the division otherwise.
 #[inline]
 pub fn wrap(v: isize, n: usize) -> isize {
     let n = n as isize;
-    let mut v = v;
-    while v < 0 {
-        v += n;
+    if v < 0 && v >= -n {
+        v + n
+    } else if v >= n && v < 2 * n {
+        v - n
+    } else if v < 0 || v >= n {
+        v.rem_euclid(n)
+    } else {
+        v
     }
-    while v >= n {
-        v -= n;
-    }
-    v
 }

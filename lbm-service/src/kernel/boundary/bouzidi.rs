@@ -111,8 +111,8 @@ impl WallLinks {
 
     /// Makes the table one of moving walls with the nodes `nodes` (row-major order), in the
     /// storage it has, so that a coupling that rebuilds its walls every step allocates
-    /// nothing once the table has reached its size; the links' walls are left unset, for
-    /// [`WallLinks::bands_mut`] to fill.
+    /// nothing once the table has reached its size; the links' walls are left as they were:
+    /// clear and fill them by [`WallLinks::bands_mut`] ([`BandLinks::clear`]).
     pub fn reset_moving(&mut self, ny: usize, nodes: impl IntoIterator<Item = (usize, usize)>) {
         self.nodes.clear();
         self.row_start.clear();
@@ -253,7 +253,7 @@ impl BandLinks<'_> {
     }
 }
 
-/// `values` cut into the consecutive ranges `ranges` (which start at 0 and do not overlap).
+/// `values` cut into the consecutive ranges `ranges`, the first starting at 0.
 pub fn split_ranges<'a, T>(
     mut values: &'a mut [T],
     ranges: &[std::ops::Range<usize>],

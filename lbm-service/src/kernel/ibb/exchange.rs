@@ -52,29 +52,35 @@ pub(super) fn link_forces(
     let parts: Vec<Part> = owners
         .par_chunks(ROWS_PER_TASK)
         .enumerate()
-        .map(|(chunk, rows)| {
-            let mut part = Part::default();
-            // The grain's entry in `part.grains`, `u32::MAX` before its first link.
-            let mut slot = vec![u32::MAX; disks.len()];
-            for (r, owner) in rows.iter().enumerate() {
-                let k = chunk * ROWS_PER_TASK + r;
-                row_links(fluid, k, owner, disks, |g, load, mass, correction| {
-                    let s = &mut slot[g as usize];
-                    if *s == u32::MAX {
-                        *s = part.grains.len() as u32;
-                        part.grains.push((g, [0.0; 3]));
-                    }
-                    let sum = &mut part.grains[*s as usize].1;
-                    sum[0] += load[0];
-                    sum[1] += load[1];
-                    sum[2] += load[2];
-                    part.mass += mass;
-                    part.correction[0] += correction[0];
-                    part.correction[1] += correction[1];
-                });
-            }
-            part
-        })
+        // Each grain's entry in the task's `part.grains`, `u32::MAX` before its first link:
+        // one array per rayon job, reset after each task.
+        .map_init(
+            || vec![u32::MAX; disks.len()],
+            |slot, (chunk, rows)| {
+                let mut part = Part::default();
+                for (r, owner) in rows.iter().enumerate() {
+                    let k = chunk * ROWS_PER_TASK + r;
+                    row_links(fluid, k, owner, disks, |g, load, mass, correction| {
+                        let s = &mut slot[g as usize];
+                        if *s == u32::MAX {
+                            *s = part.grains.len() as u32;
+                            part.grains.push((g, [0.0; 3]));
+                        }
+                        let sum = &mut part.grains[*s as usize].1;
+                        sum[0] += load[0];
+                        sum[1] += load[1];
+                        sum[2] += load[2];
+                        part.mass += mass;
+                        part.correction[0] += correction[0];
+                        part.correction[1] += correction[1];
+                    });
+                }
+                for &(g, _) in &part.grains {
+                    slot[g as usize] = u32::MAX;
+                }
+                part
+            },
+        )
         .collect();
     let (mut mass, mut correction) = (0.0, [0.0; 2]);
     for p in &parts {

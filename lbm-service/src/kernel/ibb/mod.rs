@@ -164,8 +164,7 @@ impl GrainWalls {
         // 2. The covered nodes' momentum goes to their grain.
         for &(n, _) in changes.iter().filter(|c| c.1) {
             let (x, y) = (n % geo.nx, n / geo.nx);
-            let post: [f64; Q] = std::array::from_fn(|i| fluid.population(x, y, i));
-            let (rho, px, py) = crate::kernel::lattice::moments(&post);
+            let (rho, px, py) = crate::kernel::lattice::moments(&fluid.populations(x, y));
             let g = self.owner[n] as usize;
             let [rx, ry] = arm(geo, &disks[g], x, y);
             let p = &mut self.impulse[g];
@@ -242,19 +241,20 @@ impl GrainWalls {
     /// their nodes solid in `fluid.geo`, leaving every population as it is (restore the
     /// checkpoint's populations after, in the layout this mask gives). The next
     /// [`GrainWalls::update`] then covers, uncovers and builds the link table as the
-    /// uninterrupted run did. A node that two grains' disks both cover goes to the later
-    /// grain, as in a step in which every grain moved.
+    /// uninterrupted run did: the owners it reads (of the nodes a step covers or uncovers)
+    /// depend only on that step's disks and the cover counts, which the restore rebuilds.
     pub fn restore(&mut self, fluid: &mut Fluid, disks: &[Disk]) {
         let changes = self.remap(&fluid.geo, disks, &mut StepRecord::default());
         fluid.move_solids(&changes);
     }
 
-    /// The disks `(x, y, radius)` the grains' nodes and links are for (velocities zero):
-    /// what [`GrainWalls::restore`] needs, empty before the first update.
+    /// The disks `(x, y, radius)` the grains' nodes and links are for (velocities zero),
+    /// one per grain: what [`GrainWalls::restore`] needs. A grain not mapped yet gives a
+    /// NaN disk, which covers no node and which the next update remaps.
     pub fn disks(&self) -> Vec<Disk> {
         self.grains
             .iter()
-            .map_while(|g| g.at)
+            .map(|g| g.at.unwrap_or([f64::NAN; 3]))
             .map(|[x, y, radius]| Disk {
                 x,
                 y,
@@ -311,8 +311,13 @@ impl GrainWalls {
                 continue;
             }
             for &n in &self.previous[g] {
-                self.cover[n as usize] -= 1;
-                touch(n);
+                let n = n as usize;
+                self.cover[n] -= 1;
+                // The grain that uncovers a node is the last one to leave it.
+                if self.cover[n] == 0 {
+                    self.owner[n] = g as u32;
+                }
+                touch(n as u32);
             }
             for &n in cells {
                 self.cover[n as usize] += 1;
@@ -334,9 +339,10 @@ impl GrainWalls {
     /// `geo.walls`, and records which grain each link leads into. The lattice is cut into
     /// bands of [`BAND_ROWS`] rows, each built by one task with its part of the table in
     /// cache: the band's nodes with links are marked and numbered in row-major order, then
-    /// their links filled. Where two walls give the same link the nearer (smaller `q`) is
-    /// kept, on a tie a static wall before a grain and a grain before any of higher index,
-    /// so the table does not depend on the order the links are visited in.
+    /// their links filled. A link leads into a static solid node or into a grain's, never
+    /// both (a grain's nodes exclude the static ones); where two grains give the same link
+    /// the nearer wall (smaller `q`) is kept, on a tie the grain of lower index, so the
+    /// table does not depend on the order the links are visited in.
     fn build_table(&mut self, geo: &mut Geometry, disks: &[Disk]) {
         let (nx, ny) = (geo.nx, geo.ny);
         let bands = ny.div_ceil(BAND_ROWS);
@@ -356,15 +362,10 @@ impl GrainWalls {
         members.resize_with(bands, Vec::new);
         members.iter_mut().for_each(Vec::clear);
         for (g, grain) in grains.iter().enumerate() {
-            let mut seen = [usize::MAX; 4];
             for l in &grain.links {
-                let b = band_of(l.node);
-                if !seen.contains(&b) {
-                    seen.rotate_right(1);
-                    seen[0] = b;
-                    if members[b].last() != Some(&(g as u32)) {
-                        members[b].push(g as u32);
-                    }
+                let b = &mut members[band_of(l.node)];
+                if b.last() != Some(&(g as u32)) {
+                    b.push(g as u32);
                 }
             }
         }
@@ -432,9 +433,8 @@ impl GrainWalls {
                     for l in grains[g as usize].links.iter().filter(in_band(b)) {
                         let r = row_of[l.node as usize] as usize;
                         let i = l.i as usize;
-                        let kept = links.q(r)[i].is_some_and(|q| {
-                            q < l.q || (q == l.q && (owners[r][i] == u32::MAX || owners[r][i] < g))
-                        });
+                        let kept = links.q(r)[i]
+                            .is_some_and(|q| q < l.q || (q == l.q && owners[r][i] < g));
                         if kept {
                             continue;
                         }
@@ -514,13 +514,13 @@ fn map_grain(geo: &Geometry, static_solid: &[bool], d: &Disk, grain: &mut Grain)
         dx * dx + dy * dy <= r2
     };
     // The node of unwrapped lattice coordinates (ix, iy), wrapped; None outside.
-    let wrap = |v: isize, n: usize, periodic: bool| -> Option<usize> {
+    let wrapped = |v: isize, n: usize, periodic: bool| -> Option<usize> {
         let v = if periodic { wrap(v, n) } else { v };
         (0..n as isize).contains(&v).then_some(v as usize)
     };
     let (px, py) = (geo.periodic_x(), geo.periodic_y());
     let node = |ix: isize, iy: isize| -> Option<usize> {
-        Some(wrap(iy, geo.ny, py)? * geo.nx + wrap(ix, geo.nx, px)?)
+        Some(wrapped(iy, geo.ny, py)? * geo.nx + wrapped(ix, geo.nx, px)?)
     };
     // A node closer to the centre than this has its eight neighbours inside too (with a
     // margin far above the rounding of the test).

@@ -328,7 +328,8 @@ fn link_forces_do_not_depend_on_the_thread_count() {
 /// The wall table built band by band in parallel is the one the simplest serial build
 /// gives (the static walls first, then the grains in index order over their links, the
 /// nearer wall kept, on a tie the earlier), at one thread and at three: grains across the
-/// bands' edges, across the periodic seam, overlapping each other and a static obstacle.
+/// bands' edges, across the periodic seam, overlapping each other, and one whose links
+/// share table nodes with a static obstacle's.
 #[test]
 fn the_wall_table_is_the_serial_one_at_any_thread_count() {
     let (nx, ny) = (90, 70);
@@ -355,7 +356,7 @@ fn the_wall_table_is_the_serial_one_at_any_thread_count() {
         (18.7, 17.2, 4.4), // overlapping it
         (30.2, 1.3, 5.2),  // across the periodic seam in y
         (88.6, 68.9, 3.7), // across both seams
-        (45.1, 49.6, 3.9), // next to the static obstacle, links shared with it
+        (45.1, 49.6, 3.9), // next to the static obstacle, sharing table nodes
         (60.0, 32.0, 5.0), // on the edge of bands 1 and 2 (row 32)
         (61.2, 40.5, 5.0), // overlapping it
     ]
