@@ -69,6 +69,12 @@ impl Layout {
         if geo.solid[y * geo.nx + x] {
             return geo.idx(x, y, i);
         }
+        self.fluid_index(geo, x, y, i)
+    }
+
+    /// [`Layout::index`] of a fluid node `(x, y)`.
+    #[inline]
+    fn fluid_index(self, geo: &Geometry, x: usize, y: usize, i: usize) -> usize {
         match self {
             Layout::Swapped => geo.idx(x, y, OPP[i]),
             Layout::Streamed => {
@@ -285,8 +291,12 @@ impl<S: Stored> Shared<'_, S> {
     #[inline]
     pub fn put(&self, x: usize, y: usize, f: &[f64; Q]) {
         let next = self.layout.next();
+        debug_assert!(
+            !self.geo.solid[y * self.geo.nx + x],
+            "a solid node is not updated"
+        );
         for (i, v) in f.iter().enumerate() {
-            let k = next.index(self.geo, x, y, i);
+            let k = next.fluid_index(self.geo, x, y, i);
             // SAFETY: `k` is one of node (x, y)'s own slots this step (module doc), inside
             // the array (`Layout::index`).
             unsafe { self.ptr.add(k).write(S::store(*v, i)) };

@@ -283,9 +283,9 @@ pub fn gather(geo: &Geometry, src: &impl Source, x: usize, y: usize) -> Option<[
         return None;
     }
     let mut f = [0.0; Q];
+    let links: [Link; Q] = std::array::from_fn(|i| geo.link(x, y, i));
     let mut solid = false;
-    for (i, fi) in f.iter_mut().enumerate() {
-        let link = geo.link(x, y, i);
+    for (i, (fi, &link)) in f.iter_mut().zip(&links).enumerate() {
         solid |= link == Link::Solid;
         // A streamed population, or the node's own f*_{−i} where the link ends in no node.
         let arriving = src.arriving(x, y, i, link);
@@ -307,7 +307,7 @@ pub fn gather(geo: &Geometry, src: &impl Source, x: usize, y: usize) -> Option<[
             let Some(q) = *q else { continue };
             let o = OPP[i];
             // f*_o(x) came back along i; f*_o(x + c_i) arrived along o.
-            let behind = matches!(geo.link(x, y, o), Link::Node(..)).then_some(arrived[o]);
+            let behind = matches!(links[o], Link::Node(..)).then_some(arrived[o]);
             let wall = geo.walls.wall_term(k, i, rho);
             f[i] = bouzidi::returning(q, arrived[i], behind, src.wall_node_post(k, i), wall);
         }
