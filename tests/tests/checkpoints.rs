@@ -192,13 +192,7 @@ fn run_interrupted_by_sigint_and_resumed_is_bit_identical() {
 fn f32_run_interrupted_by_sigint_and_resumed_is_bit_identical() {
     let dir = Scratch::new("ck-sigint-f32");
     let s = scene(&dir, "mini", "");
-    let text = std::fs::read_to_string(&s).expect("scene");
-    assert!(
-        text.contains("\n[fluid]\n"),
-        "the scene has a [fluid] table"
-    );
-    let text = text.replacen("\n[fluid]\n", "\n[fluid]\nprecision = \"f32\"\n", 1);
-    std::fs::write(&s, text).expect("scene");
+    add_to_table(&s, "fluid", "precision = \"f32\"");
     interrupted_and_resumed("ck-sigint-f32", &dir, &s);
 }
 
@@ -209,14 +203,17 @@ fn f32_run_interrupted_by_sigint_and_resumed_is_bit_identical() {
 fn bouzidi_run_interrupted_by_sigint_and_resumed_is_bit_identical() {
     let dir = Scratch::new("ck-sigint-ibb");
     let s = scene(&dir, "mini", "");
-    let text = std::fs::read_to_string(&s).expect("scene");
-    assert!(
-        text.contains("\n[coupling]\n"),
-        "the scene has a [coupling] table"
-    );
-    let text = text.replacen("\n[coupling]\n", "\n[coupling]\nmethod = \"bouzidi\"\n", 1);
-    std::fs::write(&s, text).expect("scene");
+    add_to_table(&s, "coupling", "method = \"bouzidi\"");
     interrupted_and_resumed("ck-sigint-ibb", &dir, &s);
+}
+
+/// Adds `line` at the top of table `[table]` of the scene file `s`.
+fn add_to_table(s: &Path, table: &str, line: &str) {
+    let text = std::fs::read_to_string(s).expect("scene");
+    let header = format!("\n[{table}]\n");
+    assert!(text.contains(&header), "the scene has a [{table}] table");
+    let text = text.replacen(&header, &format!("{header}{line}\n"), 1);
+    std::fs::write(s, text).expect("scene");
 }
 
 fn interrupted_and_resumed(name: &str, dir: &Scratch, s: &Path) {

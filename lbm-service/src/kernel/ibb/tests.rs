@@ -33,6 +33,16 @@ fn disk(x: f64, y: f64, radius: f64, v: [f64; 3]) -> Disk {
     }
 }
 
+/// The solid mask of the nodes whose centres lie in the circle of `centre` and radius `r`.
+fn circle_mask(nx: usize, ny: usize, centre: [f64; 2], r: f64) -> Vec<bool> {
+    (0..nx * ny)
+        .map(|n| {
+            let (x, y) = ((n % nx) as f64 + 0.5, (n / nx) as f64 + 0.5);
+            (x - centre[0]).hypot(y - centre[1]) <= r
+        })
+        .collect()
+}
+
 /// Moves each disk by its velocity for one step.
 fn advance(disks: &mut [Disk]) {
     for d in disks {
@@ -334,12 +344,7 @@ fn link_forces_do_not_depend_on_the_thread_count() {
 fn the_wall_table_is_the_serial_one_at_any_thread_count() {
     let (nx, ny) = (90, 70);
     let (cx, cy, r) = (45.3, 40.2, 6.1);
-    let mut solid = vec![false; nx * ny];
-    for y in 0..ny {
-        for x in 0..nx {
-            solid[y * nx + x] = (x as f64 + 0.5 - cx).hypot(y as f64 + 0.5 - cy) <= r;
-        }
-    }
+    let solid = circle_mask(nx, ny, [cx, cy], r);
     let p = Edge::Periodic;
     let geo = Geometry::new(
         nx,
