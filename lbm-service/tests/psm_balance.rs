@@ -41,10 +41,11 @@ fn periodic_box_conserves_total_momentum() {
 }
 
 /// The same box with the populations stored in f32: each store rounds a population's
-/// deviation to 2⁻²⁴ of itself, which the momentum sum no longer cancels. Measured: a
-/// worst per-step change of 9.4e-10 and a drift of 8.7e-9 over the 2000 steps (f64:
-/// 4e-15 and 1e-15); the bounds are about three times that, for the other rounding of a
-/// target without fused multiply–add.
+/// deviation to 2⁻²⁴ of itself, and the fluid cells away from the disks collide in f32
+/// arithmetic, which the momentum sum no longer cancels. Measured: a worst per-step change
+/// of 1.3e-9 and a drift of 5.2e-9 over the 2000 steps (f64: 4e-15 and 1e-15); the
+/// bounds are about twice and six times that, for the other rounding of a target without
+/// fused multiply–add.
 #[test]
 fn periodic_box_in_f32_conserves_total_momentum_to_its_rounding() {
     let (worst_step, drift) = box_momentum(Precision::F32);

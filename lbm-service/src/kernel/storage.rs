@@ -5,10 +5,12 @@
 //! would spend its digits on the constant `w_i` and resolve the flow only to about
 //! `6e-8 w_i`. The deviation is a few per cent of `w_i` or less, so the same mantissa
 //! resolves it some hundred times finer (Skordos 1993, doi:10.1103/PhysRevE.48.4823;
-//! Lehmann et al. 2022, doi:10.1103/PhysRevE.106.015308). Arithmetic stays in `f64`:
-//! the kernel is bound by memory, and a load or store converts on the way.
+//! Lehmann et al. 2022, doi:10.1103/PhysRevE.106.015308). The fluid kernel's fast path
+//! collides f32 storage in f32 arithmetic on the deviations ([`Stored::collide`]; MRT);
+//! every other path loads a population into f64 and stores it back, converting on the way.
 
-use crate::kernel::lattice::W;
+use crate::kernel::collision::Collide;
+use crate::kernel::lattice::{Q, W};
 
 /// The precision of the stored populations.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -50,6 +52,10 @@ pub trait Stored: Copy + Default + Send + Sync + std::fmt::Debug + 'static {
     fn raw(self) -> f64;
     /// The inverse of [`Stored::raw`] (exact for what `raw` returned).
     fn from_raw(raw: f64) -> Self;
+    /// The collision of a node's nine stored values `s` (pre-collision, `s[i]` along `i`)
+    /// in place, in the arithmetic this storage is fastest in: f64 for f64, and for f32
+    /// whatever [`Collide::collide_f32`] of `op` computes in.
+    fn collide<C: Collide>(op: &C, s: &mut [Self; Q], fx: f64, fy: f64);
 }
 
 impl Stored for f64 {
@@ -68,6 +74,10 @@ impl Stored for f64 {
     fn from_raw(raw: f64) -> Self {
         raw
     }
+    #[inline(always)]
+    fn collide<C: Collide>(op: &C, s: &mut [f64; Q], fx: f64, fy: f64) {
+        op.collide(s, fx, fy);
+    }
 }
 
 impl Stored for f32 {
@@ -85,6 +95,10 @@ impl Stored for f32 {
     }
     fn from_raw(raw: f64) -> Self {
         raw as f32
+    }
+    #[inline(always)]
+    fn collide<C: Collide>(op: &C, s: &mut [f32; Q], fx: f64, fy: f64) {
+        op.collide_f32(s, fx, fy);
     }
 }
 

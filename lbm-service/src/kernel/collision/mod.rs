@@ -5,25 +5,15 @@
 pub mod bgk;
 pub mod mrt;
 pub mod partial;
+mod real;
 
 use crate::kernel::lattice::Q;
+use crate::kernel::storage::Stored;
 
 pub use bgk::Bgk;
 pub use mrt::Mrt;
 
-/// `a·b + c` in one fused multiply–add where the target has the instruction (rounded
-/// once), else as a product and a sum (rounded twice): a library `fma` would cost far more
-/// than the second rounding. In the MRT collision it shortens the covered-cell loop's
-/// dependency chains and instruction count; it rounds alike on every path, so a run's gap
-/// cells stay the fluid update bit for bit.
-#[inline(always)]
-pub fn fma(a: f64, b: f64, c: f64) -> f64 {
-    if cfg!(any(target_feature = "fma", target_arch = "aarch64")) {
-        a.mul_add(b, c)
-    } else {
-        a * b + c
-    }
-}
+pub use real::{fma, Real};
 
 /// A collision operator at one node. Implementations are small `Copy` values holding their
 /// relaxation rates so the fluid kernel can be monomorphised over them.
@@ -31,6 +21,18 @@ pub trait Collide: Copy + Send + Sync {
     /// Relaxes `f` (pre-collision) in place under the force density `(fx, fy)` and returns
     /// the fluid velocity `u = (Σ c_i f_i + F/2)/ρ` used in the equilibrium.
     fn collide(&self, f: &mut [f64; Q], fx: f64, fy: f64) -> (f64, f64);
+
+    /// [`Self::collide`] of the f32 stored values `d` of a node (deviations from `w_i`,
+    /// `crate::kernel::storage`) in place. By default computed in f64 from the populations
+    /// they hold; MRT computes it in f32 on the deviations, twice the SIMD lanes, with
+    /// rounding errors relative to the deviations (docs/benchmarks.md has the error it
+    /// adds).
+    #[inline(always)]
+    fn collide_f32(&self, d: &mut [f32; Q], fx: f64, fy: f64) {
+        let mut f = std::array::from_fn(|i| d[i].load(i));
+        self.collide(&mut f, fx, fy);
+        *d = std::array::from_fn(|i| f32::store(f[i], i));
+    }
 
     /// The partially saturated collision of a cell covered by one solid of weight `b`
     /// moving at `us` (`partial`): `f ← B f + (1 − B) f^fluid + B Ω^s`, exactly the

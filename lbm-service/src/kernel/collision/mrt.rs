@@ -13,7 +13,7 @@
 //! u_xF_y + u_yF_x)`, `u = (j + F/2)/ρ`. The viscosity is `ν = c_s² (1/s_ν − ½)`, paper
 //! Eq. (10) with `τ = 1/s_ν`. Both transforms are written out by hand (no 9×9 product).
 
-use super::{fma, Collide};
+use super::{fma, Collide, Real};
 use crate::kernel::lattice::Q;
 
 /// MRT relaxation rates.
@@ -43,32 +43,33 @@ impl Mrt {
 
 /// The moments `m = M f` of a node's populations, in the order of the module doc.
 #[derive(Clone, Copy)]
-struct Moments {
-    rho: f64,
-    e: f64,
-    eps: f64,
-    jx: f64,
-    qx: f64,
-    jy: f64,
-    qy: f64,
-    pxx: f64,
-    pxy: f64,
+struct Moments<T> {
+    rho: T,
+    e: T,
+    eps: T,
+    jx: T,
+    qx: T,
+    jy: T,
+    qy: T,
+    pxx: T,
+    pxy: T,
 }
 
-impl Moments {
+impl<T: Real> Moments<T> {
     #[inline(always)]
-    fn of(f: &[f64; Q]) -> Self {
+    fn of(f: &[T; Q]) -> Self {
         let [f0, f1, f2, f3, f4, f5, f6, f7, f8] = *f;
+        let c = T::of;
         let axis = f1 + f2 + f3 + f4;
         let diag = f5 + f6 + f7 + f8;
         Moments {
             rho: f0 + axis + diag,
-            e: -4.0 * f0 - axis + 2.0 * diag,
-            eps: 4.0 * f0 - 2.0 * axis + diag,
+            e: c(-4.0) * f0 - axis + c(2.0) * diag,
+            eps: c(4.0) * f0 - c(2.0) * axis + diag,
             jx: f1 - f3 + f5 - f6 - f7 + f8,
-            qx: -2.0 * (f1 - f3) + f5 - f6 - f7 + f8,
+            qx: c(-2.0) * (f1 - f3) + f5 - f6 - f7 + f8,
             jy: f2 - f4 + f5 + f6 - f7 - f8,
-            qy: -2.0 * (f2 - f4) + f5 + f6 - f7 - f8,
+            qy: c(-2.0) * (f2 - f4) + f5 + f6 - f7 - f8,
             pxx: f1 - f2 + f3 - f4,
             pxy: f5 - f6 + f7 - f8,
         }
@@ -78,7 +79,7 @@ impl Moments {
 /// Changes `Δm_k / n_k` of the moments other than ρ (which no collision changes), in the
 /// order `e, ε, j_x, q_x, j_y, q_y, p_xx, p_xy`, `n_k` the squared norms of `M`'s rows
 /// (36, 36, 6, 12, 6, 12, 4, 4): the population change is `Mᵀ` of them.
-type Change = [f64; 8];
+type Change<T> = [T; 8];
 
 /// The reciprocal norms as factors: a division by a constant stays a division (the
 /// rounding differs), and divisions were the hottest instructions of the covered-run loop
@@ -89,50 +90,71 @@ const INV_6: f64 = 1.0 / 6.0;
 
 impl Mrt {
     /// The collision's moment change `Δm / n` at moments `m` under the force density
-    /// `(fx, fy)`, and the velocity `u = (j + F/2)/ρ`.
+    /// `(fx, fy)`, and the velocity `u = (j + F/2)/ρ`, `rho` the density.
+    ///
+    /// `m` may be the moments of the populations or of their deviations `f_i − w_i` from
+    /// the rest equilibrium, whose moments are `m − (1, −2, 1, 0, …, 0)`: the energies
+    /// enter only as `e + 2ρ` and `ε − ρ`, which are the same for both, and the momenta and
+    /// stresses are the same anyway; only `rho` must be the density itself.
     #[inline(always)]
-    fn relax(&self, m: &Moments, fx: f64, fy: f64) -> (Change, f64, f64) {
-        let rho = m.rho;
-        let inv = 1.0 / rho;
-        let ux = fma(0.5, fx, m.jx) * inv;
-        let uy = fma(0.5, fy, m.jy) * inv;
+    fn relax<T: Real>(&self, m: &Moments<T>, rho: T, fx: T, fy: T) -> (Change<T>, T, T) {
+        let c = T::of;
+        let inv = rho.recip();
+        let ux = fma(c(0.5), fx, m.jx) * inv;
+        let uy = fma(c(0.5), fy, m.jy) * inv;
         let (rux, ruy) = (rho * ux, rho * uy);
         let ru2 = fma(rux, ux, ruy * uy);
         let uf = fma(ux, fx, uy * fy);
 
         // The momentum changes by exactly F.
-        let ke = (1.0 - 0.5 * self.s_e) * 6.0;
-        let de = fma(-self.s_e, fma(-3.0, ru2, fma(2.0, rho, m.e)), ke * uf) * INV_36;
-        let keps = (1.0 - 0.5 * self.s_eps) * 6.0;
-        let deps = fma(-self.s_eps, fma(3.0, ru2, m.eps - rho), -(keps * uf)) * INV_36;
-        let kq = 1.0 - 0.5 * self.s_q;
-        let dqx = fma(-self.s_q, m.qx + rux, -(kq * fx)) * INV_12;
-        let dqy = fma(-self.s_q, m.qy + ruy, -(kq * fy)) * INV_12;
-        let kn = 1.0 - 0.5 * self.s_nu;
+        let ke = c((1.0 - 0.5 * self.s_e) * 6.0);
+        let de = fma(
+            c(-self.s_e),
+            fma(c(-3.0), ru2, fma(c(2.0), m.rho, m.e)),
+            ke * uf,
+        ) * c(INV_36);
+        let keps = c((1.0 - 0.5 * self.s_eps) * 6.0);
+        let deps = fma(
+            c(-self.s_eps),
+            fma(c(3.0), ru2, m.eps - m.rho),
+            -(keps * uf),
+        ) * c(INV_36);
+        let kq = c(1.0 - 0.5 * self.s_q);
+        let dqx = fma(c(-self.s_q), m.qx + rux, -(kq * fx)) * c(INV_12);
+        let dqy = fma(c(-self.s_q), m.qy + ruy, -(kq * fy)) * c(INV_12);
+        let kn2 = c((1.0 - 0.5 * self.s_nu) * 2.0);
+        let kn = c(1.0 - 0.5 * self.s_nu);
         let pxx_eq = fma(rux, ux, -(ruy * uy));
-        let dpxx = fma(
-            -self.s_nu,
-            m.pxx - pxx_eq,
-            kn * 2.0 * fma(ux, fx, -(uy * fy)),
-        ) * 0.25;
-        let dpxy = fma(-self.s_nu, m.pxy - rux * uy, kn * fma(ux, fy, uy * fx)) * 0.25;
-        let djx = fx * INV_6;
-        let djy = fy * INV_6;
+        let dpxx = fma(c(-self.s_nu), m.pxx - pxx_eq, kn2 * fma(ux, fx, -(uy * fy))) * c(0.25);
+        let dpxy = fma(c(-self.s_nu), m.pxy - rux * uy, kn * fma(ux, fy, uy * fx)) * c(0.25);
+        let djx = fx * c(INV_6);
+        let djy = fy * c(INV_6);
         ([de, deps, djx, dqx, djy, dqy, dpxx, dpxy], ux, uy)
+    }
+
+    /// The collision of the deviations `d_i = f_i − w_i` of a node's populations from the
+    /// rest equilibrium, in `T` arithmetic: the same update as [`Collide::collide`], whose
+    /// rounding errors are then relative to the deviations, not to the populations.
+    #[inline(always)]
+    pub fn collide_deviations<T: Real>(&self, d: &mut [T; Q], fx: T, fy: T) {
+        let m = Moments::of(d);
+        let (change, _, _) = self.relax(&m, T::of(1.0) + m.rho, fx, fy);
+        add_change(d, &change);
     }
 }
 
 /// `f ← f + Mᵀ d`, summed left to right from `f_i`.
 #[inline(always)]
-fn add_change(f: &mut [f64; Q], d: &Change) {
+fn add_change<T: Real>(f: &mut [T; Q], d: &Change<T>) {
     let [de, deps, djx, dqx, djy, dqy, dpxx, dpxy] = *d;
-    let axis_common = -de - 2.0 * deps;
-    let diag_common = 2.0 * de + deps;
-    f[0] += 4.0 * (deps - de);
-    f[1] = f[1] + axis_common + djx - 2.0 * dqx + dpxx;
-    f[2] = f[2] + axis_common + djy - 2.0 * dqy - dpxx;
-    f[3] = f[3] + axis_common - djx + 2.0 * dqx + dpxx;
-    f[4] = f[4] + axis_common - djy + 2.0 * dqy - dpxx;
+    let two = T::of(2.0);
+    let axis_common = -de - two * deps;
+    let diag_common = two * de + deps;
+    f[0] = f[0] + T::of(4.0) * (deps - de);
+    f[1] = f[1] + axis_common + djx - two * dqx + dpxx;
+    f[2] = f[2] + axis_common + djy - two * dqy - dpxx;
+    f[3] = f[3] + axis_common - djx + two * dqx + dpxx;
+    f[4] = f[4] + axis_common - djy + two * dqy - dpxx;
     let xp = djx + dqx;
     let yp = djy + dqy;
     f[5] = f[5] + diag_common + xp + yp + dpxy;
@@ -144,9 +166,15 @@ fn add_change(f: &mut [f64; Q], d: &Change) {
 impl Collide for Mrt {
     #[inline(always)]
     fn collide(&self, f: &mut [f64; Q], fx: f64, fy: f64) -> (f64, f64) {
-        let (d, ux, uy) = self.relax(&Moments::of(f), fx, fy);
+        let m = Moments::of(f);
+        let (d, ux, uy) = self.relax(&m, m.rho, fx, fy);
         add_change(f, &d);
         (ux, uy)
+    }
+
+    #[inline(always)]
+    fn collide_f32(&self, d: &mut [f32; Q], fx: f64, fy: f64) {
+        self.collide_deviations(d, fx as f32, fy as f32);
     }
 
     /// The partially saturated collision in moment space, one transform for both terms:
@@ -160,13 +188,13 @@ impl Collide for Mrt {
     #[inline(always)]
     fn collide_partial(&self, f: &mut [f64; Q], force: [f64; 2], b: f64, us: [f64; 2]) -> [f64; 2] {
         let m = Moments::of(f);
-        let (fluid, ux, uy) = self.relax(&m, force[0], force[1]);
+        let (fluid, ux, uy) = self.relax(&m, m.rho, force[0], force[1]);
         let [vx, vy] = us;
         let rho = m.rho;
         let de = rho * (fma(vx, vx, vy * vy) - fma(ux, ux, uy * uy)) * INV_12;
         let (sx, sy) = (rho * (vx + ux), rho * (vy + uy));
         let (jx, jy) = (fma(-2.0, m.jx, sx), fma(-2.0, m.jy, sy));
-        let solid: Change = [
+        let solid: Change<f64> = [
             de,
             -de,
             jx * INV_6,
@@ -176,7 +204,7 @@ impl Collide for Mrt {
             rho * (fma(vx, vx, -(vy * vy)) - fma(ux, ux, -(uy * uy))) * 0.25,
             rho * fma(vx, vy, -(ux * uy)) * 0.25,
         ];
-        let d: Change = std::array::from_fn(|k| fma(b, solid[k], (1.0 - b) * fluid[k]));
+        let d: Change<f64> = std::array::from_fn(|k| fma(b, solid[k], (1.0 - b) * fluid[k]));
         add_change(f, &d);
         [b * jx, b * jy]
     }
@@ -289,6 +317,30 @@ mod tests {
             Mrt::new(s_e, s_eps, s_q, s_nu).collide(&mut g, fx, fy);
             for i in 0..Q {
                 prop_assert!((g[i] - expect[i]).abs() < 1e-14, "direction {i}: {} vs {}", g[i], expect[i]);
+            }
+        }
+    }
+
+    proptest! {
+        /// The collision of the deviations from `w_i` is the collision of the populations:
+        /// to round-off in f64 arithmetic, and in f32 to a few f32 ulps of the deviations
+        /// (their size here, up to about 0.3, bounds the tolerance).
+        #[test]
+        fn collision_of_the_deviations_is_the_collision_of_the_populations(
+            f in populations(), fx in -1e-3f64..1e-3, fy in -1e-3f64..1e-3,
+            s_nu in 0.6f64..1.99,
+        ) {
+            let op = Mrt::new(1.64, 1.54, 1.2, s_nu);
+            let mut full = f;
+            op.collide(&mut full, fx, fy);
+            let mut d64: [f64; Q] = std::array::from_fn(|i| f[i] - W[i]);
+            op.collide_deviations(&mut d64, fx, fy);
+            let mut d32: [f32; Q] = std::array::from_fn(|i| (f[i] - W[i]) as f32);
+            op.collide_f32(&mut d32, fx, fy);
+            for i in 0..Q {
+                let want = full[i] - W[i];
+                prop_assert!((d64[i] - want).abs() < 1e-14, "f64, direction {i}: {} vs {want}", d64[i]);
+                prop_assert!((d32[i] as f64 - want).abs() < 2e-6, "f32, direction {i}: {} vs {want}", d32[i]);
             }
         }
     }

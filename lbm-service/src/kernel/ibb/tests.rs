@@ -5,12 +5,12 @@
 
 use super::*;
 use crate::kernel::boundary::Edge;
-use crate::kernel::collision::{Collide, Mrt};
+use crate::kernel::collision::Mrt;
 use crate::kernel::fluid::Operator;
 use crate::kernel::momentum_balance::body_force_input;
 use crate::kernel::psm::{ParticleMap, Weight, Weighting};
 use crate::kernel::storage::{Precision, Stored};
-use crate::kernel::stream_collide::{gather, Pull};
+use crate::kernel::stream_collide::aa::reference_step;
 
 const TAU: f64 = 0.7;
 
@@ -250,22 +250,7 @@ fn matches_reference<S: Stored>(precision: Precision) {
         walls.forces(&fluid, &disks, &mut out);
         changed += walls.record.covered + walls.record.uncovered;
         let before: Vec<S> = fluid.stored_values().into_iter().map(S::from_raw).collect();
-        let geo = fluid.geo.clone();
-        let pull = Pull {
-            f: &before,
-            geo: &geo,
-        };
-        let mut expected = before.clone();
-        for y in 0..ny {
-            for x in 0..nx {
-                if let Some(mut p) = gather(&geo, &pull, x, y) {
-                    op.collide(&mut p, force[0], force[1]);
-                    for (i, v) in p.iter().enumerate() {
-                        expected[geo.idx(x, y, i)] = S::store(*v, i);
-                    }
-                }
-            }
-        }
+        let expected = reference_step(&fluid.geo, op, force[0], force[1], &before);
         fluid.step();
         let got = fluid.stored_values();
         let differ = got

@@ -371,6 +371,48 @@ impl<S: Stored> Source for Pull<'_, S> {
     }
 }
 
+/// The two-lattice scheme in its plainest form, the reference the in-place kernel is
+/// tested against: every node of `src` pulled through [`gather`]'s boundary rules,
+/// collided, and stored in a second array (solid nodes keep their values). The nodes the
+/// kernel's fast path updates, those off the lattice's first and last rows and columns
+/// whose nine links all end in fluid nodes, are collided by [`Stored::collide`] from their
+/// stored values, as the kernel does (in f32 arithmetic for f32 storage); the others in
+/// f64 from the gathered populations.
+#[cfg(test)]
+pub fn reference_step<S: Stored, C: crate::kernel::collision::Collide>(
+    geo: &Geometry,
+    op: C,
+    fx: f64,
+    fy: f64,
+    src: &[S],
+) -> Vec<S> {
+    let mut dst = src.to_vec();
+    let pull = Pull { f: src, geo };
+    for y in 0..geo.ny {
+        for x in 0..geo.nx {
+            let links: [Link; Q] = std::array::from_fn(|i| geo.link(x, y, i));
+            let edge = x == 0 || y == 0 || x + 1 == geo.nx || y + 1 == geo.ny;
+            let fast = !edge && links.iter().all(|l| matches!(l, Link::Node(..)));
+            if fast && !geo.solid[y * geo.nx + x] {
+                let mut s: [S; Q] = std::array::from_fn(|i| match links[i] {
+                    Link::Node(sx, sy) => src[geo.idx(sx, sy, i)],
+                    _ => unreachable!("every link of a fast-path node ends in a node"),
+                });
+                S::collide(&op, &mut s, fx, fy);
+                for (i, v) in s.into_iter().enumerate() {
+                    dst[geo.idx(x, y, i)] = v;
+                }
+            } else if let Some(mut p) = super::gather(geo, &pull, x, y) {
+                op.collide(&mut p, fx, fy);
+                for (i, v) in p.iter().enumerate() {
+                    dst[geo.idx(x, y, i)] = S::store(*v, i);
+                }
+            }
+        }
+    }
+    dst
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -219,7 +219,8 @@ fn fast_cols<S: Stored, C: Collide>(
 }
 
 /// The vectorisable inner loop over equal-length, non-aliasing slot slices: element `k`
-/// of `p_i` holds the population arriving along `i` and receives `f*_{−i}`.
+/// of `p_i` holds the population arriving along `i` and receives `f*_{−i}`. The nodes are
+/// collided by [`Stored::collide`], in f32 arithmetic for f32 storage with MRT.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 fn lanes<S: Stored, C: Collide>(
@@ -248,28 +249,20 @@ fn lanes<S: Stored, C: Collide>(
         &mut p8[..n],
     );
     for k in 0..n {
-        let mut f = [
-            p0[k].load(0),
-            p1[k].load(1),
-            p2[k].load(2),
-            p3[k].load(3),
-            p4[k].load(4),
-            p5[k].load(5),
-            p6[k].load(6),
-            p7[k].load(7),
-            p8[k].load(8),
+        let mut s = [
+            p0[k], p1[k], p2[k], p3[k], p4[k], p5[k], p6[k], p7[k], p8[k],
         ];
-        op.collide(&mut f, fx, fy);
+        S::collide(&op, &mut s, fx, fy);
         // f*_i goes where f_{−i} came from (OPP = 0, 3, 4, 1, 2, 7, 8, 5, 6).
-        p0[k] = S::store(f[0], 0);
-        p1[k] = S::store(f[3], 3);
-        p2[k] = S::store(f[4], 4);
-        p3[k] = S::store(f[1], 1);
-        p4[k] = S::store(f[2], 2);
-        p5[k] = S::store(f[7], 7);
-        p6[k] = S::store(f[8], 8);
-        p7[k] = S::store(f[5], 5);
-        p8[k] = S::store(f[6], 6);
+        p0[k] = s[0];
+        p1[k] = s[3];
+        p2[k] = s[4];
+        p3[k] = s[1];
+        p4[k] = s[2];
+        p5[k] = s[7];
+        p6[k] = s[8];
+        p7[k] = s[5];
+        p8[k] = s[6];
     }
 }
 

@@ -6,37 +6,7 @@ use crate::kernel::boundary::Edge;
 use crate::kernel::collision::{Bgk, Mrt};
 use crate::kernel::lattice::{equilibrium, Q};
 use crate::kernel::storage::Stored;
-
-/// The two-lattice scheme in its plainest form: every node gathered from `src` through the
-/// general path's boundary rules, collided, and stored in a second array.
-fn reference_step<S: Stored, C: Collide>(
-    geo: &Geometry,
-    op: C,
-    fx: f64,
-    fy: f64,
-    src: &[S],
-) -> Vec<S> {
-    let mut dst = vec![S::default(); src.len()];
-    let pull = Pull { f: src, geo };
-    for y in 0..geo.ny {
-        for x in 0..geo.nx {
-            match gather(geo, &pull, x, y) {
-                Some(mut p) => {
-                    op.collide(&mut p, fx, fy);
-                    for (i, v) in p.iter().enumerate() {
-                        dst[geo.idx(x, y, i)] = S::store(*v, i);
-                    }
-                }
-                None => {
-                    for i in 0..Q {
-                        dst[geo.idx(x, y, i)] = src[geo.idx(x, y, i)];
-                    }
-                }
-            }
-        }
-    }
-    dst
-}
+use aa::reference_step;
 
 /// A non-uniform field off equilibrium, so that streaming and collision both matter.
 fn field<S: Stored>(geo: &Geometry) -> Vec<S> {
