@@ -180,8 +180,9 @@ fn force_driven_poiseuille_mrt_is_exact_at_32_nodes() {
 }
 
 /// The same channel with the populations stored in f32 (`fluid.precision`): the error
-/// is that of f32 storage alone (the scheme is exact here in f64, above). Measured
-/// 1.5e-5; the bound leaves a factor of about 3 for the other rounding of a target
+/// is that of f32 storage and of the f32 arithmetic of the interior nodes (the scheme is
+/// exact here in f64, above). Measured 6.5e-6 (1.5e-5 when every node computed in f64);
+/// the bound leaves a factor of about 3 on the larger for the other rounding of a target
 /// without fused multiply–add (`collision::fma`).
 #[test]
 fn force_driven_poiseuille_mrt_in_f32() {

@@ -53,8 +53,8 @@ pub trait Stored: Copy + Default + Send + Sync + std::fmt::Debug + 'static {
     /// The inverse of [`Stored::raw`] (exact for what `raw` returned).
     fn from_raw(raw: f64) -> Self;
     /// The collision of a node's nine stored values `s` (pre-collision, `s[i]` along `i`)
-    /// in place, in the arithmetic this storage is fastest in: f64 for f64, and for f32
-    /// whatever [`Collide::collide_f32`] of `op` computes in.
+    /// in place, in the arithmetic this storage is fastest in: f64 for f64; for f32 the f32
+    /// arithmetic of [`Collide::collide_f32`] where `op` has it, else f64.
     fn collide<C: Collide>(op: &C, s: &mut [Self; Q], fx: f64, fy: f64);
 }
 
@@ -98,14 +98,18 @@ impl Stored for f32 {
     }
     #[inline(always)]
     fn collide<C: Collide>(op: &C, s: &mut [f32; Q], fx: f64, fy: f64) {
-        op.collide_f32(s, fx, fy);
+        if !op.collide_f32(s, fx, fy) {
+            let mut f = std::array::from_fn(|i| s[i].load(i));
+            op.collide(&mut f, fx, fy);
+            *s = std::array::from_fn(|i| f32::store(f[i], i));
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kernel::lattice::{equilibrium, Q};
+    use crate::kernel::lattice::equilibrium;
 
     /// f64 storage is the identity; f32 storage keeps a population to half an f32 ulp of
     /// its deviation (2⁻²⁴ relative), and raw values round-trip exactly.

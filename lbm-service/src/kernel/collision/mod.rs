@@ -8,7 +8,6 @@ pub mod partial;
 mod real;
 
 use crate::kernel::lattice::Q;
-use crate::kernel::storage::Stored;
 
 pub use bgk::Bgk;
 pub use mrt::Mrt;
@@ -22,16 +21,14 @@ pub trait Collide: Copy + Send + Sync {
     /// the fluid velocity `u = (Σ c_i f_i + F/2)/ρ` used in the equilibrium.
     fn collide(&self, f: &mut [f64; Q], fx: f64, fy: f64) -> (f64, f64);
 
-    /// [`Self::collide`] of the f32 stored values `d` of a node (deviations from `w_i`,
-    /// `crate::kernel::storage`) in place. By default computed in f64 from the populations
-    /// they hold; MRT computes it in f32 on the deviations, twice the SIMD lanes, with
-    /// rounding errors relative to the deviations (docs/benchmarks.md has the error it
-    /// adds).
+    /// [`Self::collide`] in f32 arithmetic of the deviations `d_i = f_i − w_i` of a node's
+    /// populations, in place, where the operator has such a form; returns whether it did.
+    /// MRT does (`Mrt::collide_deviations`: twice the SIMD lanes, rounding errors relative
+    /// to the deviations; docs/benchmarks.md has the error it adds); by default nothing is
+    /// done and the caller collides the populations in f64.
     #[inline(always)]
-    fn collide_f32(&self, d: &mut [f32; Q], fx: f64, fy: f64) {
-        let mut f = std::array::from_fn(|i| d[i].load(i));
-        self.collide(&mut f, fx, fy);
-        *d = std::array::from_fn(|i| f32::store(f[i], i));
+    fn collide_f32(&self, _d: &mut [f32; Q], _fx: f64, _fy: f64) -> bool {
+        false
     }
 
     /// The partially saturated collision of a cell covered by one solid of weight `b`

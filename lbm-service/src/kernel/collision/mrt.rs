@@ -173,8 +173,9 @@ impl Collide for Mrt {
     }
 
     #[inline(always)]
-    fn collide_f32(&self, d: &mut [f32; Q], fx: f64, fy: f64) {
+    fn collide_f32(&self, d: &mut [f32; Q], fx: f64, fy: f64) -> bool {
         self.collide_deviations(d, fx as f32, fy as f32);
+        true
     }
 
     /// The partially saturated collision in moment space, one transform for both terms:
@@ -323,8 +324,9 @@ mod tests {
 
     proptest! {
         /// The collision of the deviations from `w_i` is the collision of the populations:
-        /// to round-off in f64 arithmetic, and in f32 to a few f32 ulps of the deviations
-        /// (their size here, up to about 0.3, bounds the tolerance).
+        /// to round-off in f64 arithmetic, and in f32 to 2e-6, some 50 f32 ulps of the
+        /// largest deviations drawn here (up to about 0.47); a wrong density or energy
+        /// moment in the deviation form is off by the size of the deviations.
         #[test]
         fn collision_of_the_deviations_is_the_collision_of_the_populations(
             f in populations(), fx in -1e-3f64..1e-3, fy in -1e-3f64..1e-3,
@@ -336,7 +338,7 @@ mod tests {
             let mut d64: [f64; Q] = std::array::from_fn(|i| f[i] - W[i]);
             op.collide_deviations(&mut d64, fx, fy);
             let mut d32: [f32; Q] = std::array::from_fn(|i| (f[i] - W[i]) as f32);
-            op.collide_f32(&mut d32, fx, fy);
+            prop_assert!(op.collide_f32(&mut d32, fx, fy));
             for i in 0..Q {
                 let want = full[i] - W[i];
                 prop_assert!((d64[i] - want).abs() < 1e-14, "f64, direction {i}: {} vs {want}", d64[i]);

@@ -7,7 +7,7 @@ use std::ops::{Add, Mul, Neg, Sub};
 /// once), else as a product and a sum (rounded twice): a library `fma` would cost far more
 /// than the second rounding. In the MRT collision it shortens the covered-cell loop's
 /// dependency chains and instruction count; it rounds alike on every path, so a run's gap
-/// cells stay the fluid update bit for bit.
+/// cells stay [`super::Collide::collide`] bit for bit.
 #[inline(always)]
 pub fn fma<T: Real>(a: T, b: T, c: T) -> T {
     a.mul_add_or_not(b, c)

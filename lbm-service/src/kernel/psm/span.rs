@@ -185,7 +185,9 @@ struct RunCells<'a> {
 /// Collides the cells of a run (`n` the length of `cells`) in their slot slices `slots`
 /// (element `k` of `slots[i]` holds the population arriving at cell `k` along `i` and
 /// receives `f*_{−i}`, `aa`) by [`Collide::collide_partial`] (a gap cell, B = 0, is bit
-/// for bit the fluid update), the solid velocity of each cell from its span's `motion`.
+/// for bit [`Collide::collide`]: in f64 storage the fluid update itself; in f32 storage
+/// the fast path's cells compute in f32 where MRT can, and gap cells in f64), the solid
+/// velocity of each cell from its span's `motion`.
 ///
 /// Not inlined: `motion` must reach the loop as a reference argument of its own, which the
 /// compiler knows no store of the loop can change; without that knowledge (inlined into

@@ -372,12 +372,13 @@ impl<S: Stored> Source for Pull<'_, S> {
 }
 
 /// The two-lattice scheme in its plainest form, the reference the in-place kernel is
-/// tested against: every node of `src` pulled through [`gather`]'s boundary rules,
-/// collided, and stored in a second array (solid nodes keep their values). The nodes the
-/// kernel's fast path updates, those off the lattice's first and last rows and columns
-/// whose nine links all end in fluid nodes, are collided by [`Stored::collide`] from their
-/// stored values, as the kernel does (in f32 arithmetic for f32 storage); the others in
-/// f64 from the gathered populations.
+/// tested against in steps without particles: every node of `src` pulled through
+/// [`super::gather`]'s boundary rules, collided, and stored in a second array (solid nodes keep
+/// their values). The nodes the kernel's fast path updates in such a step, those off the
+/// lattice's first and last rows and columns whose nine links all end in fluid nodes, are
+/// collided by [`Stored::collide`] from their stored values, as the kernel does (in f32
+/// arithmetic for f32 storage with MRT); the others in f64 from the gathered populations.
+/// So the f32 arithmetic itself is checked by the collision's own tests, not here.
 #[cfg(test)]
 pub fn reference_step<S: Stored, C: crate::kernel::collision::Collide>(
     geo: &Geometry,

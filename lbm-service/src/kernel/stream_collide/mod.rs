@@ -16,8 +16,10 @@
 //! differs, and one array takes half the memory.
 //!
 //! Populations are stored as `S` (`storage`: `f64` values, or `f32` deviations from the
-//! rest equilibrium, half the bytes); each is converted to `f64` on its load and back on
-//! its store, and everything between is `f64`.
+//! rest equilibrium, half the bytes). The fast path collides the stored values by
+//! `Stored::collide` (for f32 storage with MRT in f32 arithmetic on the deviations); every
+//! other path converts each population to `f64` on its load and back on its store, and
+//! computes in `f64` between.
 
 pub mod aa;
 pub mod row;
