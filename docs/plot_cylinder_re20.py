@@ -89,7 +89,7 @@ def main(src, dst):
             axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
             axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
             axis.set_minor_formatter(NullFormatter())
-        ax.set_xlabel("wall time (min, one thread, shared 2-core host)")
+        ax.set_xlabel("wall time (min, shared 2-core host; one or two threads, see the table)")
         ax.set_ylabel(f"|{name} error| outside the reference interval (%)")
         ax.set_title(name, fontsize=9)
     finish(fig, axes, "Cylinder in a channel, Re 20 (Schäfer & Turek 2D-1): error against run "

@@ -204,8 +204,10 @@ fn cylinder(
         [load.cd.expect("c_D"), load.cl.expect("c_L")]
     };
     let steps = 1000 * refine * slow * seconds;
-    // c_D 5 s of flow before the end: how steady the loads read at the end are.
+    // c_D 5 s of flow before the end, and every 10 s: how steady the loads read at the
+    // end are.
     let mut cd_before = f64::NAN;
+    let mut history = Vec::new();
     for step in 1..=steps {
         if psm {
             fluid.step_with_particles(&map, &disks, &mut out);
@@ -214,6 +216,9 @@ fn cylinder(
         }
         if step == steps - 5000 * refine * slow {
             cd_before = coefficients(&fluid, &out)[0];
+        }
+        if step % (10_000 * refine * slow) == 0 {
+            history.push(format!("{:.4}", coefficients(&fluid, &out)[0]));
         }
     }
     let [cd, cl] = coefficients(&fluid, &out);
@@ -271,13 +276,15 @@ fn cylinder(
     println!(
         "{boundary}, D/h = {}, lattice speed × {slow} (τ = {:.4}, s_q = {s_q:?}): c_D = {cd:.4} ({:+.2} %), \
          c_L = {cl:.5} ({:+.2} %), Δp = {dp:.4} Pa ({:+.2} %) against the intervals \
-         {reference:?}; c_D changed by {:.1e} (relative) over the last 5 s of {seconds} s",
+         {reference:?}; c_D changed by {:.1e} (relative) over the last 5 s of {seconds} s; \
+         c_D every 10 s: {}",
         20 * refine,
         fluid.tau(),
         100.0 * rel(cd, reference[0]),
         100.0 * rel(cl, reference[1]),
         100.0 * rel(dp, reference[2]),
         cd / cd_before - 1.0,
+        history.join(", "),
     );
     ([cd, cl, dp], reference)
 }
@@ -330,6 +337,21 @@ fn cylinder_with_bouzidi_walls_at_40_nodes_per_diameter() {
     assert_within(cylinder("bouzidi", 2, 1, None, 60), [0.0175, 0.02, 0.02]);
 }
 
+/// The same at D/h = 80 (τ = 0.98, a 1760 × 328 lattice, 64 times the work of D/h = 20
+/// per second of flow), for 150 s of flow (600 000 steps): at this resolution the loads
+/// still move by 0.3 % per 5 s at 60 s, where the D/h = 20 and 40 rows were read, and
+/// settle by about 90 s. Measured (docs/validation.md, 2026-12-18): c_D +1.16 %, c_L
+/// within its interval, Δp +1.27 % outside the intervals, c_D steady to 6e-7 over the last
+/// 5 s (5.6493 at 60 s, 5.6550 from 90 s); bounds the measured errors plus about half (c_L
+/// the D/h = 40 test's 2 %). About 26 minutes on two threads of a quiet host: `cargo test
+/// --release -p lbm-service --test obstacle_loads -- --ignored --nocapture
+/// bouzidi_walls_at_80`.
+#[test]
+#[ignore]
+fn cylinder_with_bouzidi_walls_at_80_nodes_per_diameter() {
+    assert_within(cylinder("bouzidi", 4, 1, None, 150), [0.017, 0.02, 0.019]);
+}
+
 /// The D/h = 20 Bouzidi cylinder run for 150 s of flow instead of 60: the loads still move
 /// by 0.08 % between 60 and 100 s (a slow settling after the start), so the comparison at
 /// half the lattice velocity is made on runs of 150 s. Measured (docs/validation.md): c_D
@@ -363,6 +385,19 @@ fn cylinder_as_a_partially_saturated_disk_at_20_nodes_per_diameter() {
 #[ignore]
 fn cylinder_as_a_partially_saturated_disk_at_40_nodes_per_diameter() {
     assert_within(cylinder("psm", 2, 1, None, 150), [0.018, 0.045, 0.015]);
+}
+
+/// The partially saturated disk at D/h = 80 (τ = 0.98, 600 000 steps of a 1760 × 328
+/// lattice for 150 s of flow, as this coupling's D/h = 20 and 40 rows). Measured
+/// (docs/validation.md, 2026-12-18): c_D +1.14 %, c_L within its interval, Δp +1.20 %
+/// outside the intervals, c_D steady to 3e-7 over the last 5 s (5.6476 at 60 s, 5.6541
+/// from 90 s); bounds the measured errors plus about half (c_L the D/h = 40 test's 2 %).
+/// About 22 minutes on two threads of a quiet host: `cargo test --release -p lbm-service
+/// --test obstacle_loads -- --ignored --nocapture partially_saturated_disk_at_80`.
+#[test]
+#[ignore]
+fn cylinder_as_a_partially_saturated_disk_at_80_nodes_per_diameter() {
+    assert_within(cylinder("psm", 4, 1, None, 150), [0.017, 0.02, 0.018]);
 }
 
 /// The partially saturated disk at D/h = 20 and half the lattice velocity (peak Ma 0.052,
